@@ -1,0 +1,198 @@
+//! Human-readable text: what a scenario describes (`check`) and how a run
+//! went (`run`).
+
+use skyrelay::Scenario;
+use skyrelay::geometry::Shape;
+use skyrelay::metrics::Summary;
+use skyrelay::scenario::{AdvanceRule, Prism, RouterController};
+use std::fmt::Write;
+use std::path::Path;
+
+fn shape(p: &Prism) -> String {
+    let body = match &p.footprint {
+        Shape::Box(b) => {
+            let yaw = if b.yaw == 0.0 {
+                String::new()
+            } else {
+                format!(", yaw {} rad", b.yaw)
+            };
+            format!(
+                "box at ({}, {}), size {} x {} m{yaw}",
+                b.center.x,
+                b.center.y,
+                2.0 * b.half.x,
+                2.0 * b.half.y
+            )
+        }
+        Shape::Circle { center, radius } => {
+            format!("circle at ({}, {}), radius {radius} m", center.x, center.y)
+        }
+        Shape::Polygon(poly) => {
+            let v: Vec<String> = poly
+                .vertices()
+                .iter()
+                .map(|v| format!("({}, {})", v.x, v.y))
+                .collect();
+            format!("polygon {}", v.join(" "))
+        }
+        Shape::HalfPlane { wall, .. } => format!("wall {}", wall.name()),
+    };
+    format!("{body}, height {} m", p.height)
+}
+
+/// The `check` report.
+pub fn describe(path: &Path, s: &Scenario) -> String {
+    let mut out = String::new();
+    let w = &s.workspace;
+    let _ = writeln!(out, "{}: valid scenario \"{}\"", path.display(), s.name);
+    let _ = writeln!(
+        out,
+        "  time:       {} s at dt = {} s ({} steps), integrator {}, seed {}{}",
+        s.duration,
+        s.dt,
+        s.steps(),
+        s.integrator.method.name(),
+        s.seed,
+        if s.stop_when_done {
+            ", stops when the mission is done"
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(
+        out,
+        "  workspace:  [{}, {}] x [{}, {}] x [{}, {}] m, walls {}",
+        w.min.x,
+        w.max.x,
+        w.min.y,
+        w.max.y,
+        w.min.z,
+        w.max.z,
+        if w.walls { "on" } else { "off" }
+    );
+    let b = s.base_station;
+    let _ = writeln!(out, "  base:       ({}, {}, {})", b.x, b.y, b.z);
+    let r = &s.router;
+    let RouterController::Potential(g) = &r.controller;
+    let _ = writeln!(
+        out,
+        "  router:     at ({}, {}, {}), coverage radius {} m, potential controller (eta {}, k3 {}, k4 {})",
+        r.position.x, r.position.y, r.position.z, r.coverage_radius, g.eta, g.k3, g.k4
+    );
+    let p = &s.sensors;
+    let _ = writeln!(
+        out,
+        "  sensors:    {} (d_sens {} m, d_col {} m, d_obj {} m, beta {:?}, body radius {} m)",
+        s.sensor_starts.len(),
+        p.sensing_distance,
+        p.collision_distance,
+        p.obstacle_distance,
+        p.beta,
+        p.body_radius
+    );
+    let lim = &p.limits;
+    if lim.v_max.is_some() || lim.a_max.is_some() || lim.omega_max.is_some() {
+        let f = |x: Option<f64>| x.map_or("none".to_string(), |v| v.to_string());
+        let _ = writeln!(
+            out,
+            "              limits: v_max {} m/s, a_max {} m/s^2, omega_max {} rad/s",
+            f(lim.v_max),
+            f(lim.a_max),
+            f(lim.omega_max)
+        );
+    }
+    for (i, st) in s.sensor_starts.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "    sensor {}: at ({}, {}), heading {:.4} rad, speed {} m/s",
+            i + 1,
+            st.position.x,
+            st.position.y,
+            st.heading,
+            st.speed
+        );
+    }
+    let _ = writeln!(out, "  obstacles:  {}", s.obstacles.len());
+    for (k, o) in s.obstacles.iter().enumerate() {
+        let _ = writeln!(out, "    obstacle {}: {}", k + 1, shape(o));
+    }
+    let rule = match p.advance {
+        AdvanceRule::All => "all sensors",
+        AdvanceRule::Any => "any sensor",
+    };
+    let _ = writeln!(
+        out,
+        "  targets:    {} (visited in order; the team advances when {rule} measured it)",
+        s.targets.len()
+    );
+    for (j, t) in s.targets.iter().enumerate() {
+        let [o1, o2] = t.points;
+        let _ = writeln!(
+            out,
+            "    target {}: {}; o1 ({}, {}), o2 ({}, {})",
+            j + 1,
+            shape(&t.prism),
+            o1.x,
+            o1.y,
+            o2.x,
+            o2.y
+        );
+    }
+    out
+}
+
+/// The `run` report.
+pub fn run_report(s: &Scenario, sum: &Summary, out_dir: &Path) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{}: {} steps ({} s simulated) with {} in {:.1} ms",
+        s.name,
+        sum.steps,
+        sum.sim_time,
+        sum.integrator,
+        sum.wall_time * 1e3
+    );
+    let measured = sum.target_times.iter().filter(|t| t.is_some()).count();
+    match sum.completion_time {
+        Some(t) => {
+            let _ = writeln!(out, "  mission:     complete at {t:.2} s");
+        }
+        None => {
+            let _ = writeln!(
+                out,
+                "  mission:     NOT complete ({measured} of {} targets measured)",
+                sum.target_times.len()
+            );
+        }
+    }
+    for (j, t) in sum.target_times.iter().enumerate() {
+        let when = t.map_or("not reached".to_string(), |t| format!("{t:.2} s"));
+        let _ = writeln!(out, "    target {}: {when}", j + 1);
+    }
+    let _ = writeln!(
+        out,
+        "  network:     connected {:.1}% of the time, longest outage {:.2} s",
+        100.0 * sum.connected_fraction,
+        sum.longest_outage
+    );
+    let f = |x: Option<f64>| x.map_or("n/a".to_string(), |v| format!("{v:.3} m"));
+    let _ = writeln!(
+        out,
+        "  safety:      {} collisions, min obstacle clearance {}, min sensor separation {}",
+        sum.collisions,
+        f(sum.min_obstacle_clearance),
+        f(sum.min_sensor_separation)
+    );
+    let _ = writeln!(
+        out,
+        "  reward:      mean {:.4}, min {:.4}; router effort {:.4}",
+        sum.reward_mean, sum.reward_min, sum.router_effort
+    );
+    let _ = writeln!(
+        out,
+        "  wrote:       {}/{{trajectory.csv, events.jsonl, summary.json}}",
+        out_dir.display()
+    );
+    out
+}

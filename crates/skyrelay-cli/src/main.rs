@@ -1,0 +1,161 @@
+//! `skyrelay`: check and run scenario files.
+//!
+//! Exit codes: 0 success, 1 runtime failure (I/O), 2 bad input or usage.
+
+mod describe;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use skyrelay::integrate::Method;
+use skyrelay::output::{self, OutputError};
+use skyrelay::{Scenario, ScenarioError};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Simulate a team of ground mobile sensors and an aerial mobile router that
+/// keeps them connected (the adaptive potential field of Algorithm 1 and the
+/// potential router of "Maintaining Robust Connectivity in Heterogeneous
+/// Robotic Networks").
+#[derive(Debug, Parser)]
+#[command(name = "skyrelay", version, propagate_version = true)]
+#[command(after_help = "Start with:  skyrelay run scenarios/paper.toml\n\
+Exit codes: 0 ok, 1 runtime failure, 2 bad input or usage.")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run a scenario and write its run directory (trajectory.csv,
+    /// events.jsonl, summary.json).
+    #[command(
+        after_help = "Example:  skyrelay run scenarios/paper.toml --out runs/paper-rk4 --integrator rk4"
+    )]
+    Run(RunArgs),
+    /// Validate a scenario file and print what it describes.
+    #[command(after_help = "Example:  skyrelay check scenarios/paper.toml\n\
+Invalid files get one message FILE:LINE:COL: what is wrong, and exit code 2.")]
+    Check {
+        /// The scenario file (TOML, see the README for the format).
+        scenario: PathBuf,
+    },
+}
+
+#[derive(Debug, clap::Args)]
+struct RunArgs {
+    /// The scenario file (TOML).
+    scenario: PathBuf,
+    /// Output directory [default: runs/<scenario name>].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Integrator, overriding the file's [integrator].method.
+    #[arg(long, value_enum)]
+    integrator: Option<IntegratorArg>,
+    /// Simulated duration in seconds, overriding the file's.
+    #[arg(long, value_name = "S")]
+    duration: Option<f64>,
+    /// Overwrite the results in a non-empty output directory.
+    #[arg(long)]
+    force: bool,
+    /// Print nothing on success.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum IntegratorArg {
+    /// Closed-form zero-order-hold solution (default).
+    Exact,
+    /// Classical Runge-Kutta 4, one step per control step.
+    Rk4,
+    /// Adaptive Dormand-Prince 5(4), like MATLAB's ode45.
+    Dopri5,
+}
+
+impl From<IntegratorArg> for Method {
+    fn from(a: IntegratorArg) -> Self {
+        match a {
+            IntegratorArg::Exact => Method::Exact,
+            IntegratorArg::Rk4 => Method::Rk4,
+            IntegratorArg::Dopri5 => Method::Dopri5,
+        }
+    }
+}
+
+/// How a command failed: bad input (exit 2) or a runtime failure (exit 1).
+enum Failure {
+    BadInput(anyhow::Error),
+    Runtime(anyhow::Error),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => run(args),
+        Command::Check { scenario } => check(&scenario),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::BadInput(e)) => {
+            eprintln!("{}", render(&e));
+            ExitCode::from(2)
+        }
+        Err(Failure::Runtime(e)) => {
+            eprintln!("skyrelay: error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// A bad-input message: a scenario error as `FILE:LINE:COL: message` with the
+/// offending line and a caret under the column; others as `skyrelay: error`.
+fn render(e: &anyhow::Error) -> String {
+    if let Some(ScenarioError::Invalid {
+        column,
+        source_line,
+        ..
+    }) = e.downcast_ref::<ScenarioError>()
+    {
+        let caret = " ".repeat(column.saturating_sub(1));
+        return format!("{e}\n  | {source_line}\n  | {caret}^");
+    }
+    if e.downcast_ref::<ScenarioError>().is_some() {
+        return e.to_string();
+    }
+    format!("skyrelay: error: {e:#}")
+}
+
+fn load(path: &Path) -> Result<Scenario, Failure> {
+    Scenario::load(path).map_err(|e| Failure::BadInput(e.into()))
+}
+
+fn check(path: &Path) -> Result<(), Failure> {
+    let scenario = load(path)?;
+    print!("{}", describe::describe(path, &scenario));
+    Ok(())
+}
+
+fn run(args: RunArgs) -> Result<(), Failure> {
+    let mut scenario = load(&args.scenario)?;
+    if let Some(d) = args.duration {
+        scenario
+            .set_duration(d)
+            .map_err(|m| Failure::BadInput(anyhow::anyhow!("--duration: {m}")))?;
+    }
+    if let Some(m) = args.integrator {
+        scenario.integrator.method = m.into();
+    }
+    let out = args
+        .out
+        .unwrap_or_else(|| Path::new("runs").join(&scenario.name));
+    let summary = output::write_run(&scenario, &out, args.force).map_err(|e| match e {
+        OutputError::NotEmpty(_) | OutputError::NotADirectory(_) => Failure::BadInput(e.into()),
+        OutputError::Io { .. } => {
+            Failure::Runtime(anyhow::Error::new(e).context("writing the run directory"))
+        }
+    })?;
+    if !args.quiet {
+        print!("{}", describe::run_report(&scenario, &summary, &out));
+    }
+    Ok(())
+}

@@ -1,0 +1,65 @@
+//! The potential router, eqs. (24)-(26), the controller the paper simulated
+//! (SPEC section 5).
+
+use crate::scenario::PotentialGains;
+use glam::{DVec2, DVec3};
+
+/// Gradient of `U_r = sum_i 1/2 eta_r rho_rs^2` over the sensors with `rho_rs
+/// >= delta_r / 2` (eq. 24), with respect to the router's xy position:
+/// `sum eta_r (p_r - p_i)`.
+pub fn router_potential_gradient(
+    router: DVec2,
+    sensors: impl IntoIterator<Item = DVec2>,
+    eta: f64,
+    delta_r: f64,
+) -> DVec2 {
+    sensors
+        .into_iter()
+        .filter(|s| router.distance(*s) >= delta_r / 2.0)
+        .map(|s| (router - s) * eta)
+        .sum()
+}
+
+/// Eqs. (25)-(26) as SPEC section 5 reads them:
+/// `u_r = -k3 [dU_r/dx, dU_r/dy, 0] - k4 q_r'` (velocity damping; the paper's
+/// `+ k4 u_r''` is not realisable).
+pub fn potential_router_control(
+    position: DVec3,
+    velocity: DVec3,
+    sensors: impl IntoIterator<Item = DVec2>,
+    gains: &PotentialGains,
+    delta_r: f64,
+) -> DVec3 {
+    let g = router_potential_gradient(position.truncate(), sensors, gains.eta, delta_r);
+    DVec3::new(-gains.k3 * g.x, -gains.k3 * g.y, 0.0) - velocity * gains.k4
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_far_sensors_attract() {
+        let gains = PotentialGains {
+            eta: 0.5,
+            k3: 2.0,
+            k4: 0.1,
+        };
+        let sensors = [
+            DVec2::new(1.0, 0.0),
+            DVec2::new(0.0, 0.2),
+            DVec2::new(0.0, -0.5),
+        ];
+        // delta_r = 1: sensors at 1.0 and 0.5 count (>= 0.5), the one at 0.2 does not.
+        let g = router_potential_gradient(DVec2::ZERO, sensors, 0.5, 1.0);
+        assert_eq!(g, DVec2::new(-0.5, 0.25));
+        let u = potential_router_control(
+            DVec3::new(0.0, 0.0, 1.0),
+            DVec3::new(0.2, 0.0, 0.0),
+            sensors,
+            &gains,
+            1.0,
+        );
+        assert!((u - DVec3::new(1.0 - 0.02, -0.5, 0.0)).length() < 1e-15);
+    }
+}

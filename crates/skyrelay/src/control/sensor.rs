@@ -1,0 +1,495 @@
+//! The mobile sensor controller (Sec. 4.1): the potential `U_i = U_t + U_c +
+//! U_o` of eq. (7) with the adaptive gains of Algorithm 1, turned into
+//! unicycle controls by eqs. (13)-(14). SPEC section 4 fixes our reading.
+
+use crate::geometry::wrap_angle;
+use crate::scenario::{ActuatorLimits, SensorParams};
+use crate::world::{MobileSensor, Repeller, SensorInput};
+use glam::DVec2;
+
+/// Repulsive terms with `rho` below this use it instead (SPEC section 9).
+pub const MIN_REPULSION_DISTANCE: f64 = 1e-9;
+/// `|grad U|` at or below which the heading command of eq. (14) is zero.
+pub const MIN_STEERING_GRADIENT: f64 = 1e-12;
+
+/// The scaling factors `eta_t, eta_c, eta_o` of Algorithm 1.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gains {
+    /// `eta_t`: target attraction, eq. (8).
+    pub target: f64,
+    /// `eta_c`: inter-sensor connectivity and collision, eq. (10).
+    pub connectivity: f64,
+    /// `eta_o` (= `eta_rep`): obstacle repulsion, eq. (12).
+    pub obstacle: f64,
+}
+
+/// The errors `e_t, e_c, e_o` that Algorithm 1 compares (lines 1-3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GainErrors {
+    /// `e_t` (m).
+    pub target: f64,
+    /// `e_c` (m), the largest over the other sensors.
+    pub connectivity: f64,
+    /// `e_o` (m), the largest over obstacles and walls.
+    pub obstacle: f64,
+}
+
+/// Algorithm 1, line 1: `e_t = rho_t - d_sens` if `rho_t >= d_sens`, else 0.
+pub fn target_error(rho_t: f64, d_sens: f64) -> f64 {
+    if rho_t >= d_sens { rho_t - d_sens } else { 0.0 }
+}
+
+/// Algorithm 1, line 2, for one other sensor: `rho_s - delta_r/2` if `rho_s >
+/// delta_r/2`; `d_col - rho_s` if `rho_s <= d_col`; else 0.
+pub fn connectivity_error(rho_s: f64, delta_r: f64, d_col: f64) -> f64 {
+    if rho_s > delta_r / 2.0 {
+        rho_s - delta_r / 2.0
+    } else if rho_s <= d_col {
+        d_col - rho_s
+    } else {
+        0.0
+    }
+}
+
+/// Algorithm 1, line 3, for one obstacle: `d_obj - rho_o` if `rho_o <=
+/// d_obj`, else 0.
+pub fn obstacle_error(rho_o: f64, d_obj: f64) -> f64 {
+    if rho_o <= d_obj { d_obj - rho_o } else { 0.0 }
+}
+
+/// Algorithm 1, lines 4-22: the decision tree, ties exactly as written.
+pub fn adaptive_gains(e: GainErrors, beta: [f64; 3]) -> Gains {
+    let [b1, b2, b3] = beta;
+    let (et, ec, eo) = (e.target, e.connectivity, e.obstacle);
+    let (target, connectivity, obstacle) = if et >= ec && et >= eo {
+        if ec >= eo { (b1, b2, b3) } else { (b1, b3, b2) }
+    } else if et < ec && et >= eo {
+        (b2, b1, b3)
+    } else if et >= ec && et < eo {
+        (b2, b3, b1)
+    } else if ec >= eo {
+        (b3, b1, b2)
+    } else {
+        (b3, b2, b1)
+    };
+    Gains {
+        target,
+        connectivity,
+        obstacle,
+    }
+}
+
+/// The target part of eq. (8): `rho_t = max(|p - o1|, |p - o2|)` and the point
+/// `o_far` attaining it (`o1` on a tie).
+pub fn target_distance(p: DVec2, points: [DVec2; 2]) -> (f64, DVec2) {
+    let (d1, d2) = (p.distance(points[0]), p.distance(points[1]));
+    if d1 >= d2 {
+        (d1, points[0])
+    } else {
+        (d2, points[1])
+    }
+}
+
+/// Gradient of eq. (8) divided by `eta_t`: `p - o_far` while `rho_t >=
+/// d_sens`, else 0.
+pub fn target_gradient(p: DVec2, rho_t: f64, o_far: DVec2, d_sens: f64) -> DVec2 {
+    if rho_t >= d_sens {
+        p - o_far
+    } else {
+        DVec2::ZERO
+    }
+}
+
+/// The repulsive gradient shared by eqs. (10) and (12), divided by its gain:
+/// `-(1/rho - 1/d) (p - c) / rho^3`, with the guard of SPEC section 9 for
+/// `rho < 1e-9`: `rho = 1e-9` and `(p - c)/rho` replaced by the unit
+/// direction `direction`.
+fn repulsion(offset: DVec2, rho: f64, d: f64, direction: impl FnOnce() -> DVec2) -> DVec2 {
+    if rho >= MIN_REPULSION_DISTANCE {
+        offset * (-(1.0 / rho - 1.0 / d) / (rho * rho * rho))
+    } else {
+        let r = MIN_REPULSION_DISTANCE;
+        direction() * (-(1.0 / r - 1.0 / d) / (r * r))
+    }
+}
+
+/// Gradient of eq. (10) for one other sensor, divided by `eta_c`. `offset =
+/// p_i - p_l`, `rho_s = |offset|`. Two sensors at exactly the same point
+/// exert no force on each other (SPEC section 9).
+pub fn pair_gradient(offset: DVec2, rho_s: f64, delta_r: f64, d_col: f64) -> DVec2 {
+    if rho_s > delta_r / 2.0 {
+        offset
+    } else if rho_s <= d_col {
+        if rho_s == 0.0 {
+            return DVec2::ZERO;
+        }
+        repulsion(offset, rho_s, d_col, || offset / rho_s)
+    } else {
+        DVec2::ZERO
+    }
+}
+
+/// Gradient of eq. (12) for one obstacle or wall, divided by `eta_o`. Inside
+/// the region (`rho_o = 0`) the direction is the outward normal of its
+/// nearest edge (SPEC section 9).
+pub fn obstacle_gradient(
+    p: DVec2,
+    repeller: &Repeller,
+    rho_o: f64,
+    closest: DVec2,
+    d_obj: f64,
+) -> DVec2 {
+    if rho_o > d_obj {
+        return DVec2::ZERO;
+    }
+    let offset = p - closest;
+    repulsion(offset, rho_o, d_obj, || {
+        let len = offset.length();
+        if rho_o == 0.0 || len == 0.0 {
+            repeller.shape.escape_normal(p)
+        } else {
+            offset / len
+        }
+    })
+}
+
+/// Eqs. (13)-(14) with SPEC section 4's reading of (14) (steer toward `-grad
+/// U`): `a = -(cos theta g_x + sin theta g_y) - k0 v`, `omega = k1
+/// wrap(atan2(-g_y, -g_x) - theta)` when `|g| > 1e-12`, else 0.
+pub fn control_law(g: DVec2, heading: f64, speed: f64, k0: f64, k1: f64) -> SensorInput {
+    let (sin, cos) = heading.sin_cos();
+    let accel = -(cos * g.x + sin * g.y) - k0 * speed;
+    let omega = if g.length() > MIN_STEERING_GRADIENT {
+        k1 * wrap_angle((-g.y).atan2(-g.x) - heading)
+    } else {
+        0.0
+    };
+    SensorInput { accel, omega }
+}
+
+/// Optional actuator limits (SPEC section 4): `omega` and `a` clipped to
+/// their limits, then `a` clipped so that `|v| <= v_max` holds through the
+/// step (speed is linear in time under constant `a`).
+pub fn apply_limits(u: SensorInput, speed: f64, limits: &ActuatorLimits, dt: f64) -> SensorInput {
+    let mut out = u;
+    if let Some(w) = limits.omega_max {
+        out.omega = out.omega.clamp(-w, w);
+    }
+    if let Some(a) = limits.a_max {
+        out.accel = out.accel.clamp(-a, a);
+    }
+    if let Some(v) = limits.v_max {
+        let (lo, hi) = ((-v - speed) / dt, (v - speed) / dt);
+        out.accel = out.accel.max(lo).min(hi);
+    }
+    out
+}
+
+/// Everything the controller decided for one sensor at one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorCommand {
+    /// Applied controls (after limits).
+    pub input: SensorInput,
+    /// Gains chosen by Algorithm 1.
+    pub gains: Gains,
+    /// The errors Algorithm 1 compared.
+    pub errors: GainErrors,
+    /// `grad_p U_i` with the chosen gains.
+    pub gradient: DVec2,
+}
+
+/// What one sensor's controller reads besides the team's states.
+#[derive(Debug, Clone, Copy)]
+pub struct SensorContext<'a> {
+    /// Shared sensor parameters.
+    pub params: &'a SensorParams,
+    /// `delta_r` (m).
+    pub coverage_radius: f64,
+    /// `o1, o2` of the current target, `None` once the mission is complete.
+    pub target: Option<[DVec2; 2]>,
+    /// Obstacles then walls.
+    pub repellers: &'a [Repeller],
+    /// Control step (s), for the speed limit.
+    pub dt: f64,
+}
+
+/// The full controller of sensor `i` (eqs. 7-14 with Algorithm 1): errors and
+/// unscaled gradients in one pass over target, sensors and repellers, then
+/// the gains, then the controls. `rho_o` of each repeller is written to
+/// `repeller_distances` for collision checks and metrics.
+pub fn sensor_control(
+    i: usize,
+    sensors: &[MobileSensor],
+    cx: &SensorContext<'_>,
+    repeller_distances: &mut [f64],
+) -> SensorCommand {
+    let p = sensors[i].position;
+    let prm = cx.params;
+
+    let (e_t, g_t) = match cx.target {
+        Some(points) => {
+            let (rho_t, o_far) = target_distance(p, points);
+            (
+                target_error(rho_t, prm.sensing_distance),
+                target_gradient(p, rho_t, o_far, prm.sensing_distance),
+            )
+        }
+        None => (0.0, DVec2::ZERO),
+    };
+
+    let (mut e_c, mut g_c) = (0.0_f64, DVec2::ZERO);
+    for (l, other) in sensors.iter().enumerate() {
+        if l == i {
+            continue;
+        }
+        let offset = p - other.position;
+        let rho_s = offset.length();
+        e_c = e_c.max(connectivity_error(
+            rho_s,
+            cx.coverage_radius,
+            prm.collision_distance,
+        ));
+        g_c += pair_gradient(offset, rho_s, cx.coverage_radius, prm.collision_distance);
+    }
+
+    let (mut e_o, mut g_o) = (0.0_f64, DVec2::ZERO);
+    for (k, rep) in cx.repellers.iter().enumerate() {
+        let prox = rep.shape.proximity(p);
+        repeller_distances[k] = prox.distance;
+        e_o = e_o.max(obstacle_error(prox.distance, prm.obstacle_distance));
+        g_o += obstacle_gradient(p, rep, prox.distance, prox.closest, prm.obstacle_distance);
+    }
+
+    let errors = GainErrors {
+        target: e_t,
+        connectivity: e_c,
+        obstacle: e_o,
+    };
+    let gains = adaptive_gains(errors, prm.beta);
+    let gradient = g_t * gains.target + g_c * gains.connectivity + g_o * gains.obstacle;
+    let s = &sensors[i];
+    let raw = control_law(gradient, s.heading, s.speed, prm.k0, prm.k1);
+    let input = apply_limits(raw, s.speed, &prm.limits, cx.dt);
+    SensorCommand {
+        input,
+        gains,
+        errors,
+        gradient,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{OrientedBox, Shape, Wall};
+    use crate::world::{ObstacleId, RepellerId};
+
+    const BETA: [f64; 3] = [0.3, 0.2, 0.1];
+
+    fn gains(et: f64, ec: f64, eo: f64) -> (f64, f64, f64) {
+        let g = adaptive_gains(
+            GainErrors {
+                target: et,
+                connectivity: ec,
+                obstacle: eo,
+            },
+            BETA,
+        );
+        (g.target, g.connectivity, g.obstacle)
+    }
+
+    #[test]
+    fn algorithm1_every_branch() {
+        // Lines 4-7: e_t largest, e_c >= e_o.
+        assert_eq!(gains(3.0, 2.0, 1.0), (0.3, 0.2, 0.1));
+        // Lines 8-9: e_t largest, e_c < e_o.
+        assert_eq!(gains(3.0, 1.0, 2.0), (0.3, 0.1, 0.2));
+        // Line 11-12: e_t < e_c, e_t >= e_o.
+        assert_eq!(gains(2.0, 3.0, 1.0), (0.2, 0.3, 0.1));
+        // Lines 13-14: e_t >= e_c, e_t < e_o.
+        assert_eq!(gains(2.0, 1.0, 3.0), (0.2, 0.1, 0.3));
+        // Lines 15-18: e_t smallest, e_c >= e_o.
+        assert_eq!(gains(1.0, 3.0, 2.0), (0.1, 0.3, 0.2));
+        // Lines 19-20: e_t smallest, e_c < e_o.
+        assert_eq!(gains(1.0, 2.0, 3.0), (0.1, 0.2, 0.3));
+    }
+
+    #[test]
+    fn algorithm1_ties() {
+        // All equal (e.g. all zero): line 4 and line 6 hold.
+        assert_eq!(gains(0.0, 0.0, 0.0), (0.3, 0.2, 0.1));
+        // e_t = e_c > e_o: line 4 (>=), then e_c >= e_o.
+        assert_eq!(gains(2.0, 2.0, 1.0), (0.3, 0.2, 0.1));
+        // e_t = e_o > e_c: line 4, then e_c < e_o: line 9.
+        assert_eq!(gains(2.0, 1.0, 2.0), (0.3, 0.1, 0.2));
+        // e_c = e_o > e_t: line 15, then e_c >= e_o: line 18.
+        assert_eq!(gains(1.0, 2.0, 2.0), (0.1, 0.3, 0.2));
+        // e_t = e_o < e_c: line 11 (e_t >= e_o holds).
+        assert_eq!(gains(1.0, 2.0, 1.0), (0.2, 0.3, 0.1));
+        // e_t = e_c < e_o: line 13.
+        assert_eq!(gains(1.0, 1.0, 2.0), (0.2, 0.1, 0.3));
+    }
+
+    #[test]
+    fn error_terms() {
+        assert_eq!(target_error(0.8, 0.5), 0.8 - 0.5);
+        assert_eq!(target_error(0.5, 0.5), 0.0);
+        assert_eq!(target_error(0.4, 0.5), 0.0);
+        // delta_r = 1, d_col = 0.2
+        assert_eq!(connectivity_error(0.7, 1.0, 0.2), 0.7 - 0.5);
+        assert_eq!(connectivity_error(0.5, 1.0, 0.2), 0.0);
+        assert_eq!(connectivity_error(0.3, 1.0, 0.2), 0.0);
+        assert_eq!(connectivity_error(0.2, 1.0, 0.2), 0.0);
+        assert_eq!(connectivity_error(0.15, 1.0, 0.2), 0.2 - 0.15);
+        assert_eq!(obstacle_error(0.1, 0.3), 0.3 - 0.1);
+        assert_eq!(obstacle_error(0.3, 0.3), 0.0);
+        assert_eq!(obstacle_error(0.31, 0.3), 0.0);
+    }
+
+    #[test]
+    fn target_distance_takes_the_far_point_first_on_tie() {
+        let pts = [DVec2::new(1.0, 0.0), DVec2::new(-1.0, 0.0)];
+        assert_eq!(
+            target_distance(DVec2::new(0.0, 1.0), pts),
+            (2f64.sqrt(), pts[0])
+        );
+        assert_eq!(target_distance(DVec2::new(2.0, 0.0), pts), (3.0, pts[1]));
+        // Eq. (8): gradient p - o_far, zero inside the sensing distance.
+        let g = target_gradient(DVec2::new(2.0, 0.0), 3.0, pts[1], 0.5);
+        assert_eq!(g, DVec2::new(3.0, 0.0));
+        assert_eq!(target_gradient(DVec2::ZERO, 0.4, pts[0], 0.5), DVec2::ZERO);
+    }
+
+    #[test]
+    fn pair_gradient_cases_of_eq10() {
+        // Attractive beyond delta_r/2: eta_c (p_i - p_l).
+        let off = DVec2::new(0.6, 0.0);
+        assert_eq!(pair_gradient(off, 0.6, 1.0, 0.2), off);
+        // Dead band.
+        assert_eq!(
+            pair_gradient(DVec2::new(0.3, 0.0), 0.3, 1.0, 0.2),
+            DVec2::ZERO
+        );
+        // Repulsive at rho = 0.1: -(1/0.1 - 1/0.2) * 0.1 / 0.001 = -500 along x.
+        let g = pair_gradient(DVec2::new(0.1, 0.0), 0.1, 1.0, 0.2);
+        assert!((g.x + 500.0).abs() < 1e-9 && g.y == 0.0);
+        // Coincident sensors: no force.
+        assert_eq!(pair_gradient(DVec2::ZERO, 0.0, 1.0, 0.2), DVec2::ZERO);
+        // Below the guard: rho = 1e-9, direction kept.
+        let tiny = pair_gradient(DVec2::new(0.0, 1e-12), 1e-12, 1.0, 0.2);
+        let expected = -(1e9 - 5.0) / 1e-18;
+        assert!(tiny.x == 0.0 && ((tiny.y - expected) / expected).abs() < 1e-15);
+    }
+
+    fn unit_box() -> Repeller {
+        Repeller {
+            id: RepellerId::Obstacle(ObstacleId(0)),
+            shape: Shape::Box(OrientedBox::new(DVec2::ZERO, DVec2::new(2.0, 2.0), 0.0)),
+        }
+    }
+
+    #[test]
+    fn obstacle_gradient_of_eq12() {
+        let rep = unit_box();
+        // p = (1.1, 0): rho_o = 0.1, c = (1, 0); -(10 - 1/0.3) * 0.1 / 0.001.
+        let p = DVec2::new(1.1, 0.0);
+        let prox = rep.shape.proximity(p);
+        let g = obstacle_gradient(p, &rep, prox.distance, prox.closest, 0.3);
+        let expected = -(1.0 / 0.1 - 1.0 / 0.3) * 0.1 / 0.1f64.powi(3);
+        assert!(((g.x - expected) / expected).abs() < 1e-12 && g.y.abs() < 1e-12);
+        // Beyond the influence distance: nothing.
+        assert_eq!(
+            obstacle_gradient(DVec2::new(1.5, 0.0), &rep, 0.5, DVec2::new(1.0, 0.0), 0.3),
+            DVec2::ZERO
+        );
+        // Inside: finite, pushes out through the nearest edge (+x here).
+        let p = DVec2::new(0.9, 0.1);
+        let g = obstacle_gradient(p, &rep, 0.0, p, 0.3);
+        assert!(g.is_finite() && g.x < 0.0 && g.y == 0.0, "{g}");
+        let wall = Repeller {
+            id: RepellerId::Wall(Wall::XMin),
+            shape: Shape::HalfPlane {
+                wall: Wall::XMin,
+                bound: -2.0,
+            },
+        };
+        let p = DVec2::new(-2.5, 0.0);
+        let g = obstacle_gradient(p, &wall, 0.0, p, 0.3);
+        // -grad pushes toward +x, into the workspace.
+        assert!(g.is_finite() && g.x < 0.0);
+    }
+
+    #[test]
+    fn control_law_of_eqs_13_14() {
+        // Gradient pointing -x: force along +x, heading 0, at rest.
+        let u = control_law(DVec2::new(-2.0, 0.0), 0.0, 0.0, 0.75, 0.75);
+        assert_eq!(u.accel, 2.0);
+        assert_eq!(u.omega, 0.0);
+        // Heading pi/2, force along +x: turn right by pi/2; a = -(0*g_x + 1*0) - k0 v.
+        let u = control_law(
+            DVec2::new(-2.0, 0.0),
+            std::f64::consts::FRAC_PI_2,
+            0.4,
+            0.75,
+            0.5,
+        );
+        assert!((u.accel - (-(std::f64::consts::FRAC_PI_2.cos() * -2.0) - 0.3)).abs() < 1e-15);
+        assert!((u.omega + 0.5 * std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        // Force along -y from heading 3: the wrapped error takes the short way.
+        let u = control_law(DVec2::new(0.0, 1.0), 3.0, 0.0, 1.0, 1.0);
+        let expected = wrap_angle(-std::f64::consts::FRAC_PI_2 - 3.0);
+        assert!((u.omega - expected).abs() < 1e-15 && expected > 0.0);
+        // Vanishing gradient: no steering.
+        assert_eq!(
+            control_law(DVec2::new(1e-13, 0.0), 1.0, 0.0, 1.0, 1.0).omega,
+            0.0
+        );
+    }
+
+    #[test]
+    fn limits_clip_then_keep_speed_bounded() {
+        let limits = ActuatorLimits {
+            v_max: Some(0.1),
+            a_max: Some(1.0),
+            omega_max: Some(0.5),
+        };
+        let u = apply_limits(
+            SensorInput {
+                accel: 5.0,
+                omega: -3.0,
+            },
+            0.095,
+            &limits,
+            0.01,
+        );
+        assert_eq!(u.omega, -0.5);
+        // a_max gives 1.0, then v_max: (0.1 - 0.095) / 0.01 = 0.5.
+        assert!((u.accel - 0.5).abs() < 1e-12);
+        let u = apply_limits(
+            SensorInput {
+                accel: -5.0,
+                omega: 0.0,
+            },
+            -0.1,
+            &limits,
+            0.01,
+        );
+        assert_eq!(u.accel, 0.0);
+        let none = ActuatorLimits::default();
+        assert_eq!(
+            apply_limits(
+                SensorInput {
+                    accel: 5.0,
+                    omega: 9.0
+                },
+                3.0,
+                &none,
+                0.01
+            ),
+            SensorInput {
+                accel: 5.0,
+                omega: 9.0
+            }
+        );
+    }
+}

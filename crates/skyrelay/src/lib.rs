@@ -1,0 +1,59 @@
+//! # skyrelay
+//!
+//! Simulation of a heterogeneous robot team that keeps its network connected,
+//! after *Maintaining Robust Connectivity in Heterogeneous Robotic Networks*:
+//! ground **mobile sensors** (unicycles, eq. 5) drive to a sequence of targets
+//! among obstacles under an adaptive potential field (eqs. 7-14 with the gains
+//! of Algorithm 1), while an aerial **mobile router** (a double integrator,
+//! eq. 6) flies over them so that every sensor stays inside its coverage disk
+//! (Definitions 3.1-3.3). `SPEC.md` fixes every equation; `docs/model.md`
+//! explains our reading of the paper.
+//!
+//! The data flow follows the modules:
+//!
+//! ```text
+//! scenario file --[scenario]--> Scenario --[world]--> agents + repellers
+//!   each step [sim]: targets -> [control] sensors, router -> record -> [integrate]
+//!   each row  --> [record::Recorder]: CSV, events, [metrics] summary, memory
+//! ```
+//!
+//! - [`scenario`]: the TOML format, validation, defaults ([`Scenario`]).
+//! - [`geometry`]: footprints, distances, closest points ([`geometry::Shape`]).
+//! - [`world`]: agent states and typed indices.
+//! - [`comms`]: coverage and connectivity.
+//! - [`control`]: Algorithm 1 and the sensor law, the potential router.
+//! - [`reward`]: eqs. (15)-(18).
+//! - [`integrate`]: `exact`, `rk4`, `dopri5`.
+//! - [`sim`]: the step pipeline ([`Simulation`]).
+//! - [`record`], [`metrics`], [`output`]: what a run writes.
+//!
+//! ## Quick start
+//!
+//! ```
+//! use skyrelay::{Scenario, Simulation};
+//! use std::path::Path;
+//!
+//! let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper.toml");
+//! let mut scenario = Scenario::load(&path)?;
+//! scenario.set_duration(5.0)?;
+//! let run = Simulation::run_to_memory(&scenario);
+//! assert_eq!(run.rows.len(), 501); // N + 1 rows for N = 5 s / 0.01 s
+//! let last = run.rows.last().unwrap();
+//! println!("router at {:?}, connected: {}", last.router.position, last.connected);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+pub mod comms;
+pub mod control;
+pub mod geometry;
+pub mod integrate;
+pub mod metrics;
+pub mod output;
+pub mod record;
+pub mod reward;
+pub mod scenario;
+pub mod sim;
+pub mod world;
+
+pub use scenario::{Scenario, ScenarioError};
+pub use sim::Simulation;

@@ -1,0 +1,175 @@
+//! Run metrics: `summary.json` (SPEC section 8), accumulated as a
+//! [`Recorder`] while the run goes.
+
+use crate::record::{Event, EventKind, Frame, Recorder};
+use serde::Serialize;
+use std::io;
+
+/// What `summary.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Integration method.
+    pub integrator: String,
+    /// Control step (s).
+    pub dt: f64,
+    /// Steps integrated: N, or fewer when stopped early (rows = steps + 1).
+    pub steps: usize,
+    /// `steps * dt` (s).
+    pub sim_time: f64,
+    /// Whether every target was measured.
+    pub mission_complete: bool,
+    /// Time of the `mission_complete` event (s), null if not complete.
+    pub completion_time: Option<f64>,
+    /// Time at which the team advanced past each target (s), null if never.
+    pub target_times: Vec<Option<f64>>,
+    /// Fraction of rows with the network connected (Def. 3.3).
+    pub connected_fraction: f64,
+    /// Per sensor, the fraction of rows in which it was covered.
+    pub coverage_fraction: Vec<f64>,
+    /// Longest run of consecutive rows not connected, times dt (s).
+    pub longest_outage: f64,
+    /// Minimum over rows, sensors, obstacles and walls of `rho_o -
+    /// body_radius` (m); null with no obstacles and walls off.
+    pub min_obstacle_clearance: Option<f64>,
+    /// Minimum distance between two sensors (m); null with one sensor.
+    pub min_sensor_separation: Option<f64>,
+    /// Number of collision events.
+    pub collisions: usize,
+    /// Mean of `Upsilon` over rows.
+    pub reward_mean: f64,
+    /// Minimum of `Upsilon` over rows.
+    pub reward_min: f64,
+    /// `sum_{k < steps} |u_r,k|^2 dt` (m^2/s^3).
+    pub router_effort: f64,
+    /// Wall-clock time of the simulation (s); not deterministic.
+    pub wall_time: f64,
+    /// `steps / wall_time`; not deterministic.
+    pub steps_per_second: f64,
+}
+
+/// Accumulates a [`Summary`] from frames and events.
+#[derive(Debug, Clone)]
+pub struct SummaryRecorder {
+    scenario: String,
+    integrator: String,
+    dt: f64,
+    rows: usize,
+    last_step: usize,
+    connected_rows: usize,
+    covered_rows: Vec<usize>,
+    outage: usize,
+    longest_outage: usize,
+    min_clearance: Option<f64>,
+    min_separation: Option<f64>,
+    collisions: usize,
+    reward_sum: f64,
+    reward_min: f64,
+    effort: f64,
+    previous_effort: Option<f64>,
+    target_times: Vec<Option<f64>>,
+    completion_time: Option<f64>,
+}
+
+fn min_opt(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    match (a, b) {
+        (Some(x), Some(y)) => Some(x.min(y)),
+        (x, None) | (None, x) => x,
+    }
+}
+
+impl SummaryRecorder {
+    /// A recorder for a scenario with `targets` targets and step `dt` (s).
+    pub fn new(scenario: &str, integrator: &str, targets: usize, dt: f64) -> Self {
+        Self {
+            scenario: scenario.to_string(),
+            integrator: integrator.to_string(),
+            dt,
+            rows: 0,
+            last_step: 0,
+            connected_rows: 0,
+            covered_rows: Vec::new(),
+            outage: 0,
+            longest_outage: 0,
+            min_clearance: None,
+            min_separation: None,
+            collisions: 0,
+            reward_sum: 0.0,
+            reward_min: f64::INFINITY,
+            effort: 0.0,
+            previous_effort: None,
+            target_times: vec![None; targets],
+            completion_time: None,
+        }
+    }
+
+    /// The summary; `wall_time` (s) is the measured simulation time.
+    pub fn finish(&self, wall_time: f64) -> Summary {
+        let rows = self.rows.max(1) as f64;
+        Summary {
+            scenario: self.scenario.clone(),
+            integrator: self.integrator.clone(),
+            dt: self.dt,
+            steps: self.last_step,
+            sim_time: self.last_step as f64 * self.dt,
+            mission_complete: self.completion_time.is_some(),
+            completion_time: self.completion_time,
+            target_times: self.target_times.clone(),
+            connected_fraction: self.connected_rows as f64 / rows,
+            coverage_fraction: self.covered_rows.iter().map(|c| *c as f64 / rows).collect(),
+            longest_outage: self.longest_outage as f64 * self.dt,
+            min_obstacle_clearance: self.min_clearance,
+            min_sensor_separation: self.min_separation,
+            collisions: self.collisions,
+            reward_mean: self.reward_sum / rows,
+            reward_min: self.reward_min,
+            router_effort: self.effort,
+            wall_time,
+            steps_per_second: if wall_time > 0.0 {
+                self.last_step as f64 / wall_time
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
+impl Recorder for SummaryRecorder {
+    fn frame(&mut self, f: &Frame<'_>) -> io::Result<()> {
+        if let Some(e) = self.previous_effort {
+            self.effort += e;
+        }
+        self.previous_effort = Some(f.router.input.length_squared() * self.dt);
+        if self.covered_rows.len() < f.sensors.len() {
+            self.covered_rows.resize(f.sensors.len(), 0);
+        }
+        for (count, s) in self.covered_rows.iter_mut().zip(f.sensors) {
+            *count += usize::from(s.covered);
+        }
+        if f.connected {
+            self.connected_rows += 1;
+            self.outage = 0;
+        } else {
+            self.outage += 1;
+            self.longest_outage = self.longest_outage.max(self.outage);
+        }
+        self.min_clearance = min_opt(self.min_clearance, f.min_clearance);
+        self.min_separation = min_opt(self.min_separation, f.min_separation);
+        self.reward_sum += f.reward;
+        self.reward_min = self.reward_min.min(f.reward);
+        self.rows += 1;
+        self.last_step = f.step;
+        Ok(())
+    }
+
+    fn event(&mut self, e: &Event) -> io::Result<()> {
+        match e.kind {
+            EventKind::TargetAdvanced { target, .. } => self.target_times[target.0] = Some(e.t),
+            EventKind::MissionComplete => self.completion_time = Some(e.t),
+            EventKind::Collision { .. } => self.collisions += 1,
+            _ => {}
+        }
+        Ok(())
+    }
+}

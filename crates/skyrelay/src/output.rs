@@ -1,0 +1,151 @@
+//! The run directory (SPEC section 8): `trajectory.csv`, `events.jsonl` and
+//! `summary.json`, each written to a hidden `.NAME.partial` file and renamed
+//! into place only when complete. `summary.json` is renamed last, so a
+//! directory with a `summary.json` holds a complete run.
+
+use crate::metrics::{Summary, SummaryRecorder};
+use crate::record::{CsvRecorder, EventLog};
+use crate::scenario::Scenario;
+use crate::sim::Simulation;
+use std::fs::{self, File};
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The files of a run directory.
+pub const TRAJECTORY_FILE: &str = "trajectory.csv";
+/// Events, one JSON object per line.
+pub const EVENTS_FILE: &str = "events.jsonl";
+/// Run metrics; written last.
+pub const SUMMARY_FILE: &str = "summary.json";
+
+/// Why a run directory could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// The directory holds files and overwriting was not asked for.
+    #[error("{}: output directory exists and is not empty; pass --force to overwrite its results, or choose another --out", .0.display())]
+    NotEmpty(PathBuf),
+    /// The path exists and is not a directory.
+    #[error("{}: exists and is not a directory", .0.display())]
+    NotADirectory(PathBuf),
+    /// A file operation failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: io::Error,
+    },
+}
+
+fn io_at(path: &Path) -> impl FnOnce(io::Error) -> OutputError + '_ {
+    move |source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// A file written under a temporary name and renamed into place by
+/// [`AtomicFile::commit`]; dropped uncommitted, it removes itself.
+#[derive(Debug)]
+pub struct AtomicFile {
+    partial: PathBuf,
+    target: PathBuf,
+    writer: Option<BufWriter<File>>,
+}
+
+impl AtomicFile {
+    /// Starts writing `dir/name` as `dir/.name.partial`.
+    pub fn create(dir: &Path, name: &str) -> Result<Self, OutputError> {
+        let partial = dir.join(format!(".{name}.partial"));
+        let file = File::create(&partial).map_err(io_at(&partial))?;
+        Ok(Self {
+            writer: Some(BufWriter::with_capacity(1 << 20, file)),
+            target: dir.join(name),
+            partial,
+        })
+    }
+
+    /// The writer.
+    pub fn writer(&mut self) -> &mut BufWriter<File> {
+        self.writer
+            .as_mut()
+            .expect("an AtomicFile has its writer until committed")
+    }
+
+    /// Flushes and renames the file into place.
+    pub fn commit(mut self) -> Result<(), OutputError> {
+        let writer = self.writer.take().expect("committed once");
+        let file = writer.into_inner().map_err(|e| OutputError::Io {
+            path: self.partial.clone(),
+            source: e.into_error(),
+        })?;
+        drop(file);
+        fs::rename(&self.partial, &self.target).map_err(io_at(&self.target))
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if self.writer.take().is_some() {
+            let _ = fs::remove_file(&self.partial);
+        }
+    }
+}
+
+/// Checks that `dir` may receive a run: absent, empty, or `overwrite`; then
+/// creates it. With `overwrite`, a previous `summary.json` is removed first
+/// so the directory never looks complete while the new run is written.
+pub fn prepare_run_dir(dir: &Path, overwrite: bool) -> Result<(), OutputError> {
+    match fs::metadata(dir) {
+        Ok(meta) if !meta.is_dir() => return Err(OutputError::NotADirectory(dir.to_path_buf())),
+        Ok(_) => {
+            let mut entries = fs::read_dir(dir).map_err(io_at(dir))?;
+            if entries.next().is_some() {
+                if !overwrite {
+                    return Err(OutputError::NotEmpty(dir.to_path_buf()));
+                }
+                let summary = dir.join(SUMMARY_FILE);
+                match fs::remove_file(&summary) {
+                    Err(e) if e.kind() != io::ErrorKind::NotFound => {
+                        return Err(io_at(&summary)(e));
+                    }
+                    _ => {}
+                }
+            }
+        }
+        Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+        Err(e) => return Err(io_at(dir)(e)),
+    }
+    fs::create_dir_all(dir).map_err(io_at(dir))
+}
+
+/// Runs `scenario` and writes its run directory `dir` (see
+/// [`prepare_run_dir`] for `overwrite`). Returns the summary.
+pub fn write_run(scenario: &Scenario, dir: &Path, overwrite: bool) -> Result<Summary, OutputError> {
+    prepare_run_dir(dir, overwrite)?;
+    let mut trajectory = AtomicFile::create(dir, TRAJECTORY_FILE)?;
+    let mut events = AtomicFile::create(dir, EVENTS_FILE)?;
+    let method = scenario.integrator.method.name();
+    let mut recorders = (
+        CsvRecorder::new(trajectory.writer()),
+        EventLog::new(events.writer()),
+        SummaryRecorder::new(&scenario.name, method, scenario.targets.len(), scenario.dt),
+    );
+    let started = Instant::now();
+    Simulation::new(scenario)
+        .run(&mut recorders)
+        .map_err(io_at(dir))?;
+    let wall_time = started.elapsed().as_secs_f64();
+    let (csv, log, summary) = recorders;
+    csv.finish().map_err(io_at(dir))?;
+    log.finish().map_err(io_at(dir))?;
+    let summary = summary.finish(wall_time);
+    trajectory.commit()?;
+    events.commit()?;
+    let mut file = AtomicFile::create(dir, SUMMARY_FILE)?;
+    serde_json::to_writer_pretty(file.writer(), &summary).map_err(|e| io_at(dir)(e.into()))?;
+    file.writer().write_all(b"\n").map_err(io_at(dir))?;
+    file.commit()?;
+    Ok(summary)
+}

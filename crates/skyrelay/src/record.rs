@@ -1,0 +1,496 @@
+//! Recording a run (SPEC section 8). The simulator pushes one [`Frame`] per
+//! recorded step and each [`Event`] as it happens to a [`Recorder`]; nothing
+//! in the step loop knows about files. Recorders: [`MemoryRecorder`],
+//! [`CsvRecorder`] (`trajectory.csv`), [`EventLog`] (`events.jsonl`) and
+//! [`crate::metrics::SummaryRecorder`] (`summary.json`); a tuple of recorders
+//! is a recorder that feeds each in turn.
+
+use crate::geometry::Wall;
+use crate::world::{ObstacleId, SensorId, TargetId};
+use glam::DVec3;
+use serde::ser::{Serialize, SerializeMap, Serializer};
+use std::io::{self, Write};
+
+/// One sensor's columns of a trajectory row.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SensorFrame {
+    /// Position x (m).
+    pub x: f64,
+    /// Position y (m).
+    pub y: f64,
+    /// Heading (rad).
+    pub theta: f64,
+    /// Speed (m/s).
+    pub v: f64,
+    /// Applied acceleration (m/s^2).
+    pub a: f64,
+    /// Applied angular velocity (rad/s).
+    pub omega: f64,
+    /// `eta_t` of Algorithm 1.
+    pub eta_t: f64,
+    /// `eta_c` of Algorithm 1.
+    pub eta_c: f64,
+    /// `eta_o` of Algorithm 1.
+    pub eta_o: f64,
+    /// Inside the router's coverage ball (Def. 3.2).
+    pub covered: bool,
+}
+
+/// The router's columns of a trajectory row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RouterFrame {
+    /// Position (m).
+    pub position: DVec3,
+    /// Velocity (m/s).
+    pub velocity: DVec3,
+    /// Applied acceleration `u_r` (m/s^2).
+    pub input: DVec3,
+}
+
+/// One recorded step: the state at `t_k` and the controls applied from it.
+#[derive(Debug, Clone, Copy)]
+pub struct Frame<'a> {
+    /// Step index `k`.
+    pub step: usize,
+    /// `t_k = k dt` (s).
+    pub t: f64,
+    /// Per sensor, in order.
+    pub sensors: &'a [SensorFrame],
+    /// The router.
+    pub router: RouterFrame,
+    /// Def. 3.3: every sensor covered.
+    pub connected: bool,
+    /// `Upsilon_k`, eq. (18).
+    pub reward: f64,
+    /// The current target, `None` once the mission is complete.
+    pub target: Option<TargetId>,
+    /// Smallest `rho_o - body_radius` over sensors, obstacles and walls (m);
+    /// `None` when there is nothing to clear.
+    pub min_clearance: Option<f64>,
+    /// Smallest distance between two sensors (m); `None` with one sensor.
+    pub min_separation: Option<f64>,
+}
+
+/// What a collision is with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Contact {
+    /// An obstacle.
+    Obstacle(ObstacleId),
+    /// A wall.
+    Wall(Wall),
+    /// Another sensor (the one with the larger index).
+    Sensor(SensorId),
+}
+
+/// Something that happened at a step (SPEC section 8 and 9).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EventKind {
+    /// `sensor` measured the current `target` (`rho_t < d_sens`).
+    TargetMeasured { sensor: SensorId, target: TargetId },
+    /// The team moved past `target` to `next` (`None` after the last).
+    TargetAdvanced {
+        target: TargetId,
+        next: Option<TargetId>,
+    },
+    /// Every target has been measured.
+    MissionComplete,
+    /// `sensor` left the router's coverage.
+    CoverageLost { sensor: SensorId },
+    /// `sensor` came back into coverage.
+    CoverageRegained { sensor: SensorId },
+    /// `sensor` entered collision with something.
+    Collision { sensor: SensorId, with: Contact },
+}
+
+/// An event at time `t` (s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Event {
+    /// Time (s) of the step at which it happened.
+    pub t: f64,
+    /// What happened.
+    pub kind: EventKind,
+}
+
+impl EventKind {
+    /// The `kind` string of `events.jsonl`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            EventKind::TargetMeasured { .. } => "target_measured",
+            EventKind::TargetAdvanced { .. } => "target_advanced",
+            EventKind::MissionComplete => "mission_complete",
+            EventKind::CoverageLost { .. } => "coverage_lost",
+            EventKind::CoverageRegained { .. } => "coverage_regained",
+            EventKind::Collision { .. } => "collision",
+        }
+    }
+}
+
+impl Serialize for Event {
+    /// `{"t": .., "kind": .., ..fields}` with 1-based indices (SPEC section 9).
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut m = serializer.serialize_map(None)?;
+        m.serialize_entry("t", &self.t)?;
+        m.serialize_entry("kind", self.kind.name())?;
+        match self.kind {
+            EventKind::TargetMeasured { sensor, target } => {
+                m.serialize_entry("sensor", &sensor.number())?;
+                m.serialize_entry("target", &target.number())?;
+            }
+            EventKind::TargetAdvanced { target, next } => {
+                m.serialize_entry("target", &target.number())?;
+                m.serialize_entry("next", &next.map_or(0, TargetId::number))?;
+            }
+            EventKind::MissionComplete => {}
+            EventKind::CoverageLost { sensor } | EventKind::CoverageRegained { sensor } => {
+                m.serialize_entry("sensor", &sensor.number())?;
+            }
+            EventKind::Collision { sensor, with } => {
+                m.serialize_entry("sensor", &sensor.number())?;
+                match with {
+                    Contact::Obstacle(o) => m.serialize_entry("obstacle", &o.number())?,
+                    Contact::Wall(w) => m.serialize_entry("wall", w.name())?,
+                    Contact::Sensor(s) => m.serialize_entry("other_sensor", &s.number())?,
+                }
+            }
+        }
+        m.end()
+    }
+}
+
+/// Receives a run as it happens.
+pub trait Recorder {
+    /// One recorded row.
+    fn frame(&mut self, frame: &Frame<'_>) -> io::Result<()>;
+    /// One event; a step's events arrive before its frame.
+    fn event(&mut self, event: &Event) -> io::Result<()>;
+}
+
+impl<R: Recorder + ?Sized> Recorder for &mut R {
+    fn frame(&mut self, frame: &Frame<'_>) -> io::Result<()> {
+        (**self).frame(frame)
+    }
+    fn event(&mut self, event: &Event) -> io::Result<()> {
+        (**self).event(event)
+    }
+}
+
+macro_rules! tuple_recorder {
+    ($($name:ident . $idx:tt),+) => {
+        impl<$($name: Recorder),+> Recorder for ($($name,)+) {
+            fn frame(&mut self, frame: &Frame<'_>) -> io::Result<()> {
+                $(self.$idx.frame(frame)?;)+
+                Ok(())
+            }
+            fn event(&mut self, event: &Event) -> io::Result<()> {
+                $(self.$idx.event(event)?;)+
+                Ok(())
+            }
+        }
+    };
+}
+tuple_recorder!(A.0, B.1);
+tuple_recorder!(A.0, B.1, C.2);
+
+/// The scalar columns of one row, as [`MemoryRecorder`] keeps them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RowRecord {
+    /// `t_k` (s).
+    pub t: f64,
+    /// Router state and control.
+    pub router: RouterFrame,
+    /// Def. 3.3.
+    pub connected: bool,
+    /// `Upsilon_k`.
+    pub reward: f64,
+    /// Current target.
+    pub target: Option<TargetId>,
+}
+
+/// Keeps the whole run in memory (tests, benchmarks, library users).
+#[derive(Debug, Clone, Default)]
+pub struct MemoryRecorder {
+    /// Scalar part of each row.
+    pub rows: Vec<RowRecord>,
+    /// Sensor frames of every row, row-major: row `k`, sensor `i` is at
+    /// `k * sensors_per_row + i`.
+    pub sensors: Vec<SensorFrame>,
+    /// Sensors per row.
+    pub sensors_per_row: usize,
+    /// Every event in order.
+    pub events: Vec<Event>,
+}
+
+impl MemoryRecorder {
+    /// An empty recorder with room for `rows` rows of `sensors` sensors.
+    pub fn with_capacity(rows: usize, sensors: usize) -> Self {
+        Self {
+            rows: Vec::with_capacity(rows),
+            sensors: Vec::with_capacity(rows * sensors),
+            sensors_per_row: sensors,
+            events: Vec::new(),
+        }
+    }
+
+    /// Sensor frames of row `k`.
+    pub fn sensors_at(&self, k: usize) -> &[SensorFrame] {
+        &self.sensors[k * self.sensors_per_row..(k + 1) * self.sensors_per_row]
+    }
+}
+
+impl Recorder for MemoryRecorder {
+    fn frame(&mut self, f: &Frame<'_>) -> io::Result<()> {
+        self.sensors_per_row = f.sensors.len();
+        self.rows.push(RowRecord {
+            t: f.t,
+            router: f.router,
+            connected: f.connected,
+            reward: f.reward,
+            target: f.target,
+        });
+        self.sensors.extend_from_slice(f.sensors);
+        Ok(())
+    }
+    fn event(&mut self, event: &Event) -> io::Result<()> {
+        self.events.push(*event);
+        Ok(())
+    }
+}
+
+/// The header of `trajectory.csv` for `sensors` sensors (SPEC section 8).
+pub fn csv_header(sensors: usize) -> String {
+    let mut cols = vec!["t".to_string()];
+    for i in 1..=sensors {
+        for c in [
+            "x", "y", "theta", "v", "a", "omega", "eta_t", "eta_c", "eta_o", "covered",
+        ] {
+            cols.push(format!("s{i}_{c}"));
+        }
+    }
+    for c in [
+        "r_x",
+        "r_y",
+        "r_z",
+        "r_vx",
+        "r_vy",
+        "r_vz",
+        "r_ux",
+        "r_uy",
+        "r_uz",
+        "connected",
+        "reward",
+        "target",
+    ] {
+        cols.push(c.to_string());
+    }
+    cols.join(",")
+}
+
+/// Writes `trajectory.csv`: header first, then one row per frame; floats in
+/// the shortest form that round-trips (ryu), flags as 0/1.
+#[derive(Debug)]
+pub struct CsvRecorder<W: Write> {
+    out: W,
+    line: Vec<u8>,
+    header_written: bool,
+}
+
+impl<W: Write> CsvRecorder<W> {
+    /// A recorder writing to `out` (buffer it).
+    pub fn new(out: W) -> Self {
+        Self {
+            out,
+            line: Vec::with_capacity(1024),
+            header_written: false,
+        }
+    }
+
+    /// Flushes and returns the writer.
+    pub fn finish(mut self) -> io::Result<W> {
+        self.out.flush()?;
+        Ok(self.out)
+    }
+}
+
+fn push_float(line: &mut Vec<u8>, x: f64) {
+    let mut buf = ryu::Buffer::new();
+    line.extend_from_slice(buf.format(x).as_bytes());
+    line.push(b',');
+}
+
+fn push_flag(line: &mut Vec<u8>, b: bool) {
+    line.extend_from_slice(if b { b"1," } else { b"0," });
+}
+
+impl<W: Write> Recorder for CsvRecorder<W> {
+    fn frame(&mut self, f: &Frame<'_>) -> io::Result<()> {
+        if !self.header_written {
+            writeln!(self.out, "{}", csv_header(f.sensors.len()))?;
+            self.header_written = true;
+        }
+        let line = &mut self.line;
+        line.clear();
+        push_float(line, f.t);
+        for s in f.sensors {
+            for x in [
+                s.x, s.y, s.theta, s.v, s.a, s.omega, s.eta_t, s.eta_c, s.eta_o,
+            ] {
+                push_float(line, x);
+            }
+            push_flag(line, s.covered);
+        }
+        let r = &f.router;
+        for x in r
+            .position
+            .to_array()
+            .into_iter()
+            .chain(r.velocity.to_array())
+            .chain(r.input.to_array())
+        {
+            push_float(line, x);
+        }
+        push_flag(line, f.connected);
+        push_float(line, f.reward);
+        let target = f.target.map_or(0, TargetId::number);
+        line.extend_from_slice(target.to_string().as_bytes());
+        line.push(b'\n');
+        self.out.write_all(line)
+    }
+
+    fn event(&mut self, _: &Event) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+/// Writes `events.jsonl`: one JSON object per line.
+#[derive(Debug)]
+pub struct EventLog<W: Write> {
+    out: W,
+}
+
+impl<W: Write> EventLog<W> {
+    /// A log writing to `out`.
+    pub fn new(out: W) -> Self {
+        Self { out }
+    }
+
+    /// Flushes and returns the writer.
+    pub fn finish(mut self) -> io::Result<W> {
+        self.out.flush()?;
+        Ok(self.out)
+    }
+}
+
+impl<W: Write> Recorder for EventLog<W> {
+    fn frame(&mut self, _: &Frame<'_>) -> io::Result<()> {
+        Ok(())
+    }
+    fn event(&mut self, event: &Event) -> io::Result<()> {
+        serde_json::to_writer(&mut self.out, event)?;
+        self.out.write_all(b"\n")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn header_has_the_spec_columns() {
+        let h = csv_header(2);
+        let cols: Vec<&str> = h.split(',').collect();
+        assert_eq!(cols.len(), 1 + 2 * 10 + 12);
+        assert_eq!(&cols[..3], ["t", "s1_x", "s1_y"]);
+        assert_eq!(cols[10], "s1_covered");
+        assert_eq!(cols[11], "s2_x");
+        assert_eq!(
+            &cols[21..],
+            [
+                "r_x",
+                "r_y",
+                "r_z",
+                "r_vx",
+                "r_vy",
+                "r_vz",
+                "r_ux",
+                "r_uy",
+                "r_uz",
+                "connected",
+                "reward",
+                "target"
+            ]
+        );
+    }
+
+    #[test]
+    fn events_serialise_with_one_based_indices() {
+        let e = Event {
+            t: 0.5,
+            kind: EventKind::Collision {
+                sensor: SensorId(0),
+                with: Contact::Wall(Wall::YMax),
+            },
+        };
+        assert_eq!(
+            serde_json::to_string(&e).unwrap(),
+            r#"{"t":0.5,"kind":"collision","sensor":1,"wall":"y_max"}"#
+        );
+        let e = Event {
+            t: 2.0,
+            kind: EventKind::TargetAdvanced {
+                target: TargetId(1),
+                next: None,
+            },
+        };
+        assert_eq!(
+            serde_json::to_string(&e).unwrap(),
+            r#"{"t":2.0,"kind":"target_advanced","target":2,"next":0}"#
+        );
+        let e = Event {
+            t: 0.0,
+            kind: EventKind::Collision {
+                sensor: SensorId(1),
+                with: Contact::Sensor(SensorId(2)),
+            },
+        };
+        assert_eq!(
+            serde_json::to_string(&e).unwrap(),
+            r#"{"t":0.0,"kind":"collision","sensor":2,"other_sensor":3}"#
+        );
+    }
+
+    #[test]
+    fn csv_floats_round_trip() {
+        let sensors = [SensorFrame {
+            x: 0.1,
+            y: -1e-20,
+            theta: std::f64::consts::PI,
+            covered: true,
+            ..Default::default()
+        }];
+        let frame = Frame {
+            step: 0,
+            t: 0.0,
+            sensors: &sensors,
+            router: RouterFrame {
+                position: DVec3::new(1.0 / 3.0, 0.0, 1.0),
+                velocity: DVec3::ZERO,
+                input: DVec3::ZERO,
+            },
+            connected: true,
+            reward: 1.5,
+            target: Some(TargetId(0)),
+            min_clearance: None,
+            min_separation: None,
+        };
+        let mut rec = CsvRecorder::new(Vec::new());
+        rec.frame(&frame).unwrap();
+        let text = String::from_utf8(rec.finish().unwrap()).unwrap();
+        let row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+        assert_eq!(row[1].parse::<f64>().unwrap(), 0.1);
+        assert_eq!(row[2].parse::<f64>().unwrap(), -1e-20);
+        assert_eq!(row[3].parse::<f64>().unwrap(), std::f64::consts::PI);
+        assert_eq!(row[10], "1");
+        assert_eq!(row[11].parse::<f64>().unwrap(), 1.0 / 3.0);
+        assert_eq!(*row.last().unwrap(), "1");
+    }
+}

@@ -1,0 +1,180 @@
+//! The scenario file as written (SPEC section 7): plain structs that mirror
+//! the TOML layout, every value kept with its byte span so that validation
+//! can point at the offending line and column. Nothing here is checked beyond
+//! TOML syntax, types and unknown keys; see [`super::validate`].
+
+use serde::Deserialize;
+use toml::Spanned;
+
+/// A value with its location in the file.
+pub type S<T> = Spanned<T>;
+
+/// The whole file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    pub scenario: S<ScenarioTable>,
+    pub workspace: S<WorkspaceTable>,
+    pub base_station: S<BaseStationTable>,
+    #[serde(default)]
+    pub obstacle: Vec<S<ShapeTable>>,
+    #[serde(default)]
+    pub target: Vec<S<ShapeTable>>,
+    pub sensors: S<SensorsTable>,
+    #[serde(default)]
+    pub sensor: Vec<S<SensorTable>>,
+    pub router: S<RouterTable>,
+    pub reward: Option<S<RewardTable>>,
+    pub integrator: Option<S<IntegratorTable>>,
+}
+
+/// `[scenario]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioTable {
+    pub name: Option<S<String>>,
+    pub duration: S<f64>,
+    pub dt: S<f64>,
+    pub seed: Option<S<i64>>,
+    pub stop_when_done: Option<bool>,
+}
+
+/// `[workspace]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorkspaceTable {
+    pub min: S<[f64; 3]>,
+    pub max: S<[f64; 3]>,
+    pub walls: Option<bool>,
+}
+
+/// `[base_station]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BaseStationTable {
+    pub position: S<[f64; 3]>,
+}
+
+/// The footprint kinds of `[[obstacle]]` and `[[target]]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShapeKind {
+    Box,
+    Circle,
+    Polygon,
+}
+
+/// `[[obstacle]]` or `[[target]]`: every key of every shape is optional here;
+/// validation checks that the shape has exactly the keys it needs.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShapeTable {
+    pub shape: S<ShapeKind>,
+    pub center: Option<S<[f64; 2]>>,
+    pub size: Option<S<[f64; 2]>>,
+    pub yaw: Option<S<f64>>,
+    pub radius: Option<S<f64>>,
+    pub vertices: Option<S<Vec<[f64; 2]>>>,
+    pub height: Option<S<f64>>,
+    /// Targets only: the reference points `o1`, `o2`.
+    pub points: Option<S<[[f64; 2]; 2]>>,
+}
+
+/// `[sensors]`: parameters shared by every mobile sensor.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorsTable {
+    pub d_sens: S<f64>,
+    pub d_col: S<f64>,
+    pub d_obj: S<f64>,
+    pub beta: S<[f64; 3]>,
+    pub k0: S<f64>,
+    pub k1: S<f64>,
+    pub body_radius: S<f64>,
+    pub fov: Option<S<FovTable>>,
+    pub advance: Option<S<AdvanceKind>>,
+    pub v_max: Option<S<f64>>,
+    pub a_max: Option<S<f64>>,
+    pub omega_max: Option<S<f64>>,
+}
+
+/// `fov = { range, half_angle }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FovTable {
+    pub range: Option<S<f64>>,
+    pub half_angle: Option<S<f64>>,
+}
+
+/// `advance = "all" | "any"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AdvanceKind {
+    All,
+    Any,
+}
+
+/// `[[sensor]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorTable {
+    pub pose: S<[f64; 3]>,
+    pub speed: Option<S<f64>>,
+}
+
+/// `controller = "potential" | "lspi"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    Potential,
+    Lspi,
+}
+
+/// `[router]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RouterTable {
+    pub position: S<[f64; 3]>,
+    pub velocity: Option<S<[f64; 3]>>,
+    pub coverage_radius: S<f64>,
+    pub controller: Option<S<ControllerKind>>,
+    pub potential: Option<S<PotentialTable>>,
+    /// Reserved for the LSPI router (Algorithm 2); its keys are not read yet.
+    pub lspi: Option<S<toml::Table>>,
+}
+
+/// `potential = { eta, k3, k4 }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PotentialTable {
+    pub eta: Option<S<f64>>,
+    pub k3: Option<S<f64>>,
+    pub k4: Option<S<f64>>,
+}
+
+/// `[reward]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardTable {
+    pub zeta: Option<S<f64>>,
+    pub tau: Option<S<f64>>,
+    pub weights: Option<S<[f64; 3]>>,
+}
+
+/// `method = "exact" | "rk4" | "dopri5"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MethodKind {
+    Exact,
+    Rk4,
+    Dopri5,
+}
+
+/// `[integrator]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorTable {
+    pub method: Option<S<MethodKind>>,
+    pub rtol: Option<S<f64>>,
+    pub atol: Option<S<f64>>,
+}

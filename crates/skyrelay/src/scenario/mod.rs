@@ -1,0 +1,252 @@
+//! Scenario files (SPEC sections 7 and 9): parsing, validation, defaults.
+//!
+//! A file is read in three passes: TOML syntax plus a scan for non-finite
+//! numbers anywhere ([`validate::reject_non_finite`]), deserialisation into
+//! the raw [`file::ScenarioFile`] (types, unknown keys), and validation into a
+//! [`Scenario`] whose invariants the simulator relies on. Every failure is a
+//! [`ScenarioError`] naming the file, line and column.
+
+mod error;
+pub mod file;
+mod validate;
+
+pub use error::ScenarioError;
+
+use crate::geometry::Shape;
+use crate::integrate::Method;
+use glam::{DVec2, DVec3};
+use std::path::Path;
+
+/// A validated scenario: everything one run needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Run name; defaults to the file's stem (SPEC section 9).
+    pub name: String,
+    /// Simulated duration (s).
+    pub duration: f64,
+    /// Control step (s); paper Sec. 5 uses 0.01 s.
+    pub dt: f64,
+    /// Seed for anything random (the LSPI router's exploration); in
+    /// `[0, 2^63 - 1]`.
+    pub seed: u64,
+    /// End the run at the first row where the mission is complete.
+    pub stop_when_done: bool,
+    /// The workspace box `W`.
+    pub workspace: Workspace,
+    /// Base station position `b` (m).
+    pub base_station: DVec3,
+    /// Static obstacles `O_k`, in file order.
+    pub obstacles: Vec<Prism>,
+    /// Targets `T_j`, visited in file order.
+    pub targets: Vec<Target>,
+    /// Parameters shared by all mobile sensors.
+    pub sensors: SensorParams,
+    /// Initial states of the mobile sensors `s_1..s_L` (L >= 1).
+    pub sensor_starts: Vec<SensorStart>,
+    /// The mobile router.
+    pub router: RouterParams,
+    /// Router reward, eqs. (15)-(18).
+    pub reward: RewardParams,
+    /// Time integration of (5) and (6).
+    pub integrator: IntegratorParams,
+}
+
+/// The workspace box `W` (SPEC section 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Workspace {
+    /// Lower corner (m); paper: `(-2, -2, 0)`.
+    pub min: DVec3,
+    /// Upper corner (m); paper: `(2, 2, 1.5)`.
+    pub max: DVec3,
+    /// Whether the four vertical faces repel sensors like obstacles (default
+    /// true; SPEC section 1).
+    pub walls: bool,
+}
+
+impl Workspace {
+    /// Whether the xy point lies in the closed footprint of `W`.
+    pub fn contains_xy(&self, p: DVec2) -> bool {
+        p.x >= self.min.x && p.x <= self.max.x && p.y >= self.min.y && p.y <= self.max.y
+    }
+
+    /// Whether the point lies in the closed box `W`.
+    pub fn contains(&self, p: DVec3) -> bool {
+        p.cmpge(self.min).all() && p.cmple(self.max).all()
+    }
+}
+
+/// A vertical prism: a convex footprint and a height (m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prism {
+    /// The footprint in the xy plane.
+    pub footprint: Shape,
+    /// Height above the ground (m); used for drawing only.
+    pub height: f64,
+}
+
+/// A target `T_j` (SPEC section 1).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Target {
+    /// Its footprint and height.
+    pub prism: Prism,
+    /// The reference points `o1`, `o2` of `rho_t` (eq. 8), inside the target.
+    pub points: [DVec2; 2],
+}
+
+/// When the team moves on to the next target (SPEC section 4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AdvanceRule {
+    /// Every sensor has measured the current target (default).
+    All,
+    /// Any sensor has.
+    Any,
+}
+
+/// A sensor's field of view: a circular sector centred on its heading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldOfView {
+    /// Range (m); default 0.6.
+    pub range: f64,
+    /// Half opening angle (rad), in `(0, pi]`; default 0.5236 (30 degrees).
+    pub half_angle: f64,
+}
+
+/// Optional actuator limits of a mobile sensor (SPEC section 4).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ActuatorLimits {
+    /// Maximum speed `|v|` (m/s).
+    pub v_max: Option<f64>,
+    /// Maximum `|a|` (m/s^2).
+    pub a_max: Option<f64>,
+    /// Maximum `|omega|` (rad/s).
+    pub omega_max: Option<f64>,
+}
+
+/// Parameters shared by every mobile sensor (Sec. 4.1; paper values Sec. 5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorParams {
+    /// `d_osens` (m): a target is measured once `rho_t < d_sens`; paper 0.5.
+    pub sensing_distance: f64,
+    /// `d_ocol` (m): inter-sensor clearance of eq. (10); paper 0.2.
+    pub collision_distance: f64,
+    /// `d_oobj` (m): influence distance of obstacles, eq. (12); paper 0.3.
+    pub obstacle_distance: f64,
+    /// `beta_1 > beta_2 > beta_3 > 0` of Algorithm 1; paper (0.295, 0.125, 0.105).
+    pub beta: [f64; 3],
+    /// `k0` (1/s): speed damping of eq. (13); paper 0.75.
+    pub k0: f64,
+    /// `k1` (1/s): heading gain of eq. (14); paper 0.75.
+    pub k1: f64,
+    /// Body radius (m), for collisions only; 0.06 in the paper scenario.
+    pub body_radius: f64,
+    /// Field of view (drawing and reporting).
+    pub fov: FieldOfView,
+    /// Target advance rule.
+    pub advance: AdvanceRule,
+    /// Actuator limits; none by default.
+    pub limits: ActuatorLimits,
+}
+
+/// A mobile sensor's initial state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorStart {
+    /// Position (m).
+    pub position: DVec2,
+    /// Heading (rad), wrapped to `(-pi, pi]`.
+    pub heading: f64,
+    /// Speed (m/s); default 0.
+    pub speed: f64,
+}
+
+/// Gains of the potential router, eqs. (24)-(26).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PotentialGains {
+    /// `eta_r` (1/s^2 per m of potential); paper 0.425.
+    pub eta: f64,
+    /// `k3`; paper 0.95.
+    pub k3: f64,
+    /// `k4` (1/s), velocity damping (SPEC section 5 reading); paper 0.85.
+    pub k4: f64,
+}
+
+/// Which controller flies the router.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RouterController {
+    /// The potential-field router the paper simulated (SPEC section 5).
+    Potential(PotentialGains),
+}
+
+/// The mobile router (SPEC section 2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RouterParams {
+    /// Initial position (m); its z is the flight altitude.
+    pub position: DVec3,
+    /// Initial velocity (m/s); `vz` must be 0.
+    pub velocity: DVec3,
+    /// `delta_r` (m): coverage radius; paper 1.0.
+    pub coverage_radius: f64,
+    /// Controller.
+    pub controller: RouterController,
+}
+
+/// Router reward parameters, eqs. (15)-(18).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RewardParams {
+    /// `zeta` of eq. (15) (the paper's "eta = 0.5").
+    pub zeta: f64,
+    /// `tau` (m) of eq. (15); paper 0.275.
+    pub tau: f64,
+    /// Diagonal `(a, b, c)` of `R_r`, eq. (17); paper 0.5 each.
+    pub weights: [f64; 3],
+}
+
+/// Integration settings (SPEC section 6).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IntegratorParams {
+    /// The method.
+    pub method: Method,
+    /// Relative tolerance of `dopri5`; default 1e-6 (ode45's default 1e-3 is
+    /// too loose to compare with the closed form).
+    pub rtol: f64,
+    /// Absolute tolerance of `dopri5`; default 1e-9.
+    pub atol: f64,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml(&text, path)
+    }
+
+    /// Parses and validates scenario text; `path` names it in messages and
+    /// gives the default `name`.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
+        validate::parse(text, path)
+    }
+
+    /// Number of control steps `N = floor(duration / dt + 0.5)` (SPEC 9).
+    pub fn steps(&self) -> usize {
+        (self.duration / self.dt + 0.5).floor() as usize
+    }
+
+    /// Replaces the duration (s), checking it as the file's would be.
+    pub fn set_duration(&mut self, duration: f64) -> Result<(), String> {
+        if !duration.is_finite() || duration <= 0.0 {
+            return Err(format!(
+                "duration must be a finite number > 0 s, got {duration}"
+            ));
+        }
+        if self.dt > duration {
+            return Err(format!(
+                "duration {duration} s is shorter than dt = {} s",
+                self.dt
+            ));
+        }
+        self.duration = duration;
+        Ok(())
+    }
+}

@@ -1,0 +1,626 @@
+//! Raw file -> validated [`Scenario`] (SPEC section 9: validation and
+//! defaults). Each check names the value it rejects by its span.
+
+use super::file::{self, S, ScenarioFile, ShapeKind, ShapeTable};
+use super::*;
+use crate::geometry::{ConvexPolygon, OrientedBox, farthest_vertex_pair, wrap_angle};
+use std::ops::Range;
+use toml::de::{DeTable, DeValue};
+
+/// Slack (m) for explicit target points lying inside their target (SPEC 9).
+const POINT_SLACK: f64 = 1e-9;
+
+/// Parses and validates scenario text.
+pub(super) fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
+    let cx = Ctx { text, path };
+    let document = DeTable::parse(text).map_err(|e| cx.toml_error(&e))?;
+    reject_non_finite(&cx, document.get_ref())?;
+    let raw: ScenarioFile = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
+    cx.scenario(raw)
+}
+
+/// Where messages point: the file's name and text.
+struct Ctx<'a> {
+    text: &'a str,
+    path: &'a Path,
+}
+
+type Result<T, E = ScenarioError> = std::result::Result<T, E>;
+
+/// SPEC section 9: non-finite numbers are rejected anywhere, including tables
+/// the simulator does not read.
+fn reject_non_finite(cx: &Ctx<'_>, table: &DeTable<'_>) -> Result<()> {
+    fn walk(cx: &Ctx<'_>, value: &S<DeValue<'_>>) -> Result<()> {
+        match value.get_ref() {
+            DeValue::Float(f) => {
+                let finite = f
+                    .as_str()
+                    .replace('_', "")
+                    .parse::<f64>()
+                    .is_ok_and(f64::is_finite);
+                if !finite {
+                    return Err(cx.err(
+                        value.span(),
+                        format!(
+                            "non-finite number `{}`, expected a finite number",
+                            f.as_str()
+                        ),
+                    ));
+                }
+                Ok(())
+            }
+            DeValue::Array(items) => items.iter().try_for_each(|item| walk(cx, item)),
+            DeValue::Table(t) => t.values().try_for_each(|item| walk(cx, item)),
+            _ => Ok(()),
+        }
+    }
+    table.values().try_for_each(|v| walk(cx, v))
+}
+
+impl Ctx<'_> {
+    fn err(&self, span: Range<usize>, message: impl Into<String>) -> ScenarioError {
+        ScenarioError::at(self.path, self.text, span, message)
+    }
+
+    fn toml_error(&self, e: &toml::de::Error) -> ScenarioError {
+        let message = e.message().trim().replace('\n', " ");
+        self.err(e.span().unwrap_or(0..0), message)
+    }
+
+    /// A number that must be > 0.
+    fn positive(&self, v: &S<f64>, what: &str) -> Result<f64> {
+        let x = *v.get_ref();
+        if x > 0.0 {
+            Ok(x)
+        } else {
+            Err(self.err(v.span(), format!("{what} must be > 0, got {x}")))
+        }
+    }
+
+    /// An optional number that must be > 0 when given.
+    fn positive_or(&self, v: &Option<S<f64>>, what: &str, default: f64) -> Result<f64> {
+        v.as_ref().map_or(Ok(default), |v| self.positive(v, what))
+    }
+
+    fn scenario(&self, raw: ScenarioFile) -> Result<Scenario> {
+        let sc = raw.scenario.get_ref();
+        let name = match &sc.name {
+            Some(n) if n.get_ref().trim().is_empty() => {
+                return Err(self.err(n.span(), "name must not be empty"));
+            }
+            Some(n) => n.get_ref().clone(),
+            None => self
+                .path
+                .file_stem()
+                .map_or_else(|| "scenario".into(), |s| s.to_string_lossy().into_owned()),
+        };
+        let duration = self.positive(&sc.duration, "duration (s)")?;
+        let dt = self.positive(&sc.dt, "dt (s)")?;
+        if dt > duration {
+            return Err(self.err(
+                sc.dt.span(),
+                format!(
+                    "dt = {dt} s is longer than duration = {duration} s, expected dt <= duration"
+                ),
+            ));
+        }
+        let seed = match &sc.seed {
+            None => 1,
+            Some(s) if *s.get_ref() < 0 => {
+                return Err(self.err(
+                    s.span(),
+                    format!(
+                        "seed must be an integer in [0, 2^63 - 1], got {}",
+                        s.get_ref()
+                    ),
+                ));
+            }
+            Some(s) => *s.get_ref() as u64,
+        };
+
+        let workspace = self.workspace(raw.workspace.get_ref())?;
+        let bs = &raw.base_station.get_ref().position;
+        let base_station = DVec3::from_array(*bs.get_ref());
+        if !workspace.contains(base_station) {
+            return Err(self.err(
+                bs.span(),
+                "base station is outside the workspace, expected a point inside [min, max]",
+            ));
+        }
+
+        let obstacles = raw
+            .obstacle
+            .iter()
+            .map(|o| self.prism(o, "obstacle"))
+            .collect::<Result<Vec<_>>>()?;
+        let targets = raw
+            .target
+            .iter()
+            .map(|t| self.target(t, &workspace, &obstacles))
+            .collect::<Result<Vec<_>>>()?;
+
+        let router_table = raw.router.get_ref();
+        let coverage_radius =
+            self.positive(&router_table.coverage_radius, "coverage_radius (m)")?;
+        let sensors = self.sensor_params(raw.sensors.get_ref(), coverage_radius)?;
+        if raw.sensor.is_empty() {
+            return Err(self.err(
+                raw.sensors.span(),
+                "no [[sensor]] table: a scenario needs at least one mobile sensor",
+            ));
+        }
+        let mut sensor_starts = Vec::with_capacity(raw.sensor.len());
+        for (i, s) in raw.sensor.iter().enumerate() {
+            let start = self.sensor_start(s, i, &sensors, &workspace, &obstacles)?;
+            if let Some((j, _)) =
+                sensor_starts
+                    .iter()
+                    .enumerate()
+                    .find(|(_, other): &(usize, &SensorStart)| {
+                        other.position.distance(start.position) < 2.0 * sensors.body_radius
+                    })
+            {
+                return Err(self.err(
+                    s.get_ref().pose.span(),
+                    format!(
+                        "sensor {} starts within 2 body radii ({} m) of sensor {}, expected them apart",
+                        i + 1,
+                        2.0 * sensors.body_radius,
+                        j + 1
+                    ),
+                ));
+            }
+            sensor_starts.push(start);
+        }
+
+        let router = self.router(router_table, &workspace, coverage_radius)?;
+        let reward = self.reward(raw.reward.as_ref().map(|r| r.get_ref()))?;
+        let integrator = self.integrator(raw.integrator.as_ref().map(|r| r.get_ref()))?;
+
+        Ok(Scenario {
+            name,
+            duration,
+            dt,
+            seed,
+            stop_when_done: sc.stop_when_done.unwrap_or(false),
+            workspace,
+            base_station,
+            obstacles,
+            targets,
+            sensors,
+            sensor_starts,
+            router,
+            reward,
+            integrator,
+        })
+    }
+
+    fn workspace(&self, w: &file::WorkspaceTable) -> Result<Workspace> {
+        let (min, max) = (
+            DVec3::from_array(*w.min.get_ref()),
+            DVec3::from_array(*w.max.get_ref()),
+        );
+        for axis in 0..3 {
+            if min[axis] >= max[axis] {
+                return Err(self.err(
+                    w.max.span(),
+                    format!(
+                        "workspace max must exceed min on every axis; axis {} has min {} >= max {}",
+                        ["x", "y", "z"][axis],
+                        min[axis],
+                        max[axis]
+                    ),
+                ));
+            }
+        }
+        Ok(Workspace {
+            min,
+            max,
+            walls: w.walls.unwrap_or(true),
+        })
+    }
+
+    /// A footprint and height from an `[[obstacle]]` or `[[target]]` table.
+    fn prism(&self, table: &S<ShapeTable>, what: &str) -> Result<Prism> {
+        let t = table.get_ref();
+        let kind = *t.shape.get_ref();
+        let kind_name = match kind {
+            ShapeKind::Box => "box",
+            ShapeKind::Circle => "circle",
+            ShapeKind::Polygon => "polygon",
+        };
+        let not_for = |span: Range<usize>, key: &str| {
+            self.err(
+                span,
+                format!("`{key}` does not apply to a {what} of shape = \"{kind_name}\""),
+            )
+        };
+        let missing = |key: &str| {
+            self.err(
+                t.shape.span(),
+                format!("{what} of shape = \"{kind_name}\" needs `{key}`"),
+            )
+        };
+        if let (Some(yaw), false) = (&t.yaw, kind == ShapeKind::Box) {
+            return Err(self.err(
+                yaw.span(),
+                format!("`yaw` is only allowed on shape = \"box\", not on a {kind_name}"),
+            ));
+        }
+        if kind != ShapeKind::Box
+            && let Some(size) = &t.size
+        {
+            return Err(not_for(size.span(), "size"));
+        }
+        if kind != ShapeKind::Circle
+            && let Some(r) = &t.radius
+        {
+            return Err(not_for(r.span(), "radius"));
+        }
+        if kind != ShapeKind::Polygon
+            && let Some(v) = &t.vertices
+        {
+            return Err(not_for(v.span(), "vertices"));
+        }
+        if kind == ShapeKind::Polygon
+            && let Some(c) = &t.center
+        {
+            return Err(not_for(c.span(), "center"));
+        }
+        let footprint = match kind {
+            ShapeKind::Box => {
+                let center = t.center.as_ref().ok_or_else(|| missing("center"))?;
+                let size = t.size.as_ref().ok_or_else(|| missing("size"))?;
+                let [sx, sy] = *size.get_ref();
+                if sx <= 0.0 || sy <= 0.0 {
+                    return Err(self.err(
+                        size.span(),
+                        format!("box size must be > 0 on both axes, got [{sx}, {sy}]"),
+                    ));
+                }
+                let yaw = t.yaw.as_ref().map_or(0.0, |y| *y.get_ref());
+                Shape::Box(OrientedBox::new(
+                    DVec2::from_array(*center.get_ref()),
+                    DVec2::new(sx, sy),
+                    yaw,
+                ))
+            }
+            ShapeKind::Circle => {
+                let center = t.center.as_ref().ok_or_else(|| missing("center"))?;
+                let radius = t.radius.as_ref().ok_or_else(|| missing("radius"))?;
+                let radius = self.positive(radius, "radius (m)")?;
+                Shape::Circle {
+                    center: DVec2::from_array(*center.get_ref()),
+                    radius,
+                }
+            }
+            ShapeKind::Polygon => {
+                let vertices = t.vertices.as_ref().ok_or_else(|| missing("vertices"))?;
+                let points = vertices
+                    .get_ref()
+                    .iter()
+                    .map(|v| DVec2::from_array(*v))
+                    .collect();
+                let polygon = ConvexPolygon::new(points).map_err(|e| {
+                    self.err(
+                        vertices.span(),
+                        format!("{e}; expected a strictly convex polygon"),
+                    )
+                })?;
+                Shape::Polygon(polygon)
+            }
+        };
+        let height = t.height.as_ref().ok_or_else(|| missing("height"))?;
+        let height = self.positive(height, "height (m)")?;
+        if what == "obstacle"
+            && let Some(p) = &t.points
+        {
+            return Err(self.err(p.span(), "`points` is only allowed on a [[target]]"));
+        }
+        Ok(Prism { footprint, height })
+    }
+
+    fn target(
+        &self,
+        table: &S<ShapeTable>,
+        workspace: &Workspace,
+        obstacles: &[Prism],
+    ) -> Result<Target> {
+        let prism = self.prism(table, "target")?;
+        let t = table.get_ref();
+        let points = match &t.points {
+            Some(p) => {
+                let [a, b] = p.get_ref().map(DVec2::from_array);
+                for q in [a, b] {
+                    if !prism.footprint.contains(q, POINT_SLACK) {
+                        return Err(self.err(p.span(), format!("target point ({}, {}) lies outside its target, expected points inside the footprint", q.x, q.y)));
+                    }
+                }
+                [a, b]
+            }
+            None => default_points(&prism.footprint),
+        };
+        let span = t.points.as_ref().map_or(t.shape.span(), |p| p.span());
+        for q in points {
+            if !workspace.contains_xy(q) {
+                return Err(self.err(
+                    span.clone(),
+                    format!("target point ({}, {}) is outside the workspace", q.x, q.y),
+                ));
+            }
+        }
+        if let Some(k) = obstacles
+            .iter()
+            .position(|o| o.footprint.overlaps(&prism.footprint))
+        {
+            return Err(self.err(
+                t.shape.span(),
+                format!("target overlaps (or touches) obstacle {}, expected targets clear of every obstacle", k + 1),
+            ));
+        }
+        Ok(Target { prism, points })
+    }
+
+    fn sensor_params(&self, s: &file::SensorsTable, coverage_radius: f64) -> Result<SensorParams> {
+        let sensing_distance = self.positive(&s.d_sens, "d_sens (m)")?;
+        let collision_distance = self.positive(&s.d_col, "d_col (m)")?;
+        if collision_distance >= coverage_radius / 2.0 {
+            return Err(self.err(
+                s.d_col.span(),
+                format!("d_col = {collision_distance} m must be below coverage_radius / 2 = {} m, or the cases of eq. (10) overlap", coverage_radius / 2.0),
+            ));
+        }
+        let obstacle_distance = self.positive(&s.d_obj, "d_obj (m)")?;
+        let beta = *s.beta.get_ref();
+        if !(beta[0] > beta[1] && beta[1] > beta[2] && beta[2] > 0.0) {
+            return Err(self.err(
+                s.beta.span(),
+                format!("beta must be strictly decreasing and positive (beta_1 > beta_2 > beta_3 > 0), got {beta:?}"),
+            ));
+        }
+        let k0 = self.positive(&s.k0, "k0")?;
+        let k1 = self.positive(&s.k1, "k1")?;
+        let body_radius = self.positive(&s.body_radius, "body_radius (m)")?;
+        let fov = match &s.fov {
+            None => FieldOfView {
+                range: 0.6,
+                half_angle: 0.5236,
+            },
+            Some(f) => {
+                let f = f.get_ref();
+                let range = self.positive_or(&f.range, "fov range (m)", 0.6)?;
+                let half_angle = match &f.half_angle {
+                    None => 0.5236,
+                    Some(h) => {
+                        let a = *h.get_ref();
+                        if !(a > 0.0 && a <= std::f64::consts::PI) {
+                            return Err(self.err(
+                                h.span(),
+                                format!("fov half_angle must be in (0, pi] rad, got {a}"),
+                            ));
+                        }
+                        a
+                    }
+                };
+                FieldOfView { range, half_angle }
+            }
+        };
+        let advance = match s.advance.as_ref().map(|a| *a.get_ref()) {
+            None | Some(file::AdvanceKind::All) => AdvanceRule::All,
+            Some(file::AdvanceKind::Any) => AdvanceRule::Any,
+        };
+        let limit =
+            |v: &Option<S<f64>>, what| v.as_ref().map(|v| self.positive(v, what)).transpose();
+        let limits = ActuatorLimits {
+            v_max: limit(&s.v_max, "v_max (m/s)")?,
+            a_max: limit(&s.a_max, "a_max (m/s^2)")?,
+            omega_max: limit(&s.omega_max, "omega_max (rad/s)")?,
+        };
+        Ok(SensorParams {
+            sensing_distance,
+            collision_distance,
+            obstacle_distance,
+            beta,
+            k0,
+            k1,
+            body_radius,
+            fov,
+            advance,
+            limits,
+        })
+    }
+
+    fn sensor_start(
+        &self,
+        table: &S<file::SensorTable>,
+        index: usize,
+        params: &SensorParams,
+        workspace: &Workspace,
+        obstacles: &[Prism],
+    ) -> Result<SensorStart> {
+        let s = table.get_ref();
+        let [x, y, heading] = *s.pose.get_ref();
+        let position = DVec2::new(x, y);
+        let n = index + 1;
+        if !workspace.contains_xy(position) {
+            return Err(self.err(
+                s.pose.span(),
+                format!("sensor {n} starts at ({x}, {y}), outside the workspace"),
+            ));
+        }
+        for (k, o) in obstacles.iter().enumerate() {
+            let clearance = o.footprint.proximity(position).distance - params.body_radius;
+            if clearance < 0.0 {
+                return Err(self.err(
+                    s.pose.span(),
+                    format!("sensor {n} starts {clearance:.4} m clear of obstacle {}, expected a clearance of at least 0 beyond its body radius", k + 1),
+                ));
+            }
+        }
+        if workspace.walls {
+            let gap = [
+                position.x - workspace.min.x,
+                workspace.max.x - position.x,
+                position.y - workspace.min.y,
+                workspace.max.y - position.y,
+            ];
+            if let Some(w) = gap.iter().position(|g| *g < params.body_radius) {
+                return Err(self.err(
+                    s.pose.span(),
+                    format!(
+                        "sensor {n} starts closer than its body radius to the {} wall, expected at least {} m",
+                        crate::geometry::Wall::ALL[w].name(),
+                        params.body_radius
+                    ),
+                ));
+            }
+        }
+        let speed = s.speed.as_ref().map_or(0.0, |v| *v.get_ref());
+        if let (Some(v_max), Some(sp)) = (params.limits.v_max, &s.speed)
+            && speed.abs() > v_max
+        {
+            return Err(self.err(
+                sp.span(),
+                format!("sensor {n} starts at speed {speed} m/s, above v_max = {v_max} m/s"),
+            ));
+        }
+        Ok(SensorStart {
+            position,
+            heading: wrap_angle(heading),
+            speed,
+        })
+    }
+
+    fn router(
+        &self,
+        r: &file::RouterTable,
+        workspace: &Workspace,
+        coverage_radius: f64,
+    ) -> Result<RouterParams> {
+        let position = DVec3::from_array(*r.position.get_ref());
+        if !workspace.contains(position) {
+            return Err(self.err(
+                r.position.span(),
+                "router starts outside the workspace, expected a point inside [min, max]",
+            ));
+        }
+        let velocity = r
+            .velocity
+            .as_ref()
+            .map_or(DVec3::ZERO, |v| DVec3::from_array(*v.get_ref()));
+        if velocity.z != 0.0 {
+            let span = r.velocity.as_ref().map(|v| v.span()).unwrap_or_default();
+            return Err(self.err(
+                span,
+                format!(
+                    "router vertical speed must be 0 (it flies at its initial altitude), got {}",
+                    velocity.z
+                ),
+            ));
+        }
+        if let Some(c) = &r.controller
+            && *c.get_ref() == file::ControllerKind::Lspi
+        {
+            return Err(self.err(
+                c.span(),
+                "controller = \"lspi\" (online LSPI, Algorithm 2) is reserved and not available in this version, expected \"potential\"",
+            ));
+        }
+        let gains = match &r.potential {
+            None => PotentialTableDefaults::GAINS,
+            Some(p) => {
+                let p = p.get_ref();
+                let d = PotentialTableDefaults::GAINS;
+                PotentialGains {
+                    eta: self.positive_or(&p.eta, "potential eta", d.eta)?,
+                    k3: self.positive_or(&p.k3, "potential k3", d.k3)?,
+                    k4: self.positive_or(&p.k4, "potential k4", d.k4)?,
+                }
+            }
+        };
+        Ok(RouterParams {
+            position,
+            velocity,
+            coverage_radius,
+            controller: RouterController::Potential(gains),
+        })
+    }
+
+    fn reward(&self, r: Option<&file::RewardTable>) -> Result<RewardParams> {
+        let Some(r) = r else {
+            return Ok(RewardParams {
+                zeta: 0.5,
+                tau: 0.275,
+                weights: [0.5; 3],
+            });
+        };
+        let weights = match &r.weights {
+            None => [0.5; 3],
+            Some(w) => {
+                let values = *w.get_ref();
+                if values.iter().any(|x| *x < 0.0) {
+                    return Err(self.err(
+                        w.span(),
+                        format!("reward weights must be >= 0, got {values:?}"),
+                    ));
+                }
+                values
+            }
+        };
+        Ok(RewardParams {
+            zeta: self.positive_or(&r.zeta, "reward zeta", 0.5)?,
+            tau: self.positive_or(&r.tau, "reward tau (m)", 0.275)?,
+            weights,
+        })
+    }
+
+    fn integrator(&self, i: Option<&file::IntegratorTable>) -> Result<IntegratorParams> {
+        let Some(i) = i else {
+            return Ok(IntegratorParams {
+                method: Method::Exact,
+                rtol: 1e-6,
+                atol: 1e-9,
+            });
+        };
+        let method = match i.method.as_ref().map(|m| *m.get_ref()) {
+            None | Some(file::MethodKind::Exact) => Method::Exact,
+            Some(file::MethodKind::Rk4) => Method::Rk4,
+            Some(file::MethodKind::Dopri5) => Method::Dopri5,
+        };
+        Ok(IntegratorParams {
+            method,
+            rtol: self.positive_or(&i.rtol, "integrator rtol", 1e-6)?,
+            atol: self.positive_or(&i.atol, "integrator atol", 1e-9)?,
+        })
+    }
+}
+
+/// Defaults of `[router].potential`: the paper's gains (SPEC section 7).
+struct PotentialTableDefaults;
+
+impl PotentialTableDefaults {
+    const GAINS: PotentialGains = PotentialGains {
+        eta: 0.425,
+        k3: 0.95,
+        k4: 0.85,
+    };
+}
+
+/// Default reference points `o1, o2` of a target (SPEC sections 1 and 9).
+fn default_points(footprint: &Shape) -> [DVec2; 2] {
+    match footprint {
+        Shape::Box(b) => {
+            let c = b.corners();
+            [c[0], c[2]]
+        }
+        Shape::Circle { center, radius } => [
+            *center - DVec2::new(*radius, 0.0),
+            *center + DVec2::new(*radius, 0.0),
+        ],
+        Shape::Polygon(p) => {
+            let (a, b) = farthest_vertex_pair(p.vertices());
+            [a, b]
+        }
+        Shape::HalfPlane { .. } => unreachable!("targets are never half-planes"),
+    }
+}

@@ -1,0 +1,364 @@
+//! The step pipeline (SPEC section 6).
+
+use crate::comms::is_covered;
+use crate::control::router::potential_router_control;
+use crate::control::sensor::{SensorCommand, SensorContext, sensor_control};
+use crate::integrate::Integrator;
+use crate::record::{
+    Contact, Event, EventKind, Frame, MemoryRecorder, Recorder, RouterFrame, SensorFrame,
+};
+use crate::reward::reward;
+use crate::scenario::{AdvanceRule, RouterController, Scenario};
+use crate::world::{
+    self, MobileRouter, MobileSensor, Repeller, RepellerId, SensorId, SensorInput, TargetId,
+};
+use glam::DVec3;
+use std::io;
+
+/// Whether the run goes on after a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepStatus {
+    /// More rows follow.
+    Running,
+    /// The last row has been recorded.
+    Finished,
+}
+
+/// Progress through the target sequence (Sec. 4.1, SPEC section 4).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mission {
+    /// The team's current target; `None` once every target is measured.
+    pub current: Option<TargetId>,
+    /// Which sensors have measured the current target.
+    pub measured: Vec<bool>,
+}
+
+/// A run in progress: the scenario, the world state, and the scratch space
+/// of the step loop. [`Simulation::step`] does one step; [`Simulation::run`]
+/// does them all.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    scenario: Scenario,
+    repellers: Vec<Repeller>,
+    sensors: Vec<MobileSensor>,
+    router: MobileRouter,
+    mission: Mission,
+    integrator: Integrator,
+    step: usize,
+    last_step: usize,
+    finished: bool,
+    mission_announced: bool,
+    /// Coverage at the previous row (held before `t_0`, SPEC section 9).
+    covered: Vec<bool>,
+    /// Sensor `i` vs repeller `k` in collision at the previous row, `i * R + k`.
+    repeller_contact: Vec<bool>,
+    /// Sensors `i < l` in collision at the previous row, `i * L + l`.
+    pair_contact: Vec<bool>,
+    commands: Vec<SensorCommand>,
+    inputs: Vec<SensorInput>,
+    /// `rho_o` of sensor `i` to repeller `k` at this step, `i * R + k`.
+    distances: Vec<f64>,
+    frames: Vec<SensorFrame>,
+    events: Vec<Event>,
+}
+
+impl Simulation {
+    /// A simulation at `t = 0` of `scenario`.
+    pub fn new(scenario: &Scenario) -> Self {
+        let (sensors, router) = world::initial_agents(scenario);
+        let repellers = world::repellers(scenario);
+        let l = sensors.len();
+        let r = repellers.len();
+        let i = &scenario.integrator;
+        Simulation {
+            integrator: Integrator::new(i.method, i.rtol, i.atol),
+            mission: Mission {
+                current: (!scenario.targets.is_empty()).then_some(TargetId(0)),
+                measured: vec![false; l],
+            },
+            step: 0,
+            last_step: scenario.steps(),
+            finished: false,
+            mission_announced: false,
+            covered: vec![true; l],
+            repeller_contact: vec![false; l * r],
+            pair_contact: vec![false; l * l],
+            commands: Vec::with_capacity(l),
+            inputs: vec![SensorInput::default(); l],
+            distances: vec![0.0; l * r],
+            frames: vec![SensorFrame::default(); l],
+            events: Vec::new(),
+            scenario: scenario.clone(),
+            repellers,
+            sensors,
+            router,
+        }
+    }
+
+    /// The scenario being run.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The sensors' current states.
+    pub fn sensors(&self) -> &[MobileSensor] {
+        &self.sensors
+    }
+
+    /// The router's current state.
+    pub fn router(&self) -> &MobileRouter {
+        &self.router
+    }
+
+    /// Target progress.
+    pub fn mission(&self) -> &Mission {
+        &self.mission
+    }
+
+    /// The index `k` of the next step to record.
+    pub fn step_index(&self) -> usize {
+        self.step
+    }
+
+    /// The integrator (for its statistics).
+    pub fn integrator(&self) -> &Integrator {
+        &self.integrator
+    }
+
+    /// One step `k` at `t_k = k dt`, in SPEC section 6's order:
+    /// 1. update measured targets from the state at `t_k`, advancing (and
+    ///    testing the next target from the same state) while the advance rule
+    ///    holds;
+    /// 2. compute every control: each sensor's (Algorithm 1, eqs. 7-14) and
+    ///    the router's (eqs. 24-26);
+    /// 3. record the row for `t_k` (state, applied controls, gains, coverage,
+    ///    `Upsilon_k`), after this step's events: targets, then coverage, then
+    ///    collisions;
+    /// 4. unless this was the last row (`k = N`, or the mission is complete
+    ///    with `stop_when_done`), integrate to `t_{k+1}`.
+    pub fn step<R: Recorder + ?Sized>(&mut self, recorder: &mut R) -> io::Result<StepStatus> {
+        if self.finished {
+            return Ok(StepStatus::Finished);
+        }
+        let k = self.step;
+        let dt = self.scenario.dt;
+        let t = k as f64 * dt;
+        self.events.clear();
+
+        self.update_targets(t);
+        let u_r = self.compute_controls();
+        let (connected, min_clearance, min_separation) = self.connectivity_and_contacts(t);
+        let sensor_xy = self.sensors.iter().map(|s| s.position);
+        let upsilon = reward(
+            self.router.position.truncate(),
+            sensor_xy,
+            u_r,
+            self.scenario.router.coverage_radius,
+            &self.scenario.reward,
+        );
+
+        for ((frame, s), cmd) in self
+            .frames
+            .iter_mut()
+            .zip(&self.sensors)
+            .zip(&self.commands)
+        {
+            *frame = SensorFrame {
+                x: s.position.x,
+                y: s.position.y,
+                theta: s.heading,
+                v: s.speed,
+                a: cmd.input.accel,
+                omega: cmd.input.omega,
+                eta_t: cmd.gains.target,
+                eta_c: cmd.gains.connectivity,
+                eta_o: cmd.gains.obstacle,
+                covered: frame.covered,
+            };
+        }
+        for e in &self.events {
+            recorder.event(e)?;
+        }
+        recorder.frame(&Frame {
+            step: k,
+            t,
+            sensors: &self.frames,
+            router: RouterFrame {
+                position: self.router.position,
+                velocity: self.router.velocity,
+                input: u_r,
+            },
+            connected,
+            reward: upsilon.total,
+            target: self.mission.current,
+            min_clearance,
+            min_separation,
+        })?;
+
+        let complete = self.mission.current.is_none();
+        if k >= self.last_step || (self.scenario.stop_when_done && complete) {
+            self.finished = true;
+            return Ok(StepStatus::Finished);
+        }
+        self.integrator
+            .advance(&mut self.sensors, &self.inputs, &mut self.router, u_r, dt);
+        self.step += 1;
+        Ok(StepStatus::Running)
+    }
+
+    /// Runs every remaining step into `recorder`.
+    pub fn run<R: Recorder + ?Sized>(&mut self, recorder: &mut R) -> io::Result<()> {
+        while self.step(recorder)? == StepStatus::Running {}
+        Ok(())
+    }
+
+    /// Runs `scenario` to the end, keeping everything in memory.
+    pub fn run_to_memory(scenario: &Scenario) -> MemoryRecorder {
+        let mut rec =
+            MemoryRecorder::with_capacity(scenario.steps() + 1, scenario.sensor_starts.len());
+        let mut sim = Simulation::new(scenario);
+        sim.run(&mut rec).expect("recording to memory cannot fail");
+        rec
+    }
+
+    /// Stage 1: a sensor measures the current target at the first step where
+    /// `rho_t < d_sens`; the team advances under the advance rule, clearing
+    /// every `measured` flag, and tests the next target from the same state.
+    fn update_targets(&mut self, t: f64) {
+        let d_sens = self.scenario.sensors.sensing_distance;
+        while let Some(j) = self.mission.current {
+            let points = self.scenario.targets[j.0].points;
+            for (i, s) in self.sensors.iter().enumerate() {
+                let (rho_t, _) = crate::control::sensor::target_distance(s.position, points);
+                if !self.mission.measured[i] && rho_t < d_sens {
+                    self.mission.measured[i] = true;
+                    self.events.push(Event {
+                        t,
+                        kind: EventKind::TargetMeasured {
+                            sensor: SensorId(i),
+                            target: j,
+                        },
+                    });
+                }
+            }
+            let advance = match self.scenario.sensors.advance {
+                AdvanceRule::All => self.mission.measured.iter().all(|m| *m),
+                AdvanceRule::Any => self.mission.measured.iter().any(|m| *m),
+            };
+            if !advance {
+                break;
+            }
+            let next = (j.0 + 1 < self.scenario.targets.len()).then_some(TargetId(j.0 + 1));
+            self.events.push(Event {
+                t,
+                kind: EventKind::TargetAdvanced { target: j, next },
+            });
+            self.mission.measured.fill(false);
+            self.mission.current = next;
+        }
+        if self.mission.current.is_none() && !self.mission_announced {
+            self.mission_announced = true;
+            self.events.push(Event {
+                t,
+                kind: EventKind::MissionComplete,
+            });
+        }
+    }
+
+    /// Stage 2: every sensor's command and the router's, held over the step.
+    fn compute_controls(&mut self) -> DVec3 {
+        let sc = &self.scenario;
+        let cx = SensorContext {
+            params: &sc.sensors,
+            coverage_radius: sc.router.coverage_radius,
+            target: self.mission.current.map(|j| sc.targets[j.0].points),
+            repellers: &self.repellers,
+            dt: sc.dt,
+        };
+        let r = self.repellers.len();
+        self.commands.clear();
+        for i in 0..self.sensors.len() {
+            let cmd = sensor_control(
+                i,
+                &self.sensors,
+                &cx,
+                &mut self.distances[i * r..(i + 1) * r],
+            );
+            self.inputs[i] = cmd.input;
+            self.commands.push(cmd);
+        }
+        let RouterController::Potential(gains) = &sc.router.controller;
+        let sensor_xy = self.sensors.iter().map(|s| s.position);
+        potential_router_control(
+            self.router.position,
+            self.router.velocity,
+            sensor_xy,
+            gains,
+            sc.router.coverage_radius,
+        )
+    }
+
+    /// Stage 3, before recording: coverage (Defs. 3.1-3.3) and collisions,
+    /// with their events; returns whether the network is connected and the
+    /// row's minimum clearance and separation.
+    fn connectivity_and_contacts(&mut self, t: f64) -> (bool, Option<f64>, Option<f64>) {
+        let delta_r = self.scenario.router.coverage_radius;
+        let router_xy = self.router.position.truncate();
+        let mut connected = true;
+        for (i, s) in self.sensors.iter().enumerate() {
+            let covered = is_covered(router_xy, s.position, delta_r);
+            connected &= covered;
+            self.frames[i].covered = covered;
+            if covered != self.covered[i] {
+                let sensor = SensorId(i);
+                let kind = if covered {
+                    EventKind::CoverageRegained { sensor }
+                } else {
+                    EventKind::CoverageLost { sensor }
+                };
+                self.events.push(Event { t, kind });
+                self.covered[i] = covered;
+            }
+        }
+
+        let body = self.scenario.sensors.body_radius;
+        let (l, r) = (self.sensors.len(), self.repellers.len());
+        let mut min_clearance: Option<f64> = None;
+        let mut min_separation: Option<f64> = None;
+        for i in 0..l {
+            let sensor = SensorId(i);
+            for (k, rep) in self.repellers.iter().enumerate() {
+                let rho_o = self.distances[i * r + k];
+                min_clearance = Some(min_clearance.map_or(rho_o - body, |m| m.min(rho_o - body)));
+                let touching = rho_o < body;
+                if touching && !self.repeller_contact[i * r + k] {
+                    let with = match rep.id {
+                        RepellerId::Obstacle(o) => Contact::Obstacle(o),
+                        RepellerId::Wall(w) => Contact::Wall(w),
+                    };
+                    self.events.push(Event {
+                        t,
+                        kind: EventKind::Collision { sensor, with },
+                    });
+                }
+                self.repeller_contact[i * r + k] = touching;
+            }
+            for m in i + 1..l {
+                let rho_s = self.sensors[i].position.distance(self.sensors[m].position);
+                min_separation = Some(min_separation.map_or(rho_s, |x| x.min(rho_s)));
+                let touching = rho_s < 2.0 * body;
+                if touching && !self.pair_contact[i * l + m] {
+                    self.events.push(Event {
+                        t,
+                        kind: EventKind::Collision {
+                            sensor,
+                            with: Contact::Sensor(SensorId(m)),
+                        },
+                    });
+                }
+                self.pair_contact[i * l + m] = touching;
+            }
+        }
+        (connected, min_clearance, min_separation)
+    }
+}
