@@ -146,7 +146,7 @@ pub fn run_report(s: &Scenario, sum: &Summary, out_dir: &Path) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{}: {} steps ({} s simulated) with {} in {:.1} ms",
+        "{}: {} steps ({:.2} s simulated) with {} in {:.1} ms",
         s.name,
         sum.steps,
         sum.sim_time,

@@ -52,7 +52,7 @@ struct RunArgs {
     #[arg(long, value_enum)]
     integrator: Option<IntegratorArg>,
     /// Simulated duration in seconds, overriding the file's.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
     duration: Option<f64>,
     /// Overwrite the results in a non-empty output directory.
     #[arg(long)]

@@ -63,7 +63,13 @@ impl Ctx<'_> {
     }
 
     fn toml_error(&self, e: &toml::de::Error) -> ScenarioError {
-        let message = e.message().trim().replace('\n', " ");
+        let mut message = e.message().trim().replace('\n', " ");
+        for (rust, plain) in [("expected f64", "expected a number"), ("expected i64", "expected an integer")] {
+            message = message.replace(rust, plain);
+        }
+        if let Some(key) = message.strip_prefix("missing field ") {
+            message = format!("missing required key {key}");
+        }
         self.err(e.span().unwrap_or(0..0), message)
     }
 
@@ -449,11 +455,15 @@ impl Ctx<'_> {
             ));
         }
         for (k, o) in obstacles.iter().enumerate() {
-            let clearance = o.footprint.proximity(position).distance - params.body_radius;
-            if clearance < 0.0 {
+            let distance = o.footprint.proximity(position).distance;
+            if distance < params.body_radius {
                 return Err(self.err(
                     s.pose.span(),
-                    format!("sensor {n} starts {clearance:.4} m clear of obstacle {}, expected a clearance of at least 0 beyond its body radius", k + 1),
+                    format!(
+                        "sensor {n} starts {distance:.4} m from obstacle {}, inside it or closer than its body radius, expected at least {} m",
+                        k + 1,
+                        params.body_radius
+                    ),
                 ));
             }
         }
