@@ -81,11 +81,17 @@ fn two_runs_are_bit_identical() {
     for method in [Method::Exact, Method::Dopri5] {
         let mut s = common::load("paper.toml");
         s.integrator.method = method;
-        let (a, b) = (tmp.path().join(format!("a-{method:?}")), tmp.path().join(format!("b-{method:?}")));
+        let (a, b) = (
+            tmp.path().join(format!("a-{method:?}")),
+            tmp.path().join(format!("b-{method:?}")),
+        );
         write_run(&s, &a, false).unwrap();
         write_run(&s, &b, false).unwrap();
         for f in ["trajectory.csv", "events.jsonl"] {
-            assert!(read(&a, f) == read(&b, f), "{f} differs between two runs ({method:?})");
+            assert!(
+                read(&a, f) == read(&b, f),
+                "{f} differs between two runs ({method:?})"
+            );
         }
         assert_eq!(deterministic_summary(&a), deterministic_summary(&b));
     }
@@ -104,12 +110,29 @@ fn digest(run: &MemoryRecorder) -> u64 {
     for (k, row) in run.rows.iter().enumerate() {
         eat(row.t);
         for s in run.sensors_at(k) {
-            for x in [s.x, s.y, s.theta, s.v, s.a, s.omega, s.eta_t, s.eta_c, s.eta_o, f64::from(u8::from(s.covered))] {
+            for x in [
+                s.x,
+                s.y,
+                s.theta,
+                s.v,
+                s.a,
+                s.omega,
+                s.eta_t,
+                s.eta_c,
+                s.eta_o,
+                f64::from(u8::from(s.covered)),
+            ] {
                 eat(x);
             }
         }
         let r = row.router;
-        for x in r.position.to_array().into_iter().chain(r.velocity.to_array()).chain(r.input.to_array()) {
+        for x in r
+            .position
+            .to_array()
+            .into_iter()
+            .chain(r.velocity.to_array())
+            .chain(r.input.to_array())
+        {
             eat(x);
         }
         eat(f64::from(u8::from(row.connected)));
@@ -132,8 +155,15 @@ fn golden_paper_trajectory() {
         })
         .collect();
     assert_eq!(advanced.len(), 2);
-    assert!((advanced[0] - 18.51).abs() < 1e-9 && (advanced[1] - 23.65).abs() < 1e-9, "{advanced:?}");
-    assert_eq!(digest(&run), GOLDEN_PAPER_DIGEST, "the paper trajectory changed; if intended, update the digest");
+    assert!(
+        (advanced[0] - 18.51).abs() < 1e-9 && (advanced[1] - 23.65).abs() < 1e-9,
+        "{advanced:?}"
+    );
+    assert_eq!(
+        digest(&run),
+        GOLDEN_PAPER_DIGEST,
+        "the paper trajectory changed; if intended, update the digest"
+    );
 }
 
 const GOLDEN_PAPER_DIGEST: u64 = 841_886_413_641_612_393;

@@ -64,7 +64,10 @@ impl Ctx<'_> {
 
     fn toml_error(&self, e: &toml::de::Error) -> ScenarioError {
         let mut message = e.message().trim().replace('\n', " ");
-        for (rust, plain) in [("expected f64", "expected a number"), ("expected i64", "expected an integer")] {
+        for (rust, plain) in [
+            ("expected f64", "expected a number"),
+            ("expected i64", "expected an integer"),
+        ] {
             message = message.replace(rust, plain);
         }
         if let Some(key) = message.strip_prefix("missing field ") {
