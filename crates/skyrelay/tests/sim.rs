@@ -1,0 +1,311 @@
+//! Behaviour of the step pipeline (SPEC sections 4, 6, 8 and 9) on small
+//! hand-built scenarios.
+
+mod common;
+
+use skyrelay::metrics::SummaryRecorder;
+use skyrelay::record::{Contact, EventKind, MemoryRecorder};
+use skyrelay::world::{SensorId, TargetId};
+use skyrelay::{Scenario, Simulation};
+use std::path::Path;
+
+/// A small scenario: `sensors` and `targets` are TOML snippets.
+fn scenario(
+    extra_scenario: &str,
+    walls: bool,
+    obstacles: &str,
+    targets: &str,
+    sensors: &str,
+) -> Scenario {
+    let text = format!(
+        r#"
+[scenario]
+duration = 2.0
+dt = 0.01
+{extra_scenario}
+
+[workspace]
+min = [-2.0, -2.0, 0.0]
+max = [2.0, 2.0, 1.5]
+walls = {walls}
+
+[base_station]
+position = [0.0, 0.0, 0.0]
+
+{obstacles}
+{targets}
+
+[sensors]
+d_sens = 0.5
+d_col = 0.2
+d_obj = 0.3
+beta = [0.295, 0.125, 0.105]
+k0 = 0.75
+k1 = 0.75
+body_radius = 0.06
+{sensors}
+
+[router]
+position = [0.0, 0.0, 1.0]
+coverage_radius = 1.0
+"#
+    );
+    Scenario::from_toml(&text, Path::new("test.toml")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn run(s: &Scenario) -> (MemoryRecorder, skyrelay::metrics::Summary) {
+    let mut mem = MemoryRecorder::default();
+    let mut sum = SummaryRecorder::new(&s.name, "exact", s.targets.len(), s.dt);
+    Simulation::new(s).run(&mut (&mut mem, &mut sum)).unwrap();
+    (mem, sum.finish(0.0))
+}
+
+#[test]
+fn zero_targets_complete_at_t0_and_stop_when_done_keeps_one_row() {
+    let s = scenario(
+        "stop_when_done = true",
+        true,
+        "",
+        "",
+        "[[sensor]]\npose = [0.0, 0.0, 0.0]",
+    );
+    let (mem, sum) = run(&s);
+    assert_eq!(mem.rows.len(), 1);
+    assert_eq!(mem.events[0].kind, EventKind::MissionComplete);
+    assert_eq!(mem.events[0].t, 0.0);
+    assert_eq!(mem.rows[0].target, None);
+    assert_eq!(
+        (sum.steps, sum.sim_time, sum.completion_time),
+        (0, 0.0, Some(0.0))
+    );
+    assert_eq!(sum.router_effort, 0.0);
+    // Without stop_when_done the run goes on for N + 1 rows; e_t = 0 keeps
+    // a lone sensor at rest far from everything.
+    let s = scenario("", false, "", "", "[[sensor]]\npose = [0.0, 0.0, 0.0]");
+    let (mem, sum) = run(&s);
+    assert_eq!(mem.rows.len(), 201);
+    assert!(
+        mem.sensors
+            .iter()
+            .all(|f| f.x == 0.0 && f.y == 0.0 && f.a == 0.0 && f.omega == 0.0)
+    );
+    assert_eq!(
+        sum.min_obstacle_clearance, None,
+        "no obstacles and walls off"
+    );
+    assert_eq!(sum.min_sensor_separation, None, "one sensor");
+}
+
+#[test]
+fn targets_measured_at_t0_advance_through_the_sequence_in_one_step() {
+    // Both targets are within d_sens of the sensor at t = 0: the team advances
+    // twice in step 0, testing the next target from the same state.
+    let targets = "[[target]]\nshape = \"circle\"\ncenter = [0.2, 0.0]\nradius = 0.05\nheight = 0.1\n\
+                   [[target]]\nshape = \"circle\"\ncenter = [-0.2, 0.1]\nradius = 0.05\nheight = 0.1\n";
+    let s = scenario("", true, "", targets, "[[sensor]]\npose = [0.0, 0.0, 0.0]");
+    let (mem, sum) = run(&s);
+    let kinds: Vec<_> = mem
+        .events
+        .iter()
+        .take_while(|e| e.t == 0.0)
+        .map(|e| e.kind)
+        .collect();
+    assert_eq!(
+        kinds,
+        vec![
+            EventKind::TargetMeasured {
+                sensor: SensorId(0),
+                target: TargetId(0)
+            },
+            EventKind::TargetAdvanced {
+                target: TargetId(0),
+                next: Some(TargetId(1))
+            },
+            EventKind::TargetMeasured {
+                sensor: SensorId(0),
+                target: TargetId(1)
+            },
+            EventKind::TargetAdvanced {
+                target: TargetId(1),
+                next: None
+            },
+            EventKind::MissionComplete,
+        ]
+    );
+    assert_eq!(sum.target_times, vec![Some(0.0), Some(0.0)]);
+    assert_eq!(mem.rows[0].target, None);
+}
+
+#[test]
+fn advance_any_needs_one_sensor() {
+    // Sensor 1 starts within d_sens of the target; sensor 2 is far.
+    let targets = "[[target]]\nshape = \"circle\"\ncenter = [0.3, 0.0]\nradius = 0.05\nheight = 0.1\n\
+                   [[target]]\nshape = \"circle\"\ncenter = [1.5, 1.5]\nradius = 0.05\nheight = 0.1\n";
+    let sensors = "[[sensor]]\npose = [0.0, 0.0, 0.0]\n[[sensor]]\npose = [-0.3, -0.3, 0.0]";
+    let s = scenario(
+        "",
+        true,
+        "",
+        targets,
+        &format!("advance = \"any\"\n{sensors}"),
+    );
+    let (mem, _) = run(&s);
+    assert_eq!(
+        mem.events[0].kind,
+        EventKind::TargetMeasured {
+            sensor: SensorId(0),
+            target: TargetId(0)
+        }
+    );
+    assert_eq!(
+        mem.events[1].kind,
+        EventKind::TargetAdvanced {
+            target: TargetId(0),
+            next: Some(TargetId(1))
+        }
+    );
+    assert_eq!(mem.rows[0].target, Some(TargetId(1)));
+    // With "all" the team waits for sensor 2.
+    let s = scenario("", true, "", targets, sensors);
+    let (mem, _) = run(&s);
+    assert_eq!(mem.rows[0].target, Some(TargetId(0)));
+    let advanced = mem
+        .events
+        .iter()
+        .find(|e| matches!(e.kind, EventKind::TargetAdvanced { .. }));
+    assert!(advanced.is_none_or(|e| e.t > 0.0));
+}
+
+#[test]
+fn uncovered_at_t0_logs_coverage_lost_at_zero() {
+    // Router at the origin with delta_r = 1; sensor 2 at 1.2 m.
+    let sensors = "[[sensor]]\npose = [0.5, 0.0, 0.0]\n[[sensor]]\npose = [1.2, 0.0, 0.0]";
+    let s = scenario("", true, "", "", sensors);
+    let (mem, sum) = run(&s);
+    let lost: Vec<_> = mem
+        .events
+        .iter()
+        .filter(|e| matches!(e.kind, EventKind::CoverageLost { .. }))
+        .collect();
+    assert_eq!(lost[0].t, 0.0);
+    assert_eq!(
+        lost[0].kind,
+        EventKind::CoverageLost {
+            sensor: SensorId(1)
+        }
+    );
+    assert!(!mem.rows[0].connected);
+    assert!(mem.sensors_at(0)[0].covered && !mem.sensors_at(0)[1].covered);
+    // The router flies toward sensor 2 and regains it.
+    assert!(mem.events.iter().any(|e| e.kind
+        == EventKind::CoverageRegained {
+            sensor: SensorId(1)
+        }));
+    assert!(sum.longest_outage > 0.0 && sum.connected_fraction < 1.0);
+}
+
+#[test]
+fn collisions_are_events_when_a_pair_enters_contact() {
+    // A sensor driving fast at a wall, and two sensors driving at each other,
+    // too fast for the repulsion of eqs. (10) and (12) to stop them.
+    let sensors = "[[sensor]]\npose = [1.85, -0.5, 0.0]\nspeed = 4.0\n\
+                   [[sensor]]\npose = [-0.3, 0.5, 0.0]\nspeed = 4.0\n\
+                   [[sensor]]\npose = [0.0, 0.5, 3.141592653589793]\nspeed = 4.0";
+    let s = scenario("", true, "", "", sensors);
+    let (mem, sum) = run(&s);
+    let collisions: Vec<_> = mem
+        .events
+        .iter()
+        .filter_map(|e| match e.kind {
+            EventKind::Collision { sensor, with } => Some((sensor, with)),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        collisions.contains(&(SensorId(0), Contact::Wall(skyrelay::geometry::Wall::XMax))),
+        "{collisions:?}"
+    );
+    assert!(
+        collisions.contains(&(SensorId(1), Contact::Sensor(SensorId(2)))),
+        "{collisions:?}"
+    );
+    assert_eq!(sum.collisions, collisions.len());
+    assert!(sum.min_obstacle_clearance.unwrap() < 0.0);
+    assert!(
+        mem.sensors
+            .iter()
+            .all(|f| f.x.is_finite() && f.y.is_finite() && f.v.is_finite())
+    );
+}
+
+#[test]
+fn duration_not_a_multiple_of_dt_rounds_to_nearest_step() {
+    let mut s = scenario("", true, "", "", "[[sensor]]\npose = [0.0, 0.0, 0.0]");
+    s.set_duration(0.0149).unwrap();
+    assert_eq!(s.steps(), 1);
+    s.set_duration(0.015).unwrap();
+    assert_eq!(s.steps(), 2);
+    let (mem, _) = run(&s);
+    assert_eq!(mem.rows.len(), 3);
+    assert_eq!(mem.rows[2].t, 2.0 * 0.01);
+}
+
+#[test]
+fn actuator_limits_hold_on_every_row() {
+    let s = common::load("actuator-limits.toml");
+    let lim = s.sensors.limits;
+    let (mem, sum) = run(&s);
+    for f in &mem.sensors {
+        assert!(f.v.abs() <= lim.v_max.unwrap() + 1e-12, "speed {}", f.v);
+        assert!(f.a.abs() <= lim.a_max.unwrap() && f.omega.abs() <= lim.omega_max.unwrap());
+    }
+    assert!(sum.mission_complete);
+}
+
+/// The summary agrees with a recomputation from the rows.
+#[test]
+fn summary_matches_the_rows() {
+    let s = common::load("single-sensor.toml");
+    let (mem, sum) = run(&s);
+    let rows = mem.rows.len() as f64;
+    assert_eq!(sum.steps + 1, mem.rows.len());
+    let connected = mem.rows.iter().filter(|r| r.connected).count() as f64;
+    assert_eq!(sum.connected_fraction, connected / rows);
+    let mut longest = 0;
+    let mut run_len = 0;
+    for r in &mem.rows {
+        run_len = if r.connected { 0 } else { run_len + 1 };
+        longest = longest.max(run_len);
+    }
+    assert_eq!(sum.longest_outage, longest as f64 * s.dt);
+    let effort: f64 = mem.rows[..mem.rows.len() - 1]
+        .iter()
+        .map(|r| r.router.input.length_squared() * s.dt)
+        .sum();
+    assert!((sum.router_effort - effort).abs() < 1e-12);
+    let mean = mem.rows.iter().map(|r| r.reward).sum::<f64>() / rows;
+    assert!((sum.reward_mean - mean).abs() < 1e-12);
+    // stop_when_done: the last row is the first complete one.
+    assert!(sum.mission_complete);
+    assert_eq!(mem.rows.last().unwrap().target, None);
+    assert!(mem.rows[mem.rows.len() - 2].target.is_some());
+    // covered flags agree with distances, connected with all covered.
+    for (k, r) in mem.rows.iter().enumerate() {
+        let covered: Vec<bool> = mem
+            .sensors_at(k)
+            .iter()
+            .map(|f| {
+                let d = (r.router.position.truncate() - glam::DVec2::new(f.x, f.y)).length();
+                d < s.router.coverage_radius
+            })
+            .collect();
+        assert_eq!(
+            covered,
+            mem.sensors_at(k)
+                .iter()
+                .map(|f| f.covered)
+                .collect::<Vec<_>>()
+        );
+        assert_eq!(r.connected, covered.iter().all(|c| *c));
+    }
+}
