@@ -1,0 +1,287 @@
+//! The real `skyrelay` binary, run in a temporary directory.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn scenarios() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
+}
+
+fn skyrelay(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_skyrelay"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// Writes the paper scenario, shortened to `duration` seconds, into `dir`.
+fn short_paper(dir: &Path, duration: f64) -> PathBuf {
+    let paper = std::fs::read_to_string(scenarios().join("paper.toml")).unwrap();
+    let path = dir.join("short.toml");
+    std::fs::write(
+        &path,
+        paper.replace("duration = 60.0", &format!("duration = {duration}")),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn run_writes_the_run_directory_under_runs_by_default() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 2.0);
+    let out = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(
+        stdout.contains("mission:") && stdout.contains("connected"),
+        "{stdout}"
+    );
+    let dir = tmp.path().join("runs/paper");
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    assert!(header.starts_with(
+        "t,s1_x,s1_y,s1_theta,s1_v,s1_a,s1_omega,s1_eta_t,s1_eta_c,s1_eta_o,s1_covered,s2_x"
+    ));
+    assert!(header.ends_with("r_ux,r_uy,r_uz,connected,reward,target"));
+    assert_eq!(lines.count(), 201);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 200);
+    assert_eq!(summary["mission_complete"], false);
+    for key in [
+        "connected_fraction",
+        "coverage_fraction",
+        "longest_outage",
+        "router_effort",
+        "wall_time",
+        "target_times",
+    ] {
+        assert!(summary.get(key).is_some(), "summary lacks {key}");
+    }
+    // Every event line is JSON with t and kind.
+    for line in std::fs::read_to_string(dir.join("events.jsonl"))
+        .unwrap()
+        .lines()
+    {
+        let e: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert!(e["t"].is_number() && e["kind"].is_string());
+    }
+    // No partial file is left behind.
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .filter(|n| n.to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[test]
+fn refuses_to_overwrite_without_force() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 0.5);
+    let s = scenario.to_str().unwrap();
+    assert_eq!(
+        skyrelay(tmp.path(), &["run", s, "--out", "out", "--quiet"])
+            .status
+            .code(),
+        Some(0)
+    );
+    let first = std::fs::read(tmp.path().join("out/trajectory.csv")).unwrap();
+    // A second run into the same directory is refused, and nothing changes.
+    let out = skyrelay(tmp.path(), &["run", s, "--out", "out", "--duration", "0.2"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("--force"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert_eq!(
+        std::fs::read(tmp.path().join("out/trajectory.csv")).unwrap(),
+        first
+    );
+    // With --force it is replaced; a user's other file is left alone.
+    std::fs::write(tmp.path().join("out/notes.txt"), "mine").unwrap();
+    let out = skyrelay(
+        tmp.path(),
+        &[
+            "run",
+            s,
+            "--out",
+            "out",
+            "--duration",
+            "0.2",
+            "--force",
+            "--quiet",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(out.stdout.is_empty(), "--quiet prints nothing");
+    let csv = std::fs::read_to_string(tmp.path().join("out/trajectory.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 21);
+    assert_eq!(
+        std::fs::read_to_string(tmp.path().join("out/notes.txt")).unwrap(),
+        "mine"
+    );
+    // A file where the directory should be.
+    std::fs::write(tmp.path().join("file"), "x").unwrap();
+    assert_eq!(
+        skyrelay(tmp.path(), &["run", s, "--out", "file"])
+            .status
+            .code(),
+        Some(2)
+    );
+}
+
+#[test]
+fn integrator_and_duration_overrides() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 1.0);
+    let s = scenario.to_str().unwrap();
+    for method in ["exact", "rk4", "dopri5"] {
+        let out = skyrelay(
+            tmp.path(),
+            &[
+                "run",
+                s,
+                "--out",
+                method,
+                "--integrator",
+                method,
+                "--duration",
+                "0.3",
+            ],
+        );
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        let summary: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(tmp.path().join(method).join("summary.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(summary["integrator"], method);
+        assert_eq!(summary["steps"], 30);
+    }
+    let out = skyrelay(tmp.path(), &["run", s, "--duration", "-1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("duration"));
+    let out = skyrelay(tmp.path(), &["run", s, "--integrator", "euler"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn check_describes_a_valid_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = skyrelay(
+        tmp.path(),
+        &[
+            "check",
+            scenarios().join("large-team.toml").to_str().unwrap(),
+        ],
+    );
+    assert_eq!(out.status.code(), Some(0));
+    let stdout = text(&out.stdout);
+    for needle in [
+        "valid scenario \"large-team\"",
+        "sensors:    7",
+        "obstacles:  5",
+        "polygon",
+        "circle",
+        "targets:    3",
+    ] {
+        assert!(
+            stdout.contains(needle),
+            "`{needle}` missing from:\n{stdout}"
+        );
+    }
+}
+
+/// Each kind of bad input: exit code 2 and one `FILE:LINE:COL:` message,
+/// never a panic.
+#[test]
+fn bad_input_exits_2_with_file_line_column() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = std::fs::read_to_string(scenarios().join("paper.toml")).unwrap();
+    let cases: &[(&str, &str, &str, &str)] = &[
+        ("syntax", "dt = 0.01 ", "dt = = 0.01 ", ""),
+        (
+            "unknown",
+            "walls = true",
+            "walls = true\nshiny = true",
+            "unknown field `shiny`",
+        ),
+        ("type", "k0 = 0.75", "k0 = [0.75]", "expected a number"),
+        ("nonfinite", "k1 = 0.75", "k1 = nan", "non-finite"),
+        ("dcol", "d_col = 0.2", "d_col = 0.6", "coverage_radius / 2"),
+        (
+            "beta",
+            "beta = [0.295, 0.125, 0.105]",
+            "beta = [0.1, 0.125, 0.105]",
+            "strictly decreasing",
+        ),
+        (
+            "in-obstacle",
+            "pose = [-1.55, 1.25,",
+            "pose = [-0.5, 0.6,",
+            "obstacle 1",
+        ),
+        ("dt", "dt = 0.01 ", "dt = 0 ", "dt (s) must be > 0"),
+        (
+            "polygon",
+            "shape = \"box\"\ncenter = [-0.5, 0.6]\nsize = [0.5, 0.3]",
+            "shape = \"polygon\"\nvertices = [[0, 0], [1, 1], [1, 0], [0, 1]]",
+            "polygon",
+        ),
+    ];
+    for (name, old, new, expected) in cases {
+        let path = tmp.path().join(format!("{name}.toml"));
+        assert!(paper.contains(old), "{name}");
+        std::fs::write(&path, paper.replacen(old, new, 1)).unwrap();
+        let line = paper
+            .find(old)
+            .map(|at| paper[..at].matches('\n').count() + 1)
+            .unwrap();
+        for cmd in ["check", "run"] {
+            let out = skyrelay(tmp.path(), &[cmd, path.to_str().unwrap()]);
+            let stderr = text(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{name} ({cmd}): {stderr}");
+            assert!(!stderr.contains("panicked"), "{stderr}");
+            let first = stderr.lines().next().unwrap();
+            let prefix = format!("{}:", path.display());
+            assert!(first.starts_with(&prefix), "{name}: {first}");
+            let mut parts = first[prefix.len()..].splitn(3, ':');
+            let got_line: usize = parts.next().unwrap().parse().unwrap();
+            let _col: usize = parts.next().unwrap().parse().unwrap();
+            assert!(
+                got_line >= line && got_line <= line + 1,
+                "{name}: line {got_line}, expected {line}: {first}"
+            );
+            assert!(first.contains(expected), "{name}: {first}");
+        }
+    }
+    // A missing file and a usage error are bad input too.
+    assert_eq!(
+        skyrelay(tmp.path(), &["check", "nope.toml"]).status.code(),
+        Some(2)
+    );
+    assert_eq!(skyrelay(tmp.path(), &["run"]).status.code(), Some(2));
+    assert_eq!(skyrelay(tmp.path(), &["frobnicate"]).status.code(), Some(2));
+}
+
+#[test]
+fn help_explains_the_commands() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = skyrelay(tmp.path(), &["--help"]);
+    assert_eq!(out.status.code(), Some(0));
+    let help = text(&out.stdout);
+    assert!(help.contains("run") && help.contains("check") && help.contains("Exit codes"));
+    let out = skyrelay(tmp.path(), &["run", "--help"]);
+    let help = text(&out.stdout);
+    for flag in ["--out", "--integrator", "--duration", "--force", "--quiet"] {
+        assert!(help.contains(flag), "run --help lacks {flag}");
+    }
+}
