@@ -41,22 +41,49 @@ impl Method {
 /// `|omega dt|` below which the closed form switches to its series.
 const SERIES_THRESHOLD: f64 = 0.25;
 
+/// Terms kept in the series of [`unicycle_kernels`]: for `|phi| < 0.25` the
+/// first omitted term is below `0.25^14 / 14! ~ 4e-20`.
+const SERIES_TERMS: usize = 14;
+
+/// Taylor coefficients of the kernels: `F1 = sum (i phi)^n / (n + 1)!` and
+/// `F2 = sum (i phi)^n / (n! (n + 2))`, as `[1/(n+1)!, 1/(n! (n+2))]`.
+const SERIES: [[f64; 2]; SERIES_TERMS] = {
+    let mut c = [[0.0; 2]; SERIES_TERMS];
+    let mut factorial = 1.0; // n!
+    let mut n = 0;
+    while n < SERIES_TERMS {
+        c[n] = [
+            1.0 / (factorial * (n + 1) as f64),
+            1.0 / (factorial * (n + 2) as f64),
+        ];
+        factorial *= (n + 1) as f64;
+        n += 1;
+    }
+    c
+};
+
+/// `sum_n c_n (i phi)^n` for the real coefficients `c_n = SERIES[n][k]`,
+/// split into its even (real) and odd (imaginary) parts and evaluated by
+/// Horner's rule in `-phi^2`.
+fn series(phi: f64, k: usize) -> DVec2 {
+    let x = -phi * phi;
+    let (mut re, mut im) = (0.0, 0.0);
+    let mut n = SERIES_TERMS;
+    while n >= 2 {
+        n -= 2;
+        re = re * x + SERIES[n][k];
+        im = im * x + SERIES[n + 1][k];
+    }
+    DVec2::new(re, phi * im)
+}
+
 /// `F1(phi) = integral_0^1 e^{i phi u} du` and `F2(phi) = integral_0^1 u e^{i
 /// phi u} du` as (re, im) pairs: the kernels of the unicycle's closed form.
 /// A Taylor series for `|phi| < 0.25` avoids the cancellation of the closed
-/// expressions near `phi = 0` (truncation below 1e-19).
+/// expressions near `phi = 0`.
 fn unicycle_kernels(phi: f64) -> (DVec2, DVec2) {
     if phi.abs() < SERIES_THRESHOLD {
-        // (i phi)^n / n! times 1/(n+1) and 1/(n+2).
-        let (mut f1, mut f2) = (DVec2::ZERO, DVec2::ZERO);
-        let mut term = DVec2::new(1.0, 0.0); // (i phi)^n / n!
-        for n in 0..16 {
-            f1 += term / (n + 1) as f64;
-            f2 += term / (n + 2) as f64;
-            // Multiply by i phi / (n + 1).
-            term = DVec2::new(-term.y, term.x) * (phi / (n + 1) as f64);
-        }
-        (f1, f2)
+        (series(phi, 0), series(phi, 1))
     } else {
         let (s, c) = phi.sin_cos();
         let half = (0.5 * phi).sin();
@@ -447,6 +474,20 @@ mod tests {
         };
         let out = unicycle_exact(s, u, 0.4);
         assert!((out.position - closed_form(s, u, 0.4)).length() < 1e-14);
+    }
+
+    #[test]
+    fn series_coefficients() {
+        assert_eq!(SERIES[0], [1.0, 0.5]);
+        assert_eq!(SERIES[1], [0.5, 1.0 / 3.0]);
+        assert!(
+            (SERIES[3][0] - 1.0 / 24.0).abs() < 1e-18 && (SERIES[3][1] - 1.0 / 30.0).abs() < 1e-18
+        );
+        // F1(0) = 1, F2(0) = 1/2.
+        assert_eq!(
+            unicycle_kernels(0.0),
+            (DVec2::new(1.0, 0.0), DVec2::new(0.5, 0.0))
+        );
     }
 
     #[test]

@@ -231,6 +231,14 @@ impl MemoryRecorder {
         }
     }
 
+    /// Forgets the recorded run but keeps the allocations, so a batch of runs
+    /// can reuse one recorder.
+    pub fn clear(&mut self) {
+        self.rows.clear();
+        self.sensors.clear();
+        self.events.clear();
+    }
+
     /// Sensor frames of row `k`.
     pub fn sensors_at(&self, k: usize) -> &[SensorFrame] {
         &self.sensors[k * self.sensors_per_row..(k + 1) * self.sensors_per_row]

@@ -323,15 +323,18 @@ impl Simulation {
 
         let body = self.scenario.sensors.body_radius;
         let (l, r) = (self.sensors.len(), self.repellers.len());
-        let mut min_clearance: Option<f64> = None;
-        let mut min_separation: Option<f64> = None;
+        let mut min_distance = f64::INFINITY;
+        let mut min_separation = f64::INFINITY;
         for i in 0..l {
             let sensor = SensorId(i);
-            for (k, rep) in self.repellers.iter().enumerate() {
-                let rho_o = self.distances[i * r + k];
-                min_clearance = Some(min_clearance.map_or(rho_o - body, |m| m.min(rho_o - body)));
+            let distances = &self.distances[i * r..(i + 1) * r];
+            let contacts = &mut self.repeller_contact[i * r..(i + 1) * r];
+            for ((rep, &rho_o), contact) in self.repellers.iter().zip(distances).zip(contacts) {
+                if rho_o < min_distance {
+                    min_distance = rho_o;
+                }
                 let touching = rho_o < body;
-                if touching && !self.repeller_contact[i * r + k] {
+                if touching && !*contact {
                     let with = match rep.id {
                         RepellerId::Obstacle(o) => Contact::Obstacle(o),
                         RepellerId::Wall(w) => Contact::Wall(w),
@@ -341,13 +344,17 @@ impl Simulation {
                         kind: EventKind::Collision { sensor, with },
                     });
                 }
-                self.repeller_contact[i * r + k] = touching;
+                *contact = touching;
             }
-            for m in i + 1..l {
-                let rho_s = self.sensors[i].position.distance(self.sensors[m].position);
-                min_separation = Some(min_separation.map_or(rho_s, |x| x.min(rho_s)));
+            let p = self.sensors[i].position;
+            for (m, other) in self.sensors.iter().enumerate().skip(i + 1) {
+                let rho_s = p.distance(other.position);
+                if rho_s < min_separation {
+                    min_separation = rho_s;
+                }
                 let touching = rho_s < 2.0 * body;
-                if touching && !self.pair_contact[i * l + m] {
+                let contact = &mut self.pair_contact[i * l + m];
+                if touching && !*contact {
                     self.events.push(Event {
                         t,
                         kind: EventKind::Collision {
@@ -356,9 +363,11 @@ impl Simulation {
                         },
                     });
                 }
-                self.pair_contact[i * l + m] = touching;
+                *contact = touching;
             }
         }
+        let min_clearance = (r > 0).then_some(min_distance - body);
+        let min_separation = (l > 1).then_some(min_separation);
         (connected, min_clearance, min_separation)
     }
 }

@@ -6,7 +6,7 @@ mod common;
 use skyrelay::Simulation;
 use skyrelay::integrate::Method;
 use skyrelay::output::write_run;
-use skyrelay::record::MemoryRecorder;
+use skyrelay::record::{CsvRecorder, Frame, MemoryRecorder, Recorder};
 
 /// Largest distance between the sensors' and the router's positions of two
 /// runs, over rows `0..rows`.
@@ -97,55 +97,37 @@ fn two_runs_are_bit_identical() {
     }
 }
 
-/// FNV-1a over every number of the trajectory rounded to 1e-6: catches any
-/// behavioural change above a micrometre while ignoring last-bit differences
-/// of the platform's libm.
-fn digest(run: &MemoryRecorder) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |x: f64| {
-        for b in ((x * 1e6).round() as i64).to_le_bytes() {
-            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-        }
-    };
-    for (k, row) in run.rows.iter().enumerate() {
-        eat(row.t);
-        for s in run.sensors_at(k) {
-            for x in [
-                s.x,
-                s.y,
-                s.theta,
-                s.v,
-                s.a,
-                s.omega,
-                s.eta_t,
-                s.eta_c,
-                s.eta_o,
-                f64::from(u8::from(s.covered)),
-            ] {
-                eat(x);
-            }
-        }
-        let r = row.router;
-        for x in r
-            .position
-            .to_array()
-            .into_iter()
-            .chain(r.velocity.to_array())
-            .chain(r.input.to_array())
-        {
-            eat(x);
-        }
-        eat(f64::from(u8::from(row.connected)));
-        eat(row.reward);
-        eat(row.target.map_or(0.0, |t| t.number() as f64));
+/// Every `GOLDEN_STRIDE`-th row of the exact paper trajectory, as CSV.
+fn sampled_rows(run: &MemoryRecorder) -> String {
+    let mut rec = CsvRecorder::new(Vec::new());
+    for (k, row) in run.rows.iter().enumerate().step_by(GOLDEN_STRIDE) {
+        let frame = Frame {
+            step: k,
+            t: row.t,
+            sensors: run.sensors_at(k),
+            router: row.router,
+            connected: row.connected,
+            reward: row.reward,
+            target: row.target,
+            min_clearance: None,
+            min_separation: None,
+        };
+        rec.frame(&frame).unwrap();
     }
-    h
+    String::from_utf8(rec.finish().unwrap()).unwrap()
 }
 
+const GOLDEN_STRIDE: usize = 50;
+const GOLDEN_FILE: &str = "tests/golden/paper-exact-every-50th-row.csv";
+
+/// The golden trajectory of the shipped paper scenario: every 50th row,
+/// compared column by column to 1e-7 (flags and target exactly). Round-off
+/// (another libm, a reordered sum) moves this trajectory by about 1e-10 m,
+/// so the tolerance separates it from a behavioural change. Regenerate with
+/// `SKYRELAY_UPDATE_GOLDEN=1 cargo test -p skyrelay --test paper`.
 #[test]
 fn golden_paper_trajectory() {
     let run = run_with(Method::Exact, None);
-    // Mission milestones of the shipped paper scenario.
     let advanced: Vec<f64> = run
         .events
         .iter()
@@ -159,11 +141,31 @@ fn golden_paper_trajectory() {
         (advanced[0] - 18.51).abs() < 1e-9 && (advanced[1] - 23.65).abs() < 1e-9,
         "{advanced:?}"
     );
-    assert_eq!(
-        digest(&run),
-        GOLDEN_PAPER_DIGEST,
-        "the paper trajectory changed; if intended, update the digest"
-    );
-}
 
-const GOLDEN_PAPER_DIGEST: u64 = 841_886_413_641_612_393;
+    let actual = sampled_rows(&run);
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(GOLDEN_FILE);
+    if std::env::var_os("SKYRELAY_UPDATE_GOLDEN").is_some() {
+        std::fs::write(&path, &actual).unwrap();
+    }
+    let golden = std::fs::read_to_string(&path).expect("the golden file exists");
+    let (gold_lines, actual_lines): (Vec<_>, Vec<_>) =
+        (golden.lines().collect(), actual.lines().collect());
+    assert_eq!(gold_lines.len(), actual_lines.len());
+    assert_eq!(gold_lines[0], actual_lines[0], "header");
+    let header: Vec<&str> = gold_lines[0].split(',').collect();
+    for (g, a) in gold_lines[1..].iter().zip(&actual_lines[1..]) {
+        let t = g.split(',').next().unwrap();
+        for ((col, g), a) in header.iter().zip(g.split(',')).zip(a.split(',')) {
+            let (g, a): (f64, f64) = (g.parse().unwrap(), a.parse().unwrap());
+            let exact = col.ends_with("covered")
+                || *col == "connected"
+                || *col == "target"
+                || col.contains("eta");
+            let tol = if exact { 0.0 } else { 1e-7 * g.abs().max(1.0) };
+            assert!(
+                (g - a).abs() <= tol,
+                "{col} at t = {t}: golden {g}, now {a}"
+            );
+        }
+    }
+}

@@ -256,8 +256,13 @@ pub fn sensor_control(
     for (k, rep) in cx.repellers.iter().enumerate() {
         let prox = rep.shape.proximity(p);
         repeller_distances[k] = prox.distance;
-        e_o = e_o.max(obstacle_error(prox.distance, prm.obstacle_distance));
-        g_o += obstacle_gradient(p, rep, prox.distance, prox.closest, prm.obstacle_distance);
+        if prox.distance <= prm.obstacle_distance {
+            let e = obstacle_error(prox.distance, prm.obstacle_distance);
+            if e > e_o {
+                e_o = e;
+            }
+            g_o += obstacle_gradient(p, rep, prox.distance, prox.closest, prm.obstacle_distance);
+        }
     }
 
     let errors = GainErrors {
