@@ -11,28 +11,14 @@ use std::path::Path;
 fn shape(p: &Prism) -> String {
     let body = match &p.footprint {
         Shape::Box(b) => {
-            let yaw = if b.yaw == 0.0 {
-                String::new()
-            } else {
-                format!(", yaw {} rad", b.yaw)
-            };
-            format!(
-                "box at ({}, {}), size {} x {} m{yaw}",
-                b.center.x,
-                b.center.y,
-                2.0 * b.half.x,
-                2.0 * b.half.y
-            )
+            let yaw = if b.yaw == 0.0 { String::new() } else { format!(", yaw {} rad", b.yaw) };
+            format!("box at ({}, {}), size {} x {} m{yaw}", b.center.x, b.center.y, 2.0 * b.half.x, 2.0 * b.half.y)
         }
         Shape::Circle { center, radius } => {
             format!("circle at ({}, {}), radius {radius} m", center.x, center.y)
         }
         Shape::Polygon(poly) => {
-            let v: Vec<String> = poly
-                .vertices()
-                .iter()
-                .map(|v| format!("({}, {})", v.x, v.y))
-                .collect();
+            let v: Vec<String> = poly.vertices().iter().map(|v| format!("({}, {})", v.x, v.y)).collect();
             format!("polygon {}", v.join(" "))
         }
         Shape::HalfPlane { wall, .. } => format!("wall {}", wall.name()),
@@ -53,11 +39,7 @@ pub fn describe(path: &Path, s: &Scenario) -> String {
         s.steps(),
         s.integrator.method.name(),
         s.seed,
-        if s.stop_when_done {
-            ", stops when the mission is done"
-        } else {
-            ""
-        }
+        if s.stop_when_done { ", stops when the mission is done" } else { "" }
     );
     let _ = writeln!(
         out,
@@ -189,10 +171,6 @@ pub fn run_report(s: &Scenario, sum: &Summary, out_dir: &Path) -> String {
         "  reward:      mean {:.4}, min {:.4}; router effort {:.4}",
         sum.reward_mean, sum.reward_min, sum.router_effort
     );
-    let _ = writeln!(
-        out,
-        "  wrote:       {}/{{trajectory.csv, events.jsonl, summary.json}}",
-        out_dir.display()
-    );
+    let _ = writeln!(out, "  wrote:       {}/{{trajectory.csv, events.jsonl, summary.json}}", out_dir.display());
     out
 }

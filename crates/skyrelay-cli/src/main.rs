@@ -28,9 +28,7 @@ struct Cli {
 enum Command {
     /// Run a scenario and write its run directory (trajectory.csv,
     /// events.jsonl, summary.json).
-    #[command(
-        after_help = "Example:  skyrelay run scenarios/paper.toml --out runs/paper-rk4 --integrator rk4"
-    )]
+    #[command(after_help = "Example:  skyrelay run scenarios/paper.toml --out runs/paper-rk4 --integrator rk4")]
     Run(RunArgs),
     /// Validate a scenario file and print what it describes.
     #[command(after_help = "Example:  skyrelay check scenarios/paper.toml\n\
@@ -110,12 +108,7 @@ fn main() -> ExitCode {
 /// A bad-input message: a scenario error as `FILE:LINE:COL: message` with the
 /// offending line and a caret under the column; others as `skyrelay: error`.
 fn render(e: &anyhow::Error) -> String {
-    if let Some(ScenarioError::Invalid {
-        column,
-        source_line,
-        ..
-    }) = e.downcast_ref::<ScenarioError>()
-    {
+    if let Some(ScenarioError::Invalid { column, source_line, .. }) = e.downcast_ref::<ScenarioError>() {
         let caret = " ".repeat(column.saturating_sub(1));
         return format!("{e}\n  | {source_line}\n  | {caret}^");
     }
@@ -138,21 +131,15 @@ fn check(path: &Path) -> Result<(), Failure> {
 fn run(args: RunArgs) -> Result<(), Failure> {
     let mut scenario = load(&args.scenario)?;
     if let Some(d) = args.duration {
-        scenario
-            .set_duration(d)
-            .map_err(|m| Failure::BadInput(anyhow::anyhow!("--duration: {m}")))?;
+        scenario.set_duration(d).map_err(|m| Failure::BadInput(anyhow::anyhow!("--duration: {m}")))?;
     }
     if let Some(m) = args.integrator {
         scenario.integrator.method = m.into();
     }
-    let out = args
-        .out
-        .unwrap_or_else(|| Path::new("runs").join(&scenario.name));
+    let out = args.out.unwrap_or_else(|| Path::new("runs").join(&scenario.name));
     let summary = output::write_run(&scenario, &out, args.force).map_err(|e| match e {
         OutputError::NotEmpty(_) | OutputError::NotADirectory(_) => Failure::BadInput(e.into()),
-        OutputError::Io { .. } => {
-            Failure::Runtime(anyhow::Error::new(e).context("writing the run directory"))
-        }
+        OutputError::Io { .. } => Failure::Runtime(anyhow::Error::new(e).context("writing the run directory")),
     })?;
     if !args.quiet {
         print!("{}", describe::run_report(&scenario, &summary, &out));

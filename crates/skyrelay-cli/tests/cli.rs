@@ -8,11 +8,7 @@ fn scenarios() -> PathBuf {
 }
 
 fn skyrelay(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_skyrelay"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
+    Command::new(env!("CARGO_BIN_EXE_skyrelay")).args(args).current_dir(dir).output().expect("the binary runs")
 }
 
 fn text(b: &[u8]) -> String {
@@ -23,11 +19,7 @@ fn text(b: &[u8]) -> String {
 fn short_paper(dir: &Path, duration: f64) -> PathBuf {
     let paper = std::fs::read_to_string(scenarios().join("paper.toml")).unwrap();
     let path = dir.join("short.toml");
-    std::fs::write(
-        &path,
-        paper.replace("duration = 60.0", &format!("duration = {duration}")),
-    )
-    .unwrap();
+    std::fs::write(&path, paper.replace("duration = 60.0", &format!("duration = {duration}"))).unwrap();
     path
 }
 
@@ -38,38 +30,25 @@ fn run_writes_the_run_directory_under_runs_by_default() {
     let out = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     let stdout = text(&out.stdout);
-    assert!(
-        stdout.contains("mission:") && stdout.contains("connected"),
-        "{stdout}"
-    );
+    assert!(stdout.contains("mission:") && stdout.contains("connected"), "{stdout}");
     let dir = tmp.path().join("runs/paper");
     let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
     let mut lines = csv.lines();
     let header = lines.next().unwrap();
-    assert!(header.starts_with(
-        "t,s1_x,s1_y,s1_theta,s1_v,s1_a,s1_omega,s1_eta_t,s1_eta_c,s1_eta_o,s1_covered,s2_x"
-    ));
+    assert!(header.starts_with("t,s1_x,s1_y,s1_theta,s1_v,s1_a,s1_omega,s1_eta_t,s1_eta_c,s1_eta_o,s1_covered,s2_x"));
     assert!(header.ends_with("r_ux,r_uy,r_uz,connected,reward,target"));
     assert_eq!(lines.count(), 201);
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["steps"], 200);
     assert_eq!(summary["mission_complete"], false);
-    for key in [
-        "connected_fraction",
-        "coverage_fraction",
-        "longest_outage",
-        "router_effort",
-        "wall_time",
-        "target_times",
-    ] {
+    for key in
+        ["connected_fraction", "coverage_fraction", "longest_outage", "router_effort", "wall_time", "target_times"]
+    {
         assert!(summary.get(key).is_some(), "summary lacks {key}");
     }
     // Every event line is JSON with t and kind.
-    for line in std::fs::read_to_string(dir.join("events.jsonl"))
-        .unwrap()
-        .lines()
-    {
+    for line in std::fs::read_to_string(dir.join("events.jsonl")).unwrap().lines() {
         let e: serde_json::Value = serde_json::from_str(line).unwrap();
         assert!(e["t"].is_number() && e["kind"].is_string());
     }
@@ -87,56 +66,24 @@ fn refuses_to_overwrite_without_force() {
     let tmp = tempfile::tempdir().unwrap();
     let scenario = short_paper(tmp.path(), 0.5);
     let s = scenario.to_str().unwrap();
-    assert_eq!(
-        skyrelay(tmp.path(), &["run", s, "--out", "out", "--quiet"])
-            .status
-            .code(),
-        Some(0)
-    );
+    assert_eq!(skyrelay(tmp.path(), &["run", s, "--out", "out", "--quiet"]).status.code(), Some(0));
     let first = std::fs::read(tmp.path().join("out/trajectory.csv")).unwrap();
     // A second run into the same directory is refused, and nothing changes.
     let out = skyrelay(tmp.path(), &["run", s, "--out", "out", "--duration", "0.2"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("--force"),
-        "{}",
-        text(&out.stderr)
-    );
-    assert_eq!(
-        std::fs::read(tmp.path().join("out/trajectory.csv")).unwrap(),
-        first
-    );
+    assert!(text(&out.stderr).contains("--force"), "{}", text(&out.stderr));
+    assert_eq!(std::fs::read(tmp.path().join("out/trajectory.csv")).unwrap(), first);
     // With --force it is replaced; a user's other file is left alone.
     std::fs::write(tmp.path().join("out/notes.txt"), "mine").unwrap();
-    let out = skyrelay(
-        tmp.path(),
-        &[
-            "run",
-            s,
-            "--out",
-            "out",
-            "--duration",
-            "0.2",
-            "--force",
-            "--quiet",
-        ],
-    );
+    let out = skyrelay(tmp.path(), &["run", s, "--out", "out", "--duration", "0.2", "--force", "--quiet"]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     assert!(out.stdout.is_empty(), "--quiet prints nothing");
     let csv = std::fs::read_to_string(tmp.path().join("out/trajectory.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 21);
-    assert_eq!(
-        std::fs::read_to_string(tmp.path().join("out/notes.txt")).unwrap(),
-        "mine"
-    );
+    assert_eq!(std::fs::read_to_string(tmp.path().join("out/notes.txt")).unwrap(), "mine");
     // A file where the directory should be.
     std::fs::write(tmp.path().join("file"), "x").unwrap();
-    assert_eq!(
-        skyrelay(tmp.path(), &["run", s, "--out", "file"])
-            .status
-            .code(),
-        Some(2)
-    );
+    assert_eq!(skyrelay(tmp.path(), &["run", s, "--out", "file"]).status.code(), Some(2));
 }
 
 #[test]
@@ -145,24 +92,11 @@ fn integrator_and_duration_overrides() {
     let scenario = short_paper(tmp.path(), 1.0);
     let s = scenario.to_str().unwrap();
     for method in ["exact", "rk4", "dopri5"] {
-        let out = skyrelay(
-            tmp.path(),
-            &[
-                "run",
-                s,
-                "--out",
-                method,
-                "--integrator",
-                method,
-                "--duration",
-                "0.3",
-            ],
-        );
+        let out = skyrelay(tmp.path(), &["run", s, "--out", method, "--integrator", method, "--duration", "0.3"]);
         assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
-        let summary: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(tmp.path().join(method).join("summary.json")).unwrap(),
-        )
-        .unwrap();
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(tmp.path().join(method).join("summary.json")).unwrap())
+                .unwrap();
         assert_eq!(summary["integrator"], method);
         assert_eq!(summary["steps"], 30);
     }
@@ -176,27 +110,13 @@ fn integrator_and_duration_overrides() {
 #[test]
 fn check_describes_a_valid_file() {
     let tmp = tempfile::tempdir().unwrap();
-    let out = skyrelay(
-        tmp.path(),
-        &[
-            "check",
-            scenarios().join("large-team.toml").to_str().unwrap(),
-        ],
-    );
+    let out = skyrelay(tmp.path(), &["check", scenarios().join("large-team.toml").to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(0));
     let stdout = text(&out.stdout);
-    for needle in [
-        "valid scenario \"large-team\"",
-        "sensors:    7",
-        "obstacles:  5",
-        "polygon",
-        "circle",
-        "targets:    3",
-    ] {
-        assert!(
-            stdout.contains(needle),
-            "`{needle}` missing from:\n{stdout}"
-        );
+    for needle in
+        ["valid scenario \"large-team\"", "sensors:    7", "obstacles:  5", "polygon", "circle", "targets:    3"]
+    {
+        assert!(stdout.contains(needle), "`{needle}` missing from:\n{stdout}");
     }
 }
 
@@ -208,27 +128,12 @@ fn bad_input_exits_2_with_file_line_column() {
     let paper = std::fs::read_to_string(scenarios().join("paper.toml")).unwrap();
     let cases: &[(&str, &str, &str, &str)] = &[
         ("syntax", "dt = 0.01 ", "dt = = 0.01 ", ""),
-        (
-            "unknown",
-            "walls = true",
-            "walls = true\nshiny = true",
-            "unknown field `shiny`",
-        ),
+        ("unknown", "walls = true", "walls = true\nshiny = true", "unknown field `shiny`"),
         ("type", "k0 = 0.75", "k0 = [0.75]", "expected a number"),
         ("nonfinite", "k1 = 0.75", "k1 = nan", "non-finite"),
         ("dcol", "d_col = 0.2", "d_col = 0.6", "coverage_radius / 2"),
-        (
-            "beta",
-            "beta = [0.295, 0.125, 0.105]",
-            "beta = [0.1, 0.125, 0.105]",
-            "strictly decreasing",
-        ),
-        (
-            "in-obstacle",
-            "pose = [-1.55, 1.25,",
-            "pose = [-0.5, 0.6,",
-            "obstacle 1",
-        ),
+        ("beta", "beta = [0.295, 0.125, 0.105]", "beta = [0.1, 0.125, 0.105]", "strictly decreasing"),
+        ("in-obstacle", "pose = [-1.55, 1.25,", "pose = [-0.5, 0.6,", "obstacle 1"),
         ("dt", "dt = 0.01 ", "dt = 0 ", "dt (s) must be > 0"),
         (
             "polygon",
@@ -241,10 +146,7 @@ fn bad_input_exits_2_with_file_line_column() {
         let path = tmp.path().join(format!("{name}.toml"));
         assert!(paper.contains(old), "{name}");
         std::fs::write(&path, paper.replacen(old, new, 1)).unwrap();
-        let line = paper
-            .find(old)
-            .map(|at| paper[..at].matches('\n').count() + 1)
-            .unwrap();
+        let line = paper.find(old).map(|at| paper[..at].matches('\n').count() + 1).unwrap();
         for cmd in ["check", "run"] {
             let out = skyrelay(tmp.path(), &[cmd, path.to_str().unwrap()]);
             let stderr = text(&out.stderr);
@@ -256,18 +158,12 @@ fn bad_input_exits_2_with_file_line_column() {
             let mut parts = first[prefix.len()..].splitn(3, ':');
             let got_line: usize = parts.next().unwrap().parse().unwrap();
             let _col: usize = parts.next().unwrap().parse().unwrap();
-            assert!(
-                got_line >= line && got_line <= line + 1,
-                "{name}: line {got_line}, expected {line}: {first}"
-            );
+            assert!(got_line >= line && got_line <= line + 1, "{name}: line {got_line}, expected {line}: {first}");
             assert!(first.contains(expected), "{name}: {first}");
         }
     }
     // A missing file and a usage error are bad input too.
-    assert_eq!(
-        skyrelay(tmp.path(), &["check", "nope.toml"]).status.code(),
-        Some(2)
-    );
+    assert_eq!(skyrelay(tmp.path(), &["check", "nope.toml"]).status.code(), Some(2));
     assert_eq!(skyrelay(tmp.path(), &["run"]).status.code(), Some(2));
     assert_eq!(skyrelay(tmp.path(), &["frobnicate"]).status.code(), Some(2));
 }

@@ -22,11 +22,7 @@ pub fn wrap_angle(angle: f64) -> f64 {
         return angle;
     }
     let wrapped = (angle + PI).rem_euclid(TAU) - PI;
-    if wrapped <= -PI {
-        wrapped + TAU
-    } else {
-        wrapped
-    }
+    if wrapped <= -PI { wrapped + TAU } else { wrapped }
 }
 
 /// Rotates `v` by the angle whose cosine and sine are given.
@@ -50,18 +46,8 @@ pub struct OrientedBox {
 impl OrientedBox {
     /// A box of full `size` (m) centred at `center`, rotated by `yaw` (rad).
     pub fn new(center: DVec2, size: DVec2, yaw: f64) -> Self {
-        let (sin, cos) = if yaw == 0.0 {
-            (0.0, 1.0)
-        } else {
-            yaw.sin_cos()
-        };
-        Self {
-            center,
-            half: size * 0.5,
-            yaw,
-            cos,
-            sin,
-        }
+        let (sin, cos) = if yaw == 0.0 { (0.0, 1.0) } else { yaw.sin_cos() };
+        Self { center, half: size * 0.5, yaw, cos, sin }
     }
 
     /// `p` in the box's local frame.
@@ -147,11 +133,7 @@ impl ConvexPolygon {
             .map(|i| {
                 let e = vertices[(i + 1) % n] - vertices[i];
                 // Counter-clockwise (sign > 0): outward is the edge turned clockwise.
-                let outward = if sign > 0.0 {
-                    DVec2::new(e.y, -e.x)
-                } else {
-                    DVec2::new(-e.y, e.x)
-                };
+                let outward = if sign > 0.0 { DVec2::new(e.y, -e.x) } else { DVec2::new(-e.y, e.x) };
                 outward / outward.length()
             })
             .collect();
@@ -234,29 +216,17 @@ impl Shape {
                 let q = b.to_local(p);
                 let clamped = q.clamp(-b.half, b.half);
                 if clamped == q {
-                    return Proximity {
-                        distance: 0.0,
-                        closest: p,
-                    };
+                    return Proximity { distance: 0.0, closest: p };
                 }
-                Proximity {
-                    distance: (q - clamped).length(),
-                    closest: b.to_world(clamped),
-                }
+                Proximity { distance: (q - clamped).length(), closest: b.to_world(clamped) }
             }
             Shape::Circle { center, radius } => {
                 let d = p - *center;
                 let r = d.length();
                 if r <= *radius {
-                    return Proximity {
-                        distance: 0.0,
-                        closest: p,
-                    };
+                    return Proximity { distance: 0.0, closest: p };
                 }
-                Proximity {
-                    distance: r - radius,
-                    closest: *center + d * (radius / r),
-                }
+                Proximity { distance: r - radius, closest: *center + d * (radius / r) }
             }
             Shape::Polygon(poly) => polygon_proximity(poly, p),
             Shape::HalfPlane { wall, bound } => {
@@ -266,17 +236,7 @@ impl Shape {
                     Wall::YMin => (p.y - bound, DVec2::new(p.x, *bound)),
                     Wall::YMax => (bound - p.y, DVec2::new(p.x, *bound)),
                 };
-                if gap <= 0.0 {
-                    Proximity {
-                        distance: 0.0,
-                        closest: p,
-                    }
-                } else {
-                    Proximity {
-                        distance: gap,
-                        closest,
-                    }
-                }
+                if gap <= 0.0 { Proximity { distance: 0.0, closest: p } } else { Proximity { distance: gap, closest } }
             }
         }
     }
@@ -297,21 +257,12 @@ impl Shape {
             }
             Shape::Circle { center, .. } => {
                 let d = p - *center;
-                if d == DVec2::ZERO {
-                    DVec2::X
-                } else {
-                    d / d.length()
-                }
+                if d == DVec2::ZERO { DVec2::X } else { d / d.length() }
             }
             Shape::Polygon(poly) => {
                 // Distance from p to each edge line (non-negative inside);
                 // the nearest edge has the smallest.
-                let gaps: Vec<f64> = poly
-                    .vertices
-                    .iter()
-                    .zip(&poly.normals)
-                    .map(|(v, n)| -n.dot(p - *v))
-                    .collect();
+                let gaps: Vec<f64> = poly.vertices.iter().zip(&poly.normals).map(|(v, n)| -n.dot(p - *v)).collect();
                 poly.normals[first_min_index(&gaps)]
             }
             Shape::HalfPlane { wall, .. } => match wall {
@@ -341,16 +292,9 @@ impl Shape {
     /// section 1: `O ∩ T = ∅`). Defined for boxes, circles and polygons.
     pub fn overlaps(&self, other: &Shape) -> bool {
         match (self, other) {
-            (
-                Shape::Circle {
-                    center: c1,
-                    radius: r1,
-                },
-                Shape::Circle {
-                    center: c2,
-                    radius: r2,
-                },
-            ) => c1.distance(*c2) <= r1 + r2,
+            (Shape::Circle { center: c1, radius: r1 }, Shape::Circle { center: c2, radius: r2 }) => {
+                c1.distance(*c2) <= r1 + r2
+            }
             (Shape::Circle { center, radius }, poly) | (poly, Shape::Circle { center, radius }) => {
                 poly.proximity(*center).distance <= *radius
             }
@@ -377,9 +321,7 @@ fn separated(a: &[DVec2], b: &[DVec2]) -> bool {
 }
 
 fn min_max(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-        (lo.min(v), hi.max(v))
-    })
+    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
 }
 
 /// Index of the first smallest value.
@@ -395,21 +337,11 @@ fn first_min_index(values: &[f64]) -> usize {
 
 fn polygon_proximity(poly: &ConvexPolygon, p: DVec2) -> Proximity {
     let n = poly.vertices.len();
-    let inside = poly
-        .vertices
-        .iter()
-        .zip(&poly.normals)
-        .all(|(v, normal)| normal.dot(p - *v) <= 0.0);
+    let inside = poly.vertices.iter().zip(&poly.normals).all(|(v, normal)| normal.dot(p - *v) <= 0.0);
     if inside {
-        return Proximity {
-            distance: 0.0,
-            closest: p,
-        };
+        return Proximity { distance: 0.0, closest: p };
     }
-    let mut best = Proximity {
-        distance: f64::INFINITY,
-        closest: p,
-    };
+    let mut best = Proximity { distance: f64::INFINITY, closest: p };
     for i in 0..n {
         let a = poly.vertices[i];
         let e = poly.vertices[(i + 1) % n] - a;
@@ -417,10 +349,7 @@ fn polygon_proximity(poly: &ConvexPolygon, p: DVec2) -> Proximity {
         let c = a + e * s;
         let d = p.distance(c);
         if d < best.distance {
-            best = Proximity {
-                distance: d,
-                closest: c,
-            };
+            best = Proximity { distance: d, closest: c };
         }
     }
     best
@@ -495,10 +424,7 @@ mod tests {
 
     #[test]
     fn circle_distance_and_centre_normal() {
-        let c = Shape::Circle {
-            center: v(1.0, 1.0),
-            radius: 0.5,
-        };
+        let c = Shape::Circle { center: v(1.0, 1.0), radius: 0.5 };
         let p = c.proximity(v(1.0, 3.0));
         assert_eq!(p.distance, 1.5);
         assert_eq!(p.closest, v(1.0, 1.5));
@@ -527,51 +453,25 @@ mod tests {
 
     #[test]
     fn polygon_validation() {
-        assert_eq!(
-            ConvexPolygon::new(vec![v(0.0, 0.0), v(1.0, 0.0)]),
-            Err(PolygonError::TooFewVertices)
-        );
+        assert_eq!(ConvexPolygon::new(vec![v(0.0, 0.0), v(1.0, 0.0)]), Err(PolygonError::TooFewVertices));
         let collinear = vec![v(0.0, 0.0), v(1.0, 0.0), v(2.0, 0.0), v(1.0, 1.0)];
-        assert_eq!(
-            ConvexPolygon::new(collinear),
-            Err(PolygonError::NotStrictlyConvex)
-        );
-        let concave = vec![
-            v(0.0, 0.0),
-            v(2.0, 0.0),
-            v(1.0, 0.5),
-            v(2.0, 2.0),
-            v(0.0, 2.0),
-        ];
-        assert_eq!(
-            ConvexPolygon::new(concave),
-            Err(PolygonError::NotStrictlyConvex)
-        );
+        assert_eq!(ConvexPolygon::new(collinear), Err(PolygonError::NotStrictlyConvex));
+        let concave = vec![v(0.0, 0.0), v(2.0, 0.0), v(1.0, 0.5), v(2.0, 2.0), v(0.0, 2.0)];
+        assert_eq!(ConvexPolygon::new(concave), Err(PolygonError::NotStrictlyConvex));
         // A pentagram: every turn bends the same way but it winds twice.
-        let star: Vec<DVec2> = (0..5)
-            .map(|k| DVec2::from_angle(PI / 2.0 + k as f64 * 4.0 * PI / 5.0))
-            .collect();
-        assert_eq!(
-            ConvexPolygon::new(star),
-            Err(PolygonError::SelfIntersecting)
-        );
+        let star: Vec<DVec2> = (0..5).map(|k| DVec2::from_angle(PI / 2.0 + k as f64 * 4.0 * PI / 5.0)).collect();
+        assert_eq!(ConvexPolygon::new(star), Err(PolygonError::SelfIntersecting));
     }
 
     #[test]
     fn walls_are_closed_half_planes() {
-        let w = Shape::HalfPlane {
-            wall: Wall::XMax,
-            bound: 2.0,
-        };
+        let w = Shape::HalfPlane { wall: Wall::XMax, bound: 2.0 };
         let p = w.proximity(v(1.5, 0.3));
         assert_eq!(p.distance, 0.5);
         assert_eq!(p.closest, v(2.0, 0.3));
         assert_eq!(w.proximity(v(2.0, 0.3)).distance, 0.0);
         assert_eq!(w.escape_normal(v(2.5, 0.0)), DVec2::NEG_X);
-        let w = Shape::HalfPlane {
-            wall: Wall::YMin,
-            bound: -2.0,
-        };
+        let w = Shape::HalfPlane { wall: Wall::YMin, bound: -2.0 };
         assert_eq!(w.proximity(v(0.0, -1.0)).distance, 1.0);
     }
 
@@ -582,20 +482,11 @@ mod tests {
         let apart = Shape::Box(OrientedBox::new(v(2.01, 0.0), v(2.0, 2.0), 0.0));
         assert!(a.overlaps(&touching));
         assert!(!a.overlaps(&apart));
-        let circle = Shape::Circle {
-            center: v(2.0, 0.0),
-            radius: 1.0,
-        };
+        let circle = Shape::Circle { center: v(2.0, 0.0), radius: 1.0 };
         assert!(a.overlaps(&circle) && circle.overlaps(&a));
-        let far_circle = Shape::Circle {
-            center: v(2.0, 2.0),
-            radius: 1.0,
-        };
+        let far_circle = Shape::Circle { center: v(2.0, 2.0), radius: 1.0 };
         assert!(!a.overlaps(&far_circle)); // corner (1,1) is sqrt(2) away
-        assert!(circle.overlaps(&Shape::Circle {
-            center: v(4.0, 0.0),
-            radius: 1.0
-        }));
+        assert!(circle.overlaps(&Shape::Circle { center: v(4.0, 0.0), radius: 1.0 }));
     }
 
     #[test]

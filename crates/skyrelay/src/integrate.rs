@@ -52,10 +52,7 @@ const SERIES: [[f64; 2]; SERIES_TERMS] = {
     let mut factorial = 1.0; // n!
     let mut n = 0;
     while n < SERIES_TERMS {
-        c[n] = [
-            1.0 / (factorial * (n + 1) as f64),
-            1.0 / (factorial * (n + 2) as f64),
-        ];
+        c[n] = [1.0 / (factorial * (n + 1) as f64), 1.0 / (factorial * (n + 2) as f64)];
         factorial *= (n + 1) as f64;
         n += 1;
     }
@@ -90,10 +87,7 @@ fn unicycle_kernels(phi: f64) -> (DVec2, DVec2) {
         // F1 = (sin phi + i (1 - cos phi)) / phi.
         let f1 = DVec2::new(s, 2.0 * half * half) / phi;
         // F2 = e^{i phi} / (i phi) + (e^{i phi} - 1) / phi^2.
-        let f2 = DVec2::new(
-            s / phi + (c - 1.0) / (phi * phi),
-            -c / phi + s / (phi * phi),
-        );
+        let f2 = DVec2::new(s / phi + (c - 1.0) / (phi * phi), -c / phi + s / (phi * phi));
         (f1, f2)
     }
 }
@@ -116,10 +110,7 @@ pub fn unicycle_exact(s: MobileSensor, u: SensorInput, dt: f64) -> MobileSensor 
 
 /// Exact solution of the double integrator (6) over `dt` under constant `u`.
 pub fn router_exact(r: MobileRouter, u: DVec3, dt: f64) -> MobileRouter {
-    MobileRouter {
-        position: r.position + r.velocity * dt + u * (0.5 * dt * dt),
-        velocity: r.velocity + u * dt,
-    }
+    MobileRouter { position: r.position + r.velocity * dt + u * (0.5 * dt * dt), velocity: r.velocity + u * dt }
 }
 
 /// Right-hand side of (5): `[x, y, theta, v]' = [v cos theta, v sin theta,
@@ -168,11 +159,7 @@ fn pack(sensors: &[MobileSensor], router: &MobileRouter, y: &mut Vec<f64>) {
 fn unpack(y: &[f64], sensors: &mut [MobileSensor], router: &mut MobileRouter) {
     for (i, s) in sensors.iter_mut().enumerate() {
         let z = &y[4 * i..4 * i + 4];
-        *s = MobileSensor {
-            position: DVec2::new(z[0], z[1]),
-            heading: wrap_angle(z[2]),
-            speed: z[3],
-        };
+        *s = MobileSensor { position: DVec2::new(z[0], z[1]), heading: wrap_angle(z[2]), speed: z[3] };
     }
     let n = 4 * sensors.len();
     router.position = DVec3::from_slice(&y[n..n + 3]);
@@ -186,41 +173,13 @@ const A: [[f64; 6]; 7] = [
     [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
     [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
     [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [
-        19372.0 / 6561.0,
-        -25360.0 / 2187.0,
-        64448.0 / 6561.0,
-        -212.0 / 729.0,
-        0.0,
-        0.0,
-    ],
-    [
-        9017.0 / 3168.0,
-        -355.0 / 33.0,
-        46732.0 / 5247.0,
-        49.0 / 176.0,
-        -5103.0 / 18656.0,
-        0.0,
-    ],
-    [
-        35.0 / 384.0,
-        0.0,
-        500.0 / 1113.0,
-        125.0 / 192.0,
-        -2187.0 / 6784.0,
-        11.0 / 84.0,
-    ],
+    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
+    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
+    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
 ];
 /// 5th-order solution minus the embedded 4th-order one.
-const E: [f64; 7] = [
-    71.0 / 57600.0,
-    0.0,
-    -71.0 / 16695.0,
-    71.0 / 1920.0,
-    -17253.0 / 339200.0,
-    22.0 / 525.0,
-    -1.0 / 40.0,
-];
+const E: [f64; 7] =
+    [71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0];
 
 /// Integrates the team over one control step with the chosen method.
 #[derive(Debug, Clone)]
@@ -241,16 +200,7 @@ pub struct Integrator {
 impl Integrator {
     /// An integrator for `method` with `dopri5`'s tolerances.
     pub fn new(method: Method, rtol: f64, atol: f64) -> Self {
-        Self {
-            method,
-            rtol,
-            atol,
-            next_h: None,
-            y: Vec::new(),
-            work: Vec::new(),
-            accepted: 0,
-            rejected: 0,
-        }
+        Self { method, rtol, atol, next_h: None, y: Vec::new(), work: Vec::new(), accepted: 0, rejected: 0 }
     }
 
     /// The method.
@@ -285,11 +235,7 @@ impl Integrator {
                 for (s, u) in sensors.iter_mut().zip(inputs) {
                     let y = [s.position.x, s.position.y, s.heading, s.speed];
                     let z = rk4(y, dt, |y, out| unicycle_rhs(y, *u, out));
-                    *s = MobileSensor {
-                        position: DVec2::new(z[0], z[1]),
-                        heading: wrap_angle(z[2]),
-                        speed: z[3],
-                    };
+                    *s = MobileSensor { position: DVec2::new(z[0], z[1]), heading: wrap_angle(z[2]), speed: z[3] };
                 }
                 let mut y = [0.0; 6];
                 y[..3].copy_from_slice(&router.position.to_array());
@@ -301,10 +247,7 @@ impl Integrator {
             Method::Dopri5 => {
                 let mut y = std::mem::take(&mut self.y);
                 pack(sensors, router, &mut y);
-                let rhs = TeamRhs {
-                    inputs,
-                    router_input,
-                };
+                let rhs = TeamRhs { inputs, router_input };
                 self.dopri5(&rhs, &mut y, dt);
                 unpack(&y, sensors, router);
                 self.y = y;
@@ -352,11 +295,7 @@ impl Integrator {
                 let scale = self.atol + self.rtol * y[i].abs().max(y_new[i].abs());
                 err = err.max((h * e).abs() / scale);
             }
-            let factor = if err == 0.0 {
-                5.0
-            } else {
-                (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
-            };
+            let factor = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
             if err <= 1.0 || h <= min_h {
                 self.accepted += 1;
                 y.copy_from_slice(y_new);
@@ -408,11 +347,7 @@ mod tests {
     use super::*;
 
     fn sensor(heading: f64, speed: f64) -> MobileSensor {
-        MobileSensor {
-            position: DVec2::new(0.5, -0.25),
-            heading,
-            speed,
-        }
+        MobileSensor { position: DVec2::new(0.5, -0.25), heading, speed }
     }
 
     /// The textbook closed form for omega != 0, evaluated directly.
@@ -420,25 +355,15 @@ mod tests {
         let (th0, th1) = (s.heading, s.heading + u.omega * t);
         let (v0, v1, w, a) = (s.speed, s.speed + u.accel * t, u.omega, u.accel);
         DVec2::new(
-            s.position.x
-                + (v1 * th1.sin() - v0 * th0.sin()) / w
-                + a * (th1.cos() - th0.cos()) / (w * w),
-            s.position.y - (v1 * th1.cos() - v0 * th0.cos()) / w
-                + a * (th1.sin() - th0.sin()) / (w * w),
+            s.position.x + (v1 * th1.sin() - v0 * th0.sin()) / w + a * (th1.cos() - th0.cos()) / (w * w),
+            s.position.y - (v1 * th1.cos() - v0 * th0.cos()) / w + a * (th1.sin() - th0.sin()) / (w * w),
         )
     }
 
     #[test]
     fn straight_line_with_constant_acceleration() {
         let s = sensor(0.0, 0.2);
-        let out = unicycle_exact(
-            s,
-            SensorInput {
-                accel: 0.4,
-                omega: 0.0,
-            },
-            0.5,
-        );
+        let out = unicycle_exact(s, SensorInput { accel: 0.4, omega: 0.0 }, 0.5);
         // x = 0.5 + 0.2 * 0.5 + 0.5 * 0.4 * 0.25 = 0.65
         assert!((out.position.x - 0.65).abs() < 1e-15);
         assert_eq!(out.position.y, -0.25);
@@ -448,19 +373,8 @@ mod tests {
     #[test]
     fn constant_turn_is_a_circle() {
         // v = 1, omega = 1, a = 0 for pi/2 s from heading 0: quarter circle of radius 1.
-        let s = MobileSensor {
-            position: DVec2::ZERO,
-            heading: 0.0,
-            speed: 1.0,
-        };
-        let out = unicycle_exact(
-            s,
-            SensorInput {
-                accel: 0.0,
-                omega: 1.0,
-            },
-            std::f64::consts::FRAC_PI_2,
-        );
+        let s = MobileSensor { position: DVec2::ZERO, heading: 0.0, speed: 1.0 };
+        let out = unicycle_exact(s, SensorInput { accel: 0.0, omega: 1.0 }, std::f64::consts::FRAC_PI_2);
         assert!((out.position - DVec2::new(1.0, 1.0)).length() < 1e-15);
         assert!((out.heading - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
     }
@@ -468,10 +382,7 @@ mod tests {
     #[test]
     fn closed_form_matches_textbook_formula_away_from_zero() {
         let s = sensor(0.7, 0.3);
-        let u = SensorInput {
-            accel: -0.2,
-            omega: 1.3,
-        };
+        let u = SensorInput { accel: -0.2, omega: 1.3 };
         let out = unicycle_exact(s, u, 0.4);
         assert!((out.position - closed_form(s, u, 0.4)).length() < 1e-14);
     }
@@ -480,39 +391,25 @@ mod tests {
     fn series_coefficients() {
         assert_eq!(SERIES[0], [1.0, 0.5]);
         assert_eq!(SERIES[1], [0.5, 1.0 / 3.0]);
-        assert!(
-            (SERIES[3][0] - 1.0 / 24.0).abs() < 1e-18 && (SERIES[3][1] - 1.0 / 30.0).abs() < 1e-18
-        );
+        assert!((SERIES[3][0] - 1.0 / 24.0).abs() < 1e-18 && (SERIES[3][1] - 1.0 / 30.0).abs() < 1e-18);
         // F1(0) = 1, F2(0) = 1/2.
-        assert_eq!(
-            unicycle_kernels(0.0),
-            (DVec2::new(1.0, 0.0), DVec2::new(0.5, 0.0))
-        );
+        assert_eq!(unicycle_kernels(0.0), (DVec2::new(1.0, 0.0), DVec2::new(0.5, 0.0)));
     }
 
     #[test]
     fn series_and_closed_form_agree_at_the_switch() {
         let s = sensor(-2.0, 0.3);
         for phi in [0.2499999, 0.2500001, -0.2500001] {
-            let u = SensorInput {
-                accel: 0.5,
-                omega: phi / 0.01,
-            };
+            let u = SensorInput { accel: 0.5, omega: phi / 0.01 };
             let out = unicycle_exact(s, u, 0.01);
-            assert!(
-                (out.position - closed_form(s, u, 0.01)).length() < 1e-15,
-                "phi = {phi}"
-            );
+            assert!((out.position - closed_form(s, u, 0.01)).length() < 1e-15, "phi = {phi}");
         }
     }
 
     #[test]
     fn near_zero_omega_is_continuous_and_finite() {
         let s = sensor(1.0, 0.3);
-        let u0 = SensorInput {
-            accel: 0.2,
-            omega: 0.0,
-        };
+        let u0 = SensorInput { accel: 0.2, omega: 0.0 };
         let base = unicycle_exact(s, u0, 0.01);
         for omega in [1e-300, 1e-12, 1e-8, -1e-8] {
             let out = unicycle_exact(s, SensorInput { omega, ..u0 }, 0.01);
@@ -521,10 +418,7 @@ mod tests {
             assert!((out.position - base.position).length() <= 1e-3 * omega.abs() + 1e-18);
         }
         // Against a fine RK4 reference at small omega.
-        let u = SensorInput {
-            accel: 0.2,
-            omega: 1e-4,
-        };
+        let u = SensorInput { accel: 0.2, omega: 1e-4 };
         let mut y = [s.position.x, s.position.y, s.heading, s.speed];
         for _ in 0..100 {
             y = rk4(y, 1e-4, |y, out| unicycle_rhs(y, u, out));
@@ -535,10 +429,7 @@ mod tests {
 
     #[test]
     fn router_double_integrator() {
-        let r = MobileRouter {
-            position: DVec3::new(1.0, 2.0, 1.0),
-            velocity: DVec3::new(0.5, 0.0, 0.0),
-        };
+        let r = MobileRouter { position: DVec3::new(1.0, 2.0, 1.0), velocity: DVec3::new(0.5, 0.0, 0.0) };
         let out = router_exact(r, DVec3::new(0.0, 2.0, 0.0), 0.5);
         assert_eq!(out.position, DVec3::new(1.25, 2.25, 1.0));
         assert_eq!(out.velocity, DVec3::new(0.5, 1.0, 0.0));
@@ -547,30 +438,12 @@ mod tests {
     #[test]
     fn rk4_and_dopri5_match_the_closed_form_over_one_step() {
         let mut sensors = vec![sensor(0.3, 0.1), sensor(-2.9, -0.2)];
-        let inputs = [
-            SensorInput {
-                accel: 0.3,
-                omega: 0.8,
-            },
-            SensorInput {
-                accel: -0.1,
-                omega: -2.0,
-            },
-        ];
-        let mut router = MobileRouter {
-            position: DVec3::new(0.0, 0.0, 1.0),
-            velocity: DVec3::new(0.1, -0.2, 0.0),
-        };
+        let inputs = [SensorInput { accel: 0.3, omega: 0.8 }, SensorInput { accel: -0.1, omega: -2.0 }];
+        let mut router = MobileRouter { position: DVec3::new(0.0, 0.0, 1.0), velocity: DVec3::new(0.1, -0.2, 0.0) };
         let u_r = DVec3::new(0.3, 0.2, 0.0);
         let mut exact_s = sensors.clone();
         let mut exact_r = router;
-        Integrator::new(Method::Exact, 1e-6, 1e-9).advance(
-            &mut exact_s,
-            &inputs,
-            &mut exact_r,
-            u_r,
-            0.05,
-        );
+        Integrator::new(Method::Exact, 1e-6, 1e-9).advance(&mut exact_s, &inputs, &mut exact_r, u_r, 0.05);
         for method in [Method::Rk4, Method::Dopri5] {
             let (mut s, mut r) = (sensors.clone(), router);
             Integrator::new(method, 1e-10, 1e-12).advance(&mut s, &inputs, &mut r, u_r, 0.05);
@@ -583,42 +456,20 @@ mod tests {
         }
         // Heading wraps across pi.
         sensors[0].heading = 3.1;
-        Integrator::new(Method::Exact, 1e-6, 1e-9).advance(
-            &mut sensors,
-            &inputs,
-            &mut router,
-            u_r,
-            0.1,
-        );
+        Integrator::new(Method::Exact, 1e-6, 1e-9).advance(&mut sensors, &inputs, &mut router, u_r, 0.1);
         assert!(sensors[0].heading < 0.0);
     }
 
     #[test]
     fn dopri5_takes_substeps_for_a_long_step() {
-        let mut sensors = vec![MobileSensor {
-            position: DVec2::ZERO,
-            heading: 0.0,
-            speed: 1.0,
-        }];
-        let inputs = [SensorInput {
-            accel: 0.0,
-            omega: 3.0,
-        }];
-        let mut router = MobileRouter {
-            position: DVec3::ZERO,
-            velocity: DVec3::ZERO,
-        };
+        let mut sensors = vec![MobileSensor { position: DVec2::ZERO, heading: 0.0, speed: 1.0 }];
+        let inputs = [SensorInput { accel: 0.0, omega: 3.0 }];
+        let mut router = MobileRouter { position: DVec3::ZERO, velocity: DVec3::ZERO };
         let mut exact = sensors.clone();
         let mut exact_r = router;
         let mut integ = Integrator::new(Method::Dopri5, 1e-9, 1e-12);
         integ.advance(&mut sensors, &inputs, &mut router, DVec3::ZERO, 2.0);
-        Integrator::new(Method::Exact, 0.0, 0.0).advance(
-            &mut exact,
-            &inputs,
-            &mut exact_r,
-            DVec3::ZERO,
-            2.0,
-        );
+        Integrator::new(Method::Exact, 0.0, 0.0).advance(&mut exact, &inputs, &mut exact_r, DVec3::ZERO, 2.0);
         assert!(integ.substeps().0 > 5);
         assert!((sensors[0].position - exact[0].position).length() < 1e-7);
     }

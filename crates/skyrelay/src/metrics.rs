@@ -126,11 +126,7 @@ impl SummaryRecorder {
             reward_min: self.reward_min,
             router_effort: self.effort,
             wall_time,
-            steps_per_second: if wall_time > 0.0 {
-                self.last_step as f64 / wall_time
-            } else {
-                0.0
-            },
+            steps_per_second: if wall_time > 0.0 { self.last_step as f64 / wall_time } else { 0.0 },
         }
     }
 }

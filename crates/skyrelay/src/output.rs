@@ -39,10 +39,7 @@ pub enum OutputError {
 }
 
 fn io_at(path: &Path) -> impl FnOnce(io::Error) -> OutputError + '_ {
-    move |source| OutputError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
+    move |source| OutputError::Io { path: path.to_path_buf(), source }
 }
 
 /// A file written under a temporary name and renamed into place by
@@ -59,27 +56,19 @@ impl AtomicFile {
     pub fn create(dir: &Path, name: &str) -> Result<Self, OutputError> {
         let partial = dir.join(format!(".{name}.partial"));
         let file = File::create(&partial).map_err(io_at(&partial))?;
-        Ok(Self {
-            writer: Some(BufWriter::with_capacity(1 << 20, file)),
-            target: dir.join(name),
-            partial,
-        })
+        Ok(Self { writer: Some(BufWriter::with_capacity(1 << 20, file)), target: dir.join(name), partial })
     }
 
     /// The writer.
     pub fn writer(&mut self) -> &mut BufWriter<File> {
-        self.writer
-            .as_mut()
-            .expect("an AtomicFile has its writer until committed")
+        self.writer.as_mut().expect("an AtomicFile has its writer until committed")
     }
 
     /// Flushes and renames the file into place.
     pub fn commit(mut self) -> Result<(), OutputError> {
         let writer = self.writer.take().expect("committed once");
-        let file = writer.into_inner().map_err(|e| OutputError::Io {
-            path: self.partial.clone(),
-            source: e.into_error(),
-        })?;
+        let file =
+            writer.into_inner().map_err(|e| OutputError::Io { path: self.partial.clone(), source: e.into_error() })?;
         drop(file);
         fs::rename(&self.partial, &self.target).map_err(io_at(&self.target))
     }
@@ -133,9 +122,7 @@ pub fn write_run(scenario: &Scenario, dir: &Path, overwrite: bool) -> Result<Sum
         SummaryRecorder::new(&scenario.name, method, scenario.targets.len(), scenario.dt),
     );
     let started = Instant::now();
-    Simulation::new(scenario)
-        .run(&mut recorders)
-        .map_err(io_at(dir))?;
+    Simulation::new(scenario).run(&mut recorders).map_err(io_at(dir))?;
     let wall_time = started.elapsed().as_secs_f64();
     let (csv, log, summary) = recorders;
     csv.finish().map_err(io_at(dir))?;

@@ -88,10 +88,7 @@ pub enum EventKind {
     /// `sensor` measured the current `target` (`rho_t < d_sens`).
     TargetMeasured { sensor: SensorId, target: TargetId },
     /// The team moved past `target` to `next` (`None` after the last).
-    TargetAdvanced {
-        target: TargetId,
-        next: Option<TargetId>,
-    },
+    TargetAdvanced { target: TargetId, next: Option<TargetId> },
     /// Every target has been measured.
     MissionComplete,
     /// `sensor` left the router's coverage.
@@ -268,26 +265,11 @@ impl Recorder for MemoryRecorder {
 pub fn csv_header(sensors: usize) -> String {
     let mut cols = vec!["t".to_string()];
     for i in 1..=sensors {
-        for c in [
-            "x", "y", "theta", "v", "a", "omega", "eta_t", "eta_c", "eta_o", "covered",
-        ] {
+        for c in ["x", "y", "theta", "v", "a", "omega", "eta_t", "eta_c", "eta_o", "covered"] {
             cols.push(format!("s{i}_{c}"));
         }
     }
-    for c in [
-        "r_x",
-        "r_y",
-        "r_z",
-        "r_vx",
-        "r_vy",
-        "r_vz",
-        "r_ux",
-        "r_uy",
-        "r_uz",
-        "connected",
-        "reward",
-        "target",
-    ] {
+    for c in ["r_x", "r_y", "r_z", "r_vx", "r_vy", "r_vz", "r_ux", "r_uy", "r_uz", "connected", "reward", "target"] {
         cols.push(c.to_string());
     }
     cols.join(",")
@@ -305,11 +287,7 @@ pub struct CsvRecorder<W: Write> {
 impl<W: Write> CsvRecorder<W> {
     /// A recorder writing to `out` (buffer it).
     pub fn new(out: W) -> Self {
-        Self {
-            out,
-            line: Vec::with_capacity(1024),
-            header_written: false,
-        }
+        Self { out, line: Vec::with_capacity(1024), header_written: false }
     }
 
     /// Flushes and returns the writer.
@@ -339,21 +317,13 @@ impl<W: Write> Recorder for CsvRecorder<W> {
         line.clear();
         push_float(line, f.t);
         for s in f.sensors {
-            for x in [
-                s.x, s.y, s.theta, s.v, s.a, s.omega, s.eta_t, s.eta_c, s.eta_o,
-            ] {
+            for x in [s.x, s.y, s.theta, s.v, s.a, s.omega, s.eta_t, s.eta_c, s.eta_o] {
                 push_float(line, x);
             }
             push_flag(line, s.covered);
         }
         let r = &f.router;
-        for x in r
-            .position
-            .to_array()
-            .into_iter()
-            .chain(r.velocity.to_array())
-            .chain(r.input.to_array())
-        {
+        for x in r.position.to_array().into_iter().chain(r.velocity.to_array()).chain(r.input.to_array()) {
             push_float(line, x);
         }
         push_flag(line, f.connected);
@@ -412,69 +382,25 @@ mod tests {
         assert_eq!(cols[11], "s2_x");
         assert_eq!(
             &cols[21..],
-            [
-                "r_x",
-                "r_y",
-                "r_z",
-                "r_vx",
-                "r_vy",
-                "r_vz",
-                "r_ux",
-                "r_uy",
-                "r_uz",
-                "connected",
-                "reward",
-                "target"
-            ]
+            ["r_x", "r_y", "r_z", "r_vx", "r_vy", "r_vz", "r_ux", "r_uy", "r_uz", "connected", "reward", "target"]
         );
     }
 
     #[test]
     fn events_serialise_with_one_based_indices() {
-        let e = Event {
-            t: 0.5,
-            kind: EventKind::Collision {
-                sensor: SensorId(0),
-                with: Contact::Wall(Wall::YMax),
-            },
-        };
-        assert_eq!(
-            serde_json::to_string(&e).unwrap(),
-            r#"{"t":0.5,"kind":"collision","sensor":1,"wall":"y_max"}"#
-        );
-        let e = Event {
-            t: 2.0,
-            kind: EventKind::TargetAdvanced {
-                target: TargetId(1),
-                next: None,
-            },
-        };
-        assert_eq!(
-            serde_json::to_string(&e).unwrap(),
-            r#"{"t":2.0,"kind":"target_advanced","target":2,"next":0}"#
-        );
-        let e = Event {
-            t: 0.0,
-            kind: EventKind::Collision {
-                sensor: SensorId(1),
-                with: Contact::Sensor(SensorId(2)),
-            },
-        };
-        assert_eq!(
-            serde_json::to_string(&e).unwrap(),
-            r#"{"t":0.0,"kind":"collision","sensor":2,"other_sensor":3}"#
-        );
+        let e = Event { t: 0.5, kind: EventKind::Collision { sensor: SensorId(0), with: Contact::Wall(Wall::YMax) } };
+        assert_eq!(serde_json::to_string(&e).unwrap(), r#"{"t":0.5,"kind":"collision","sensor":1,"wall":"y_max"}"#);
+        let e = Event { t: 2.0, kind: EventKind::TargetAdvanced { target: TargetId(1), next: None } };
+        assert_eq!(serde_json::to_string(&e).unwrap(), r#"{"t":2.0,"kind":"target_advanced","target":2,"next":0}"#);
+        let e =
+            Event { t: 0.0, kind: EventKind::Collision { sensor: SensorId(1), with: Contact::Sensor(SensorId(2)) } };
+        assert_eq!(serde_json::to_string(&e).unwrap(), r#"{"t":0.0,"kind":"collision","sensor":2,"other_sensor":3}"#);
     }
 
     #[test]
     fn csv_floats_round_trip() {
-        let sensors = [SensorFrame {
-            x: 0.1,
-            y: -1e-20,
-            theta: std::f64::consts::PI,
-            covered: true,
-            ..Default::default()
-        }];
+        let sensors =
+            [SensorFrame { x: 0.1, y: -1e-20, theta: std::f64::consts::PI, covered: true, ..Default::default() }];
         let frame = Frame {
             step: 0,
             t: 0.0,

@@ -26,10 +26,7 @@ pub fn connectivity_reward(
     delta_r: f64,
     p: &RewardParams,
 ) -> f64 {
-    sensors
-        .into_iter()
-        .map(|s| p.zeta * (-separation(router, s, delta_r) / p.tau).exp())
-        .sum()
+    sensors.into_iter().map(|s| p.zeta * (-separation(router, s, delta_r) / p.tau).exp()).sum()
 }
 
 /// Eq. (17): `u_r^T R u_r` with `R = diag(a, b, c)`.
@@ -48,22 +45,14 @@ pub fn reward(
 ) -> Reward {
     let connectivity = connectivity_reward(router, sensors, delta_r, p);
     let effort = effort_cost(u, p);
-    Reward {
-        connectivity,
-        effort,
-        total: connectivity - effort,
-    }
+    Reward { connectivity, effort, total: connectivity - effort }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    const PAPER: RewardParams = RewardParams {
-        zeta: 0.5,
-        tau: 0.275,
-        weights: [0.5, 0.5, 0.5],
-    };
+    const PAPER: RewardParams = RewardParams { zeta: 0.5, tau: 0.275, weights: [0.5, 0.5, 0.5] };
 
     #[test]
     fn hand_computed_reward() {
@@ -82,10 +71,7 @@ mod tests {
 
     #[test]
     fn weights_are_per_axis() {
-        let p = RewardParams {
-            weights: [1.0, 2.0, 3.0],
-            ..PAPER
-        };
+        let p = RewardParams { weights: [1.0, 2.0, 3.0], ..PAPER };
         assert_eq!(effort_cost(DVec3::new(1.0, 1.0, 1.0), &p), 6.0);
     }
 }

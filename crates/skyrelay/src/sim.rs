@@ -4,14 +4,10 @@ use crate::comms::is_covered;
 use crate::control::router::potential_router_control;
 use crate::control::sensor::{SensorCommand, SensorContext, sensor_control};
 use crate::integrate::Integrator;
-use crate::record::{
-    Contact, Event, EventKind, Frame, MemoryRecorder, Recorder, RouterFrame, SensorFrame,
-};
+use crate::record::{Contact, Event, EventKind, Frame, MemoryRecorder, Recorder, RouterFrame, SensorFrame};
 use crate::reward::reward;
 use crate::scenario::{AdvanceRule, RouterController, Scenario};
-use crate::world::{
-    self, MobileRouter, MobileSensor, Repeller, RepellerId, SensorId, SensorInput, TargetId,
-};
+use crate::world::{self, MobileRouter, MobileSensor, Repeller, RepellerId, SensorId, SensorInput, TargetId};
 use glam::DVec3;
 use std::io;
 
@@ -157,12 +153,7 @@ impl Simulation {
             &self.scenario.reward,
         );
 
-        for ((frame, s), cmd) in self
-            .frames
-            .iter_mut()
-            .zip(&self.sensors)
-            .zip(&self.commands)
-        {
+        for ((frame, s), cmd) in self.frames.iter_mut().zip(&self.sensors).zip(&self.commands) {
             *frame = SensorFrame {
                 x: s.position.x,
                 y: s.position.y,
@@ -183,11 +174,7 @@ impl Simulation {
             step: k,
             t,
             sensors: &self.frames,
-            router: RouterFrame {
-                position: self.router.position,
-                velocity: self.router.velocity,
-                input: u_r,
-            },
+            router: RouterFrame { position: self.router.position, velocity: self.router.velocity, input: u_r },
             connected,
             reward: upsilon.total,
             target: self.mission.current,
@@ -200,8 +187,7 @@ impl Simulation {
             self.finished = true;
             return Ok(StepStatus::Finished);
         }
-        self.integrator
-            .advance(&mut self.sensors, &self.inputs, &mut self.router, u_r, dt);
+        self.integrator.advance(&mut self.sensors, &self.inputs, &mut self.router, u_r, dt);
         self.step += 1;
         Ok(StepStatus::Running)
     }
@@ -214,8 +200,7 @@ impl Simulation {
 
     /// Runs `scenario` to the end, keeping everything in memory.
     pub fn run_to_memory(scenario: &Scenario) -> MemoryRecorder {
-        let mut rec =
-            MemoryRecorder::with_capacity(scenario.steps() + 1, scenario.sensor_starts.len());
+        let mut rec = MemoryRecorder::with_capacity(scenario.steps() + 1, scenario.sensor_starts.len());
         let mut sim = Simulation::new(scenario);
         sim.run(&mut rec).expect("recording to memory cannot fail");
         rec
@@ -232,13 +217,7 @@ impl Simulation {
                 let (rho_t, _) = crate::control::sensor::target_distance(s.position, points);
                 if !self.mission.measured[i] && rho_t < d_sens {
                     self.mission.measured[i] = true;
-                    self.events.push(Event {
-                        t,
-                        kind: EventKind::TargetMeasured {
-                            sensor: SensorId(i),
-                            target: j,
-                        },
-                    });
+                    self.events.push(Event { t, kind: EventKind::TargetMeasured { sensor: SensorId(i), target: j } });
                 }
             }
             let advance = match self.scenario.sensors.advance {
@@ -249,19 +228,13 @@ impl Simulation {
                 break;
             }
             let next = (j.0 + 1 < self.scenario.targets.len()).then_some(TargetId(j.0 + 1));
-            self.events.push(Event {
-                t,
-                kind: EventKind::TargetAdvanced { target: j, next },
-            });
+            self.events.push(Event { t, kind: EventKind::TargetAdvanced { target: j, next } });
             self.mission.measured.fill(false);
             self.mission.current = next;
         }
         if self.mission.current.is_none() && !self.mission_announced {
             self.mission_announced = true;
-            self.events.push(Event {
-                t,
-                kind: EventKind::MissionComplete,
-            });
+            self.events.push(Event { t, kind: EventKind::MissionComplete });
         }
     }
 
@@ -278,12 +251,7 @@ impl Simulation {
         let r = self.repellers.len();
         self.commands.clear();
         for i in 0..self.sensors.len() {
-            let cmd = sensor_control(
-                i,
-                &self.sensors,
-                &cx,
-                &mut self.distances[i * r..(i + 1) * r],
-            );
+            let cmd = sensor_control(i, &self.sensors, &cx, &mut self.distances[i * r..(i + 1) * r]);
             self.inputs[i] = cmd.input;
             self.commands.push(cmd);
         }
@@ -311,11 +279,8 @@ impl Simulation {
             self.frames[i].covered = covered;
             if covered != self.covered[i] {
                 let sensor = SensorId(i);
-                let kind = if covered {
-                    EventKind::CoverageRegained { sensor }
-                } else {
-                    EventKind::CoverageLost { sensor }
-                };
+                let kind =
+                    if covered { EventKind::CoverageRegained { sensor } } else { EventKind::CoverageLost { sensor } };
                 self.events.push(Event { t, kind });
                 self.covered[i] = covered;
             }
@@ -339,10 +304,7 @@ impl Simulation {
                         RepellerId::Obstacle(o) => Contact::Obstacle(o),
                         RepellerId::Wall(w) => Contact::Wall(w),
                     };
-                    self.events.push(Event {
-                        t,
-                        kind: EventKind::Collision { sensor, with },
-                    });
+                    self.events.push(Event { t, kind: EventKind::Collision { sensor, with } });
                 }
                 *contact = touching;
             }
@@ -355,13 +317,8 @@ impl Simulation {
                 let touching = rho_s < 2.0 * body;
                 let contact = &mut self.pair_contact[i * l + m];
                 if touching && !*contact {
-                    self.events.push(Event {
-                        t,
-                        kind: EventKind::Collision {
-                            sensor,
-                            with: Contact::Sensor(SensorId(m)),
-                        },
-                    });
+                    self.events
+                        .push(Event { t, kind: EventKind::Collision { sensor, with: Contact::Sensor(SensorId(m)) } });
                 }
                 *contact = touching;
             }

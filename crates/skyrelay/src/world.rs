@@ -92,18 +92,17 @@ pub fn repellers(scenario: &Scenario) -> Vec<Repeller> {
         .obstacles
         .iter()
         .enumerate()
-        .map(|(k, o)| Repeller {
-            id: RepellerId::Obstacle(ObstacleId(k)),
-            shape: o.footprint.clone(),
-        })
+        .map(|(k, o)| Repeller { id: RepellerId::Obstacle(ObstacleId(k)), shape: o.footprint.clone() })
         .collect();
     if scenario.workspace.walls {
         let (min, max) = (scenario.workspace.min, scenario.workspace.max);
         let bounds = [min.x, max.x, min.y, max.y];
-        out.extend(Wall::ALL.iter().zip(bounds).map(|(&wall, bound)| Repeller {
-            id: RepellerId::Wall(wall),
-            shape: Shape::HalfPlane { wall, bound },
-        }));
+        out.extend(
+            Wall::ALL
+                .iter()
+                .zip(bounds)
+                .map(|(&wall, bound)| Repeller { id: RepellerId::Wall(wall), shape: Shape::HalfPlane { wall, bound } }),
+        );
     }
     out
 }
@@ -113,15 +112,8 @@ pub fn initial_agents(scenario: &Scenario) -> (Vec<MobileSensor>, MobileRouter) 
     let sensors = scenario
         .sensor_starts
         .iter()
-        .map(|s| MobileSensor {
-            position: s.position,
-            heading: s.heading,
-            speed: s.speed,
-        })
+        .map(|s| MobileSensor { position: s.position, heading: s.heading, speed: s.speed })
         .collect();
-    let router = MobileRouter {
-        position: scenario.router.position,
-        velocity: scenario.router.velocity,
-    };
+    let router = MobileRouter { position: scenario.router.position, velocity: scenario.router.velocity };
     (sensors, router)
 }

@@ -6,9 +6,7 @@ use std::path::{Path, PathBuf};
 
 /// A shipped scenario file.
 pub fn scenario_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../scenarios")
-        .join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name)
 }
 
 /// Loads a shipped scenario.

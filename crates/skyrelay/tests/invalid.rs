@@ -9,9 +9,7 @@ use std::path::Path;
 /// The paper scenario with the first occurrence of `old` replaced by `new`.
 fn mutate(old: &str, new: &str) -> (String, usize) {
     let text = common::paper_text();
-    let at = text
-        .find(old)
-        .unwrap_or_else(|| panic!("`{old}` is not in paper.toml"));
+    let at = text.find(old).unwrap_or_else(|| panic!("`{old}` is not in paper.toml"));
     let line = text[..at].matches('\n').count() + 1;
     (text.replacen(old, new, 1), line)
 }
@@ -22,23 +20,10 @@ fn rejects(text: &str, line: usize, expected: &str) {
     match Scenario::from_toml(text, Path::new("bad.toml")) {
         Ok(_) => panic!("accepted, expected an error containing `{expected}`"),
         Err(e @ ScenarioError::Invalid { .. }) => {
-            let ScenarioError::Invalid {
-                line: got,
-                ref message,
-                ..
-            } = e
-            else {
-                unreachable!()
-            };
-            assert!(
-                message.contains(expected),
-                "message `{message}` lacks `{expected}`"
-            );
+            let ScenarioError::Invalid { line: got, ref message, .. } = e else { unreachable!() };
+            assert!(message.contains(expected), "message `{message}` lacks `{expected}`");
             assert_eq!(got, line, "wrong line for `{message}`");
-            assert!(
-                e.to_string().starts_with(&format!("bad.toml:{line}:")),
-                "{e}"
-            );
+            assert!(e.to_string().starts_with(&format!("bad.toml:{line}:")), "{e}");
         }
         Err(e) => panic!("unexpected error {e}"),
     }
@@ -68,16 +53,8 @@ fn malformed_toml() {
 fn unknown_keys_are_errors() {
     case("walls = true", "colour = 1", "unknown field `colour`");
     case("[reward]", "[rewards]", "unknown field `rewards`");
-    case(
-        "advance = \"all\"",
-        "advance_rule = \"all\"",
-        "unknown field `advance_rule`",
-    );
-    case(
-        "fov = { range = 0.6",
-        "fov = { rang = 0.6",
-        "unknown field `rang`",
-    );
+    case("advance = \"all\"", "advance_rule = \"all\"", "unknown field `advance_rule`");
+    case("fov = { range = 0.6", "fov = { rang = 0.6", "unknown field `rang`");
 }
 
 #[test]
@@ -86,40 +63,20 @@ fn wrong_types_and_enum_values() {
     case("seed = 1", "seed = 1.5", "expected an integer");
     case("walls = true", "walls = 1", "bool");
     case("center = [-0.5, 0.6]", "center = [-0.5]", "length 1");
-    case(
-        "shape = \"box\"",
-        "shape = \"triangle\"",
-        "unknown variant `triangle`",
-    );
-    case(
-        "method = \"exact\"",
-        "method = \"euler\"",
-        "unknown variant `euler`",
-    );
-    case(
-        "controller = \"potential\"",
-        "controller = \"lspi\"",
-        "reserved",
-    );
+    case("shape = \"box\"", "shape = \"triangle\"", "unknown variant `triangle`");
+    case("method = \"exact\"", "method = \"euler\"", "unknown variant `euler`");
+    case("controller = \"potential\"", "controller = \"lspi\"", "reserved");
 }
 
 #[test]
 fn missing_required_values() {
     // Reported at the table that lacks them.
     let (text, _) = mutate("d_sens = 0.5\n", "");
-    rejects(
-        &text,
-        line_of(&text, "[sensors]"),
-        "missing required key `d_sens`",
-    );
+    rejects(&text, line_of(&text, "[sensors]"), "missing required key `d_sens`");
     let (text, _) = mutate("duration = 60.0          # s\n", "");
     rejects(&text, 5, "missing required key `duration`");
     let (text, _) = mutate("coverage_radius = 1.0\n", "");
-    rejects(
-        &text,
-        line_of(&text, "[router]"),
-        "missing required key `coverage_radius`",
-    );
+    rejects(&text, line_of(&text, "[router]"), "missing required key `coverage_radius`");
     let (text, _) = mutate("height = 0.5\n", "");
     rejects(&text, line_of(&text, "shape = \"box\""), "needs `height`");
 }
@@ -128,28 +85,16 @@ fn missing_required_values() {
 fn non_finite_numbers_anywhere() {
     case("k0 = 0.75", "k0 = inf", "non-finite");
     case("duration = 60.0", "duration = nan", "non-finite");
-    case(
-        "[router]\n",
-        "[router]\nlspi = { gamma = -inf } #<\n",
-        "non-finite",
-    );
+    case("[router]\n", "[router]\nlspi = { gamma = -inf } #<\n", "non-finite");
 }
 
 #[test]
 fn sizes_and_shapes() {
-    case(
-        "size = [0.5, 0.3]",
-        "size = [-0.5, 0.3]",
-        "size must be > 0",
-    );
+    case("size = [0.5, 0.3]", "size = [-0.5, 0.3]", "size must be > 0");
     case("size = [0.5, 0.3]", "size = [0.5, 0.0]", "size must be > 0");
     case("height = 0.5", "height = 0.0", "height (m) must be > 0");
     let b = "shape = \"box\"\ncenter = [-0.5, 0.6]\nsize = [0.5, 0.3]";
-    case(
-        b,
-        "shape = \"circle\"\ncenter = [-0.5, 0.6]\nradius = -0.2 #<",
-        "radius (m) must be > 0",
-    );
+    case(b, "shape = \"circle\"\ncenter = [-0.5, 0.6]\nradius = -0.2 #<", "radius (m) must be > 0");
     case(
         b,
         "shape = \"polygon\"\nvertices = [[0.0, 0.0], [1.0, 0.0], [0.5, 0.2], [1.0, 1.0], [0.0, 1.0]] #<",
@@ -160,26 +105,14 @@ fn sizes_and_shapes() {
         "shape = \"polygon\"\nvertices = [[0.0, 1.0], [0.588, -0.809], [-0.951, 0.309], [0.951, 0.309], [-0.588, -0.809]] #<",
         "self-intersecting",
     );
-    case(
-        b,
-        "shape = \"polygon\"\nvertices = [[0.0, 0.0], [1.0, 0.0]] #<",
-        "at least 3 vertices",
-    );
+    case(b, "shape = \"polygon\"\nvertices = [[0.0, 0.0], [1.0, 0.0]] #<", "at least 3 vertices");
     case(
         b,
         "shape = \"circle\"\ncenter = [-0.5, 0.6]\nradius = 0.2\nyaw = 0.3 #<",
         "`yaw` is only allowed on shape = \"box\"",
     );
-    case(
-        b,
-        "shape = \"circle\"\ncenter = [-0.5, 0.6]",
-        "needs `radius`",
-    );
-    case(
-        b,
-        "shape = \"circle\"\ncenter = [-0.5, 0.6]\nradius = 0.2\nsize = [1.0, 1.0] #<",
-        "`size` does not apply",
-    );
+    case(b, "shape = \"circle\"\ncenter = [-0.5, 0.6]", "needs `radius`");
+    case(b, "shape = \"circle\"\ncenter = [-0.5, 0.6]\nradius = 0.2\nsize = [1.0, 1.0] #<", "`size` does not apply");
     case(
         b,
         "shape = \"polygon\"\ncenter = [-0.5, 0.6] #<\nvertices = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]",
@@ -191,71 +124,29 @@ fn sizes_and_shapes() {
 fn sensor_parameters() {
     case("d_col = 0.2", "d_col = 0.5", "below coverage_radius / 2");
     case("d_col = 0.2", "d_col = 0.0", "d_col (m) must be > 0");
-    case(
-        "beta = [0.295, 0.125, 0.105]",
-        "beta = [0.295, 0.125, 0.125]",
-        "strictly decreasing",
-    );
-    case(
-        "beta = [0.295, 0.125, 0.105]",
-        "beta = [0.295, 0.125, -0.1]",
-        "strictly decreasing",
-    );
+    case("beta = [0.295, 0.125, 0.105]", "beta = [0.295, 0.125, 0.125]", "strictly decreasing");
+    case("beta = [0.295, 0.125, 0.105]", "beta = [0.295, 0.125, -0.1]", "strictly decreasing");
     case("k1 = 0.75", "k1 = 0.0", "k1 must be > 0");
-    case(
-        "body_radius = 0.06",
-        "body_radius = -0.06",
-        "body_radius (m) must be > 0",
-    );
-    case(
-        "half_angle = 0.5236",
-        "half_angle = 3.5",
-        "half_angle must be in (0, pi]",
-    );
+    case("body_radius = 0.06", "body_radius = -0.06", "body_radius (m) must be > 0");
+    case("half_angle = 0.5236", "half_angle = 3.5", "half_angle must be in (0, pi]");
     case("range = 0.6", "range = 0.0", "fov range (m) must be > 0");
-    case(
-        "advance = \"all\"",
-        "advance = \"all\"\nv_max = 0.0 #<",
-        "v_max (m/s) must be > 0",
-    );
+    case("advance = \"all\"", "advance = \"all\"\nv_max = 0.0 #<", "v_max (m/s) must be > 0");
 }
 
 #[test]
 fn sensor_starts() {
-    case(
-        "pose = [-1.55, 1.25,",
-        "pose = [-2.55, 1.25,",
-        "outside the workspace",
-    );
-    case(
-        "pose = [-1.55, 1.25,",
-        "pose = [-0.5, 0.6,",
-        "from obstacle 1",
-    );
-    case(
-        "pose = [-1.55, 1.25,",
-        "pose = [-0.5, 0.8,",
-        "from obstacle 1",
-    ); // 0.05 m < body radius
+    case("pose = [-1.55, 1.25,", "pose = [-2.55, 1.25,", "outside the workspace");
+    case("pose = [-1.55, 1.25,", "pose = [-0.5, 0.6,", "from obstacle 1");
+    case("pose = [-1.55, 1.25,", "pose = [-0.5, 0.8,", "from obstacle 1"); // 0.05 m < body radius
     case("pose = [-1.55, 1.25,", "pose = [-1.97, 1.25,", "x_min wall");
-    case(
-        "pose = [-1.25, 1.45,",
-        "pose = [-1.5, 1.3,",
-        "within 2 body radii",
-    );
+    case("pose = [-1.25, 1.45,", "pose = [-1.5, 1.3,", "within 2 body radii");
     let (text, _) = mutate("advance = \"all\"\n", "advance = \"all\"\nv_max = 0.1\n");
     let text = text.replacen("speed = 0.0", "speed = 0.2", 1);
     rejects(&text, line_of(&text, "speed = 0.2"), "above v_max");
     // No [[sensor]] at all: reported at [sensors].
-    let text: String = common::paper_text()
-        .replace("[[sensor]]\n", "")
-        .replace("pose = [", "# pose = [")
-        .replace("speed = 0.0\n", "");
-    rejects(
-        &text,
-        line_of(&text, "[sensors]"),
-        "at least one mobile sensor",
-    );
+    let text: String =
+        common::paper_text().replace("[[sensor]]\n", "").replace("pose = [", "# pose = [").replace("speed = 0.0\n", "");
+    rejects(&text, line_of(&text, "[sensors]"), "at least one mobile sensor");
 }
 
 #[test]
@@ -263,79 +154,33 @@ fn targets_and_points() {
     // Overlapping and merely touching obstacle 1 (x in [-0.75, -0.25], y in [0.45, 0.75]).
     // Target errors point at the target's `shape`.
     let t = "shape = \"box\"\ncenter = [1.3, -0.2]\nsize = [0.2, 0.2]";
-    case(
-        t,
-        "shape = \"box\"\ncenter = [-0.5, 0.4]\nsize = [0.2, 0.2]",
-        "overlaps (or touches) obstacle 1",
-    );
-    case(
-        t,
-        "shape = \"box\"\ncenter = [-0.15, 0.6]\nsize = [0.2, 0.2]",
-        "overlaps (or touches) obstacle 1",
-    );
-    case(
-        t,
-        "shape = \"box\"\ncenter = [1.95, -0.2]\nsize = [0.2, 0.2]",
-        "outside the workspace",
-    );
+    case(t, "shape = \"box\"\ncenter = [-0.5, 0.4]\nsize = [0.2, 0.2]", "overlaps (or touches) obstacle 1");
+    case(t, "shape = \"box\"\ncenter = [-0.15, 0.6]\nsize = [0.2, 0.2]", "overlaps (or touches) obstacle 1");
+    case(t, "shape = \"box\"\ncenter = [1.95, -0.2]\nsize = [0.2, 0.2]", "outside the workspace");
     case(
         t,
         "shape = \"box\"\ncenter = [1.3, -0.2]\nsize = [0.2, 0.2]\npoints = [[1.3, -0.2], [1.5, -0.2]] #<",
         "lies outside its target",
     );
     // Points on the boundary are inside.
-    let (text, _) = mutate(
-        t,
-        "shape = \"box\"\ncenter = [1.3, -0.2]\nsize = [0.2, 0.2]\npoints = [[1.2, -0.2], [1.4, -0.2]]",
-    );
+    let (text, _) =
+        mutate(t, "shape = \"box\"\ncenter = [1.3, -0.2]\nsize = [0.2, 0.2]\npoints = [[1.2, -0.2], [1.4, -0.2]]");
     let s = Scenario::from_toml(&text, Path::new("ok.toml")).unwrap();
     assert_eq!(s.targets[0].points[1].x, 1.4);
-    case(
-        "height = 0.5\n",
-        "height = 0.5\npoints = [[0.0, 0.0], [0.0, 0.0]] #<\n",
-        "only allowed on a [[target]]",
-    );
+    case("height = 0.5\n", "height = 0.5\npoints = [[0.0, 0.0], [0.0, 0.0]] #<\n", "only allowed on a [[target]]");
 }
 
 #[test]
 fn router_and_world() {
-    case(
-        "position = [-1.35, 1.25, 1.0]",
-        "position = [-1.35, 1.25, 1.6]",
-        "router starts outside the workspace",
-    );
-    case(
-        "velocity = [0.0, 0.0, 0.0]",
-        "velocity = [0.0, 0.0, 0.1]",
-        "vertical speed must be 0",
-    );
-    case(
-        "coverage_radius = 1.0",
-        "coverage_radius = 0.0",
-        "coverage_radius (m) must be > 0",
-    );
-    case(
-        "potential = { eta = 0.425",
-        "potential = { eta = -0.425",
-        "potential eta must be > 0",
-    );
-    case(
-        "position = [-1.75, 1.75, 0.0]",
-        "position = [-2.75, 1.75, 0.0]",
-        "base station is outside",
-    );
-    case(
-        "max = [2.0, 2.0, 1.5]",
-        "max = [2.0, -2.0, 1.5]",
-        "axis y has min -2 >= max -2",
-    );
+    case("position = [-1.35, 1.25, 1.0]", "position = [-1.35, 1.25, 1.6]", "router starts outside the workspace");
+    case("velocity = [0.0, 0.0, 0.0]", "velocity = [0.0, 0.0, 0.1]", "vertical speed must be 0");
+    case("coverage_radius = 1.0", "coverage_radius = 0.0", "coverage_radius (m) must be > 0");
+    case("potential = { eta = 0.425", "potential = { eta = -0.425", "potential eta must be > 0");
+    case("position = [-1.75, 1.75, 0.0]", "position = [-2.75, 1.75, 0.0]", "base station is outside");
+    case("max = [2.0, 2.0, 1.5]", "max = [2.0, -2.0, 1.5]", "axis y has min -2 >= max -2");
     case("tau = 0.275", "tau = 0.0", "tau (m) must be > 0");
     case("zeta = 0.5", "zeta = -0.5", "zeta must be > 0");
-    case(
-        "weights = [0.5, 0.5, 0.5]",
-        "weights = [0.5, -0.5, 0.5]",
-        "weights must be >= 0",
-    );
+    case("weights = [0.5, 0.5, 0.5]", "weights = [0.5, -0.5, 0.5]", "weights must be >= 0");
     case("rtol = 1e-6", "rtol = 0.0", "rtol must be > 0");
     case("atol = 1e-9", "atol = -1e-9", "atol must be > 0");
 }
@@ -344,23 +189,11 @@ fn router_and_world() {
 fn time_and_seed() {
     case("dt = 0.01 ", "dt = 0.0 ", "dt (s) must be > 0");
     case("dt = 0.01 ", "dt = -0.01 ", "dt (s) must be > 0");
-    case(
-        "duration = 60.0",
-        "duration = 0.0",
-        "duration (s) must be > 0",
-    );
+    case("duration = 60.0", "duration = 0.0", "duration (s) must be > 0");
     case("dt = 0.01 ", "dt = 61.0 ", "longer than duration");
-    case(
-        "seed = 1",
-        "seed = -1",
-        "seed must be an integer in [0, 2^63 - 1]",
-    );
+    case("seed = 1", "seed = -1", "seed must be an integer in [0, 2^63 - 1]");
     case("seed = 1", "seed = 9223372036854775808", "");
-    case(
-        "name = \"paper\"",
-        "name = \"  \"",
-        "name must not be empty",
-    );
+    case("name = \"paper\"", "name = \"  \"", "name must not be empty");
 }
 
 #[test]
@@ -404,10 +237,7 @@ potential = { k3 = 2.0 }
     assert!((s.sensor_starts[0].heading - (4.0 - std::f64::consts::TAU)).abs() < 1e-15);
     let skyrelay::scenario::RouterController::Potential(g) = s.router.controller;
     assert_eq!((g.eta, g.k3, g.k4), (0.425, 2.0, 0.85));
-    assert_eq!(
-        (s.reward.zeta, s.reward.tau, s.reward.weights),
-        (0.5, 0.275, [0.5; 3])
-    );
+    assert_eq!((s.reward.zeta, s.reward.tau, s.reward.weights), (0.5, 0.275, [0.5; 3]));
     assert_eq!(s.integrator.method, skyrelay::integrate::Method::Exact);
     assert!(s.targets.is_empty() && s.obstacles.is_empty());
 }
@@ -423,8 +253,5 @@ fn every_shipped_scenario_is_valid() {
             n += 1;
         }
     }
-    assert!(
-        n >= 4,
-        "expected at least four shipped scenarios, found {n}"
-    );
+    assert!(n >= 4, "expected at least four shipped scenarios, found {n}");
 }

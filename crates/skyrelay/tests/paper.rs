@@ -81,17 +81,11 @@ fn two_runs_are_bit_identical() {
     for method in [Method::Exact, Method::Dopri5] {
         let mut s = common::load("paper.toml");
         s.integrator.method = method;
-        let (a, b) = (
-            tmp.path().join(format!("a-{method:?}")),
-            tmp.path().join(format!("b-{method:?}")),
-        );
+        let (a, b) = (tmp.path().join(format!("a-{method:?}")), tmp.path().join(format!("b-{method:?}")));
         write_run(&s, &a, false).unwrap();
         write_run(&s, &b, false).unwrap();
         for f in ["trajectory.csv", "events.jsonl"] {
-            assert!(
-                read(&a, f) == read(&b, f),
-                "{f} differs between two runs ({method:?})"
-            );
+            assert!(read(&a, f) == read(&b, f), "{f} differs between two runs ({method:?})");
         }
         assert_eq!(deterministic_summary(&a), deterministic_summary(&b));
     }
@@ -137,10 +131,7 @@ fn golden_paper_trajectory() {
         })
         .collect();
     assert_eq!(advanced.len(), 2);
-    assert!(
-        (advanced[0] - 18.51).abs() < 1e-9 && (advanced[1] - 23.65).abs() < 1e-9,
-        "{advanced:?}"
-    );
+    assert!((advanced[0] - 18.51).abs() < 1e-9 && (advanced[1] - 23.65).abs() < 1e-9, "{advanced:?}");
 
     let actual = sampled_rows(&run);
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(GOLDEN_FILE);
@@ -148,8 +139,7 @@ fn golden_paper_trajectory() {
         std::fs::write(&path, &actual).unwrap();
     }
     let golden = std::fs::read_to_string(&path).expect("the golden file exists");
-    let (gold_lines, actual_lines): (Vec<_>, Vec<_>) =
-        (golden.lines().collect(), actual.lines().collect());
+    let (gold_lines, actual_lines): (Vec<_>, Vec<_>) = (golden.lines().collect(), actual.lines().collect());
     assert_eq!(gold_lines.len(), actual_lines.len());
     assert_eq!(gold_lines[0], actual_lines[0], "header");
     let header: Vec<&str> = gold_lines[0].split(',').collect();
@@ -157,15 +147,9 @@ fn golden_paper_trajectory() {
         let t = g.split(',').next().unwrap();
         for ((col, g), a) in header.iter().zip(g.split(',')).zip(a.split(',')) {
             let (g, a): (f64, f64) = (g.parse().unwrap(), a.parse().unwrap());
-            let exact = col.ends_with("covered")
-                || *col == "connected"
-                || *col == "target"
-                || col.contains("eta");
+            let exact = col.ends_with("covered") || *col == "connected" || *col == "target" || col.contains("eta");
             let tol = if exact { 0.0 } else { 1e-7 * g.abs().max(1.0) };
-            assert!(
-                (g - a).abs() <= tol,
-                "{col} at t = {t}: golden {g}, now {a}"
-            );
+            assert!((g - a).abs() <= tol, "{col} at t = {t}: golden {g}, now {a}");
         }
     }
 }

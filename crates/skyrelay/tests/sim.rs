@@ -10,13 +10,7 @@ use skyrelay::{Scenario, Simulation};
 use std::path::Path;
 
 /// A small scenario: `sensors` and `targets` are TOML snippets.
-fn scenario(
-    extra_scenario: &str,
-    walls: bool,
-    obstacles: &str,
-    targets: &str,
-    sensors: &str,
-) -> Scenario {
+fn scenario(extra_scenario: &str, walls: bool, obstacles: &str, targets: &str, sensors: &str) -> Scenario {
     let text = format!(
         r#"
 [scenario]
@@ -62,37 +56,21 @@ fn run(s: &Scenario) -> (MemoryRecorder, skyrelay::metrics::Summary) {
 
 #[test]
 fn zero_targets_complete_at_t0_and_stop_when_done_keeps_one_row() {
-    let s = scenario(
-        "stop_when_done = true",
-        true,
-        "",
-        "",
-        "[[sensor]]\npose = [0.0, 0.0, 0.0]",
-    );
+    let s = scenario("stop_when_done = true", true, "", "", "[[sensor]]\npose = [0.0, 0.0, 0.0]");
     let (mem, sum) = run(&s);
     assert_eq!(mem.rows.len(), 1);
     assert_eq!(mem.events[0].kind, EventKind::MissionComplete);
     assert_eq!(mem.events[0].t, 0.0);
     assert_eq!(mem.rows[0].target, None);
-    assert_eq!(
-        (sum.steps, sum.sim_time, sum.completion_time),
-        (0, 0.0, Some(0.0))
-    );
+    assert_eq!((sum.steps, sum.sim_time, sum.completion_time), (0, 0.0, Some(0.0)));
     assert_eq!(sum.router_effort, 0.0);
     // Without stop_when_done the run goes on for N + 1 rows; e_t = 0 keeps
     // a lone sensor at rest far from everything.
     let s = scenario("", false, "", "", "[[sensor]]\npose = [0.0, 0.0, 0.0]");
     let (mem, sum) = run(&s);
     assert_eq!(mem.rows.len(), 201);
-    assert!(
-        mem.sensors
-            .iter()
-            .all(|f| f.x == 0.0 && f.y == 0.0 && f.a == 0.0 && f.omega == 0.0)
-    );
-    assert_eq!(
-        sum.min_obstacle_clearance, None,
-        "no obstacles and walls off"
-    );
+    assert!(mem.sensors.iter().all(|f| f.x == 0.0 && f.y == 0.0 && f.a == 0.0 && f.omega == 0.0));
+    assert_eq!(sum.min_obstacle_clearance, None, "no obstacles and walls off");
     assert_eq!(sum.min_sensor_separation, None, "one sensor");
 }
 
@@ -104,31 +82,14 @@ fn targets_measured_at_t0_advance_through_the_sequence_in_one_step() {
                    [[target]]\nshape = \"circle\"\ncenter = [-0.2, 0.1]\nradius = 0.05\nheight = 0.1\n";
     let s = scenario("", true, "", targets, "[[sensor]]\npose = [0.0, 0.0, 0.0]");
     let (mem, sum) = run(&s);
-    let kinds: Vec<_> = mem
-        .events
-        .iter()
-        .take_while(|e| e.t == 0.0)
-        .map(|e| e.kind)
-        .collect();
+    let kinds: Vec<_> = mem.events.iter().take_while(|e| e.t == 0.0).map(|e| e.kind).collect();
     assert_eq!(
         kinds,
         vec![
-            EventKind::TargetMeasured {
-                sensor: SensorId(0),
-                target: TargetId(0)
-            },
-            EventKind::TargetAdvanced {
-                target: TargetId(0),
-                next: Some(TargetId(1))
-            },
-            EventKind::TargetMeasured {
-                sensor: SensorId(0),
-                target: TargetId(1)
-            },
-            EventKind::TargetAdvanced {
-                target: TargetId(1),
-                next: None
-            },
+            EventKind::TargetMeasured { sensor: SensorId(0), target: TargetId(0) },
+            EventKind::TargetAdvanced { target: TargetId(0), next: Some(TargetId(1)) },
+            EventKind::TargetMeasured { sensor: SensorId(0), target: TargetId(1) },
+            EventKind::TargetAdvanced { target: TargetId(1), next: None },
             EventKind::MissionComplete,
         ]
     );
@@ -142,37 +103,16 @@ fn advance_any_needs_one_sensor() {
     let targets = "[[target]]\nshape = \"circle\"\ncenter = [0.3, 0.0]\nradius = 0.05\nheight = 0.1\n\
                    [[target]]\nshape = \"circle\"\ncenter = [1.5, 1.5]\nradius = 0.05\nheight = 0.1\n";
     let sensors = "[[sensor]]\npose = [0.0, 0.0, 0.0]\n[[sensor]]\npose = [-0.3, -0.3, 0.0]";
-    let s = scenario(
-        "",
-        true,
-        "",
-        targets,
-        &format!("advance = \"any\"\n{sensors}"),
-    );
+    let s = scenario("", true, "", targets, &format!("advance = \"any\"\n{sensors}"));
     let (mem, _) = run(&s);
-    assert_eq!(
-        mem.events[0].kind,
-        EventKind::TargetMeasured {
-            sensor: SensorId(0),
-            target: TargetId(0)
-        }
-    );
-    assert_eq!(
-        mem.events[1].kind,
-        EventKind::TargetAdvanced {
-            target: TargetId(0),
-            next: Some(TargetId(1))
-        }
-    );
+    assert_eq!(mem.events[0].kind, EventKind::TargetMeasured { sensor: SensorId(0), target: TargetId(0) });
+    assert_eq!(mem.events[1].kind, EventKind::TargetAdvanced { target: TargetId(0), next: Some(TargetId(1)) });
     assert_eq!(mem.rows[0].target, Some(TargetId(1)));
     // With "all" the team waits for sensor 2.
     let s = scenario("", true, "", targets, sensors);
     let (mem, _) = run(&s);
     assert_eq!(mem.rows[0].target, Some(TargetId(0)));
-    let advanced = mem
-        .events
-        .iter()
-        .find(|e| matches!(e.kind, EventKind::TargetAdvanced { .. }));
+    let advanced = mem.events.iter().find(|e| matches!(e.kind, EventKind::TargetAdvanced { .. }));
     assert!(advanced.is_none_or(|e| e.t > 0.0));
 }
 
@@ -182,25 +122,13 @@ fn uncovered_at_t0_logs_coverage_lost_at_zero() {
     let sensors = "[[sensor]]\npose = [0.5, 0.0, 0.0]\n[[sensor]]\npose = [1.2, 0.0, 0.0]";
     let s = scenario("", true, "", "", sensors);
     let (mem, sum) = run(&s);
-    let lost: Vec<_> = mem
-        .events
-        .iter()
-        .filter(|e| matches!(e.kind, EventKind::CoverageLost { .. }))
-        .collect();
+    let lost: Vec<_> = mem.events.iter().filter(|e| matches!(e.kind, EventKind::CoverageLost { .. })).collect();
     assert_eq!(lost[0].t, 0.0);
-    assert_eq!(
-        lost[0].kind,
-        EventKind::CoverageLost {
-            sensor: SensorId(1)
-        }
-    );
+    assert_eq!(lost[0].kind, EventKind::CoverageLost { sensor: SensorId(1) });
     assert!(!mem.rows[0].connected);
     assert!(mem.sensors_at(0)[0].covered && !mem.sensors_at(0)[1].covered);
     // The router flies toward sensor 2 and regains it.
-    assert!(mem.events.iter().any(|e| e.kind
-        == EventKind::CoverageRegained {
-            sensor: SensorId(1)
-        }));
+    assert!(mem.events.iter().any(|e| e.kind == EventKind::CoverageRegained { sensor: SensorId(1) }));
     assert!(sum.longest_outage > 0.0 && sum.connected_fraction < 1.0);
 }
 
@@ -221,21 +149,11 @@ fn collisions_are_events_when_a_pair_enters_contact() {
             _ => None,
         })
         .collect();
-    assert!(
-        collisions.contains(&(SensorId(0), Contact::Wall(skyrelay::geometry::Wall::XMax))),
-        "{collisions:?}"
-    );
-    assert!(
-        collisions.contains(&(SensorId(1), Contact::Sensor(SensorId(2)))),
-        "{collisions:?}"
-    );
+    assert!(collisions.contains(&(SensorId(0), Contact::Wall(skyrelay::geometry::Wall::XMax))), "{collisions:?}");
+    assert!(collisions.contains(&(SensorId(1), Contact::Sensor(SensorId(2)))), "{collisions:?}");
     assert_eq!(sum.collisions, collisions.len());
     assert!(sum.min_obstacle_clearance.unwrap() < 0.0);
-    assert!(
-        mem.sensors
-            .iter()
-            .all(|f| f.x.is_finite() && f.y.is_finite() && f.v.is_finite())
-    );
+    assert!(mem.sensors.iter().all(|f| f.x.is_finite() && f.y.is_finite() && f.v.is_finite()));
 }
 
 #[test]
@@ -278,10 +196,7 @@ fn summary_matches_the_rows() {
         longest = longest.max(run_len);
     }
     assert_eq!(sum.longest_outage, longest as f64 * s.dt);
-    let effort: f64 = mem.rows[..mem.rows.len() - 1]
-        .iter()
-        .map(|r| r.router.input.length_squared() * s.dt)
-        .sum();
+    let effort: f64 = mem.rows[..mem.rows.len() - 1].iter().map(|r| r.router.input.length_squared() * s.dt).sum();
     assert!((sum.router_effort - effort).abs() < 1e-12);
     let mean = mem.rows.iter().map(|r| r.reward).sum::<f64>() / rows;
     assert!((sum.reward_mean - mean).abs() < 1e-12);
@@ -299,13 +214,7 @@ fn summary_matches_the_rows() {
                 d < s.router.coverage_radius
             })
             .collect();
-        assert_eq!(
-            covered,
-            mem.sensors_at(k)
-                .iter()
-                .map(|f| f.covered)
-                .collect::<Vec<_>>()
-        );
+        assert_eq!(covered, mem.sensors_at(k).iter().map(|f| f.covered).collect::<Vec<_>>());
         assert_eq!(r.connected, covered.iter().all(|c| *c));
     }
 }

@@ -13,11 +13,7 @@ pub fn router_potential_gradient(
     eta: f64,
     delta_r: f64,
 ) -> DVec2 {
-    sensors
-        .into_iter()
-        .filter(|s| router.distance(*s) >= delta_r / 2.0)
-        .map(|s| (router - s) * eta)
-        .sum()
+    sensors.into_iter().filter(|s| router.distance(*s) >= delta_r / 2.0).map(|s| (router - s) * eta).sum()
 }
 
 /// Eqs. (25)-(26) as SPEC section 5 reads them:
@@ -40,26 +36,12 @@ mod tests {
 
     #[test]
     fn only_far_sensors_attract() {
-        let gains = PotentialGains {
-            eta: 0.5,
-            k3: 2.0,
-            k4: 0.1,
-        };
-        let sensors = [
-            DVec2::new(1.0, 0.0),
-            DVec2::new(0.0, 0.2),
-            DVec2::new(0.0, -0.5),
-        ];
+        let gains = PotentialGains { eta: 0.5, k3: 2.0, k4: 0.1 };
+        let sensors = [DVec2::new(1.0, 0.0), DVec2::new(0.0, 0.2), DVec2::new(0.0, -0.5)];
         // delta_r = 1: sensors at 1.0 and 0.5 count (>= 0.5), the one at 0.2 does not.
         let g = router_potential_gradient(DVec2::ZERO, sensors, 0.5, 1.0);
         assert_eq!(g, DVec2::new(-0.5, 0.25));
-        let u = potential_router_control(
-            DVec3::new(0.0, 0.0, 1.0),
-            DVec3::new(0.2, 0.0, 0.0),
-            sensors,
-            &gains,
-            1.0,
-        );
+        let u = potential_router_control(DVec3::new(0.0, 0.0, 1.0), DVec3::new(0.2, 0.0, 0.0), sensors, &gains, 1.0);
         assert!((u - DVec3::new(1.0 - 0.02, -0.5, 0.0)).length() < 1e-15);
     }
 }

@@ -72,32 +72,20 @@ pub fn adaptive_gains(e: GainErrors, beta: [f64; 3]) -> Gains {
     } else {
         (b3, b2, b1)
     };
-    Gains {
-        target,
-        connectivity,
-        obstacle,
-    }
+    Gains { target, connectivity, obstacle }
 }
 
 /// The target part of eq. (8): `rho_t = max(|p - o1|, |p - o2|)` and the point
 /// `o_far` attaining it (`o1` on a tie).
 pub fn target_distance(p: DVec2, points: [DVec2; 2]) -> (f64, DVec2) {
     let (d1, d2) = (p.distance(points[0]), p.distance(points[1]));
-    if d1 >= d2 {
-        (d1, points[0])
-    } else {
-        (d2, points[1])
-    }
+    if d1 >= d2 { (d1, points[0]) } else { (d2, points[1]) }
 }
 
 /// Gradient of eq. (8) divided by `eta_t`: `p - o_far` while `rho_t >=
 /// d_sens`, else 0.
 pub fn target_gradient(p: DVec2, rho_t: f64, o_far: DVec2, d_sens: f64) -> DVec2 {
-    if rho_t >= d_sens {
-        p - o_far
-    } else {
-        DVec2::ZERO
-    }
+    if rho_t >= d_sens { p - o_far } else { DVec2::ZERO }
 }
 
 /// The repulsive gradient shared by eqs. (10) and (12), divided by its gain:
@@ -132,24 +120,14 @@ pub fn pair_gradient(offset: DVec2, rho_s: f64, delta_r: f64, d_col: f64) -> DVe
 /// Gradient of eq. (12) for one obstacle or wall, divided by `eta_o`. Inside
 /// the region (`rho_o = 0`) the direction is the outward normal of its
 /// nearest edge (SPEC section 9).
-pub fn obstacle_gradient(
-    p: DVec2,
-    repeller: &Repeller,
-    rho_o: f64,
-    closest: DVec2,
-    d_obj: f64,
-) -> DVec2 {
+pub fn obstacle_gradient(p: DVec2, repeller: &Repeller, rho_o: f64, closest: DVec2, d_obj: f64) -> DVec2 {
     if rho_o > d_obj {
         return DVec2::ZERO;
     }
     let offset = p - closest;
     repulsion(offset, rho_o, d_obj, || {
         let len = offset.length();
-        if rho_o == 0.0 || len == 0.0 {
-            repeller.shape.escape_normal(p)
-        } else {
-            offset / len
-        }
+        if rho_o == 0.0 || len == 0.0 { repeller.shape.escape_normal(p) } else { offset / len }
     })
 }
 
@@ -159,11 +137,7 @@ pub fn obstacle_gradient(
 pub fn control_law(g: DVec2, heading: f64, speed: f64, k0: f64, k1: f64) -> SensorInput {
     let (sin, cos) = heading.sin_cos();
     let accel = -(cos * g.x + sin * g.y) - k0 * speed;
-    let omega = if g.length() > MIN_STEERING_GRADIENT {
-        k1 * wrap_angle((-g.y).atan2(-g.x) - heading)
-    } else {
-        0.0
-    };
+    let omega = if g.length() > MIN_STEERING_GRADIENT { k1 * wrap_angle((-g.y).atan2(-g.x) - heading) } else { 0.0 };
     SensorInput { accel, omega }
 }
 
@@ -229,10 +203,7 @@ pub fn sensor_control(
     let (e_t, g_t) = match cx.target {
         Some(points) => {
             let (rho_t, o_far) = target_distance(p, points);
-            (
-                target_error(rho_t, prm.sensing_distance),
-                target_gradient(p, rho_t, o_far, prm.sensing_distance),
-            )
+            (target_error(rho_t, prm.sensing_distance), target_gradient(p, rho_t, o_far, prm.sensing_distance))
         }
         None => (0.0, DVec2::ZERO),
     };
@@ -244,11 +215,7 @@ pub fn sensor_control(
         }
         let offset = p - other.position;
         let rho_s = offset.length();
-        e_c = e_c.max(connectivity_error(
-            rho_s,
-            cx.coverage_radius,
-            prm.collision_distance,
-        ));
+        e_c = e_c.max(connectivity_error(rho_s, cx.coverage_radius, prm.collision_distance));
         g_c += pair_gradient(offset, rho_s, cx.coverage_radius, prm.collision_distance);
     }
 
@@ -265,22 +232,13 @@ pub fn sensor_control(
         }
     }
 
-    let errors = GainErrors {
-        target: e_t,
-        connectivity: e_c,
-        obstacle: e_o,
-    };
+    let errors = GainErrors { target: e_t, connectivity: e_c, obstacle: e_o };
     let gains = adaptive_gains(errors, prm.beta);
     let gradient = g_t * gains.target + g_c * gains.connectivity + g_o * gains.obstacle;
     let s = &sensors[i];
     let raw = control_law(gradient, s.heading, s.speed, prm.k0, prm.k1);
     let input = apply_limits(raw, s.speed, &prm.limits, cx.dt);
-    SensorCommand {
-        input,
-        gains,
-        errors,
-        gradient,
-    }
+    SensorCommand { input, gains, errors, gradient }
 }
 
 #[cfg(test)]
@@ -292,14 +250,7 @@ mod tests {
     const BETA: [f64; 3] = [0.3, 0.2, 0.1];
 
     fn gains(et: f64, ec: f64, eo: f64) -> (f64, f64, f64) {
-        let g = adaptive_gains(
-            GainErrors {
-                target: et,
-                connectivity: ec,
-                obstacle: eo,
-            },
-            BETA,
-        );
+        let g = adaptive_gains(GainErrors { target: et, connectivity: ec, obstacle: eo }, BETA);
         (g.target, g.connectivity, g.obstacle)
     }
 
@@ -354,10 +305,7 @@ mod tests {
     #[test]
     fn target_distance_takes_the_far_point_first_on_tie() {
         let pts = [DVec2::new(1.0, 0.0), DVec2::new(-1.0, 0.0)];
-        assert_eq!(
-            target_distance(DVec2::new(0.0, 1.0), pts),
-            (2f64.sqrt(), pts[0])
-        );
+        assert_eq!(target_distance(DVec2::new(0.0, 1.0), pts), (2f64.sqrt(), pts[0]));
         assert_eq!(target_distance(DVec2::new(2.0, 0.0), pts), (3.0, pts[1]));
         // Eq. (8): gradient p - o_far, zero inside the sensing distance.
         let g = target_gradient(DVec2::new(2.0, 0.0), 3.0, pts[1], 0.5);
@@ -371,10 +319,7 @@ mod tests {
         let off = DVec2::new(0.6, 0.0);
         assert_eq!(pair_gradient(off, 0.6, 1.0, 0.2), off);
         // Dead band.
-        assert_eq!(
-            pair_gradient(DVec2::new(0.3, 0.0), 0.3, 1.0, 0.2),
-            DVec2::ZERO
-        );
+        assert_eq!(pair_gradient(DVec2::new(0.3, 0.0), 0.3, 1.0, 0.2), DVec2::ZERO);
         // Repulsive at rho = 0.1: -(1/0.1 - 1/0.2) * 0.1 / 0.001 = -500 along x.
         let g = pair_gradient(DVec2::new(0.1, 0.0), 0.1, 1.0, 0.2);
         assert!((g.x + 500.0).abs() < 1e-9 && g.y == 0.0);
@@ -403,21 +348,13 @@ mod tests {
         let expected = -(1.0 / 0.1 - 1.0 / 0.3) * 0.1 / 0.1f64.powi(3);
         assert!(((g.x - expected) / expected).abs() < 1e-12 && g.y.abs() < 1e-12);
         // Beyond the influence distance: nothing.
-        assert_eq!(
-            obstacle_gradient(DVec2::new(1.5, 0.0), &rep, 0.5, DVec2::new(1.0, 0.0), 0.3),
-            DVec2::ZERO
-        );
+        assert_eq!(obstacle_gradient(DVec2::new(1.5, 0.0), &rep, 0.5, DVec2::new(1.0, 0.0), 0.3), DVec2::ZERO);
         // Inside: finite, pushes out through the nearest edge (+x here).
         let p = DVec2::new(0.9, 0.1);
         let g = obstacle_gradient(p, &rep, 0.0, p, 0.3);
         assert!(g.is_finite() && g.x < 0.0 && g.y == 0.0, "{g}");
-        let wall = Repeller {
-            id: RepellerId::Wall(Wall::XMin),
-            shape: Shape::HalfPlane {
-                wall: Wall::XMin,
-                bound: -2.0,
-            },
-        };
+        let wall =
+            Repeller { id: RepellerId::Wall(Wall::XMin), shape: Shape::HalfPlane { wall: Wall::XMin, bound: -2.0 } };
         let p = DVec2::new(-2.5, 0.0);
         let g = obstacle_gradient(p, &wall, 0.0, p, 0.3);
         // -grad pushes toward +x, into the workspace.
@@ -431,13 +368,7 @@ mod tests {
         assert_eq!(u.accel, 2.0);
         assert_eq!(u.omega, 0.0);
         // Heading pi/2, force along +x: turn right by pi/2; a = -(0*g_x + 1*0) - k0 v.
-        let u = control_law(
-            DVec2::new(-2.0, 0.0),
-            std::f64::consts::FRAC_PI_2,
-            0.4,
-            0.75,
-            0.5,
-        );
+        let u = control_law(DVec2::new(-2.0, 0.0), std::f64::consts::FRAC_PI_2, 0.4, 0.75, 0.5);
         assert!((u.accel - (-(std::f64::consts::FRAC_PI_2.cos() * -2.0) - 0.3)).abs() < 1e-15);
         assert!((u.omega + 0.5 * std::f64::consts::FRAC_PI_2).abs() < 1e-15);
         // Force along -y from heading 3: the wrapped error takes the short way.
@@ -445,56 +376,22 @@ mod tests {
         let expected = wrap_angle(-std::f64::consts::FRAC_PI_2 - 3.0);
         assert!((u.omega - expected).abs() < 1e-15 && expected > 0.0);
         // Vanishing gradient: no steering.
-        assert_eq!(
-            control_law(DVec2::new(1e-13, 0.0), 1.0, 0.0, 1.0, 1.0).omega,
-            0.0
-        );
+        assert_eq!(control_law(DVec2::new(1e-13, 0.0), 1.0, 0.0, 1.0, 1.0).omega, 0.0);
     }
 
     #[test]
     fn limits_clip_then_keep_speed_bounded() {
-        let limits = ActuatorLimits {
-            v_max: Some(0.1),
-            a_max: Some(1.0),
-            omega_max: Some(0.5),
-        };
-        let u = apply_limits(
-            SensorInput {
-                accel: 5.0,
-                omega: -3.0,
-            },
-            0.095,
-            &limits,
-            0.01,
-        );
+        let limits = ActuatorLimits { v_max: Some(0.1), a_max: Some(1.0), omega_max: Some(0.5) };
+        let u = apply_limits(SensorInput { accel: 5.0, omega: -3.0 }, 0.095, &limits, 0.01);
         assert_eq!(u.omega, -0.5);
         // a_max gives 1.0, then v_max: (0.1 - 0.095) / 0.01 = 0.5.
         assert!((u.accel - 0.5).abs() < 1e-12);
-        let u = apply_limits(
-            SensorInput {
-                accel: -5.0,
-                omega: 0.0,
-            },
-            -0.1,
-            &limits,
-            0.01,
-        );
+        let u = apply_limits(SensorInput { accel: -5.0, omega: 0.0 }, -0.1, &limits, 0.01);
         assert_eq!(u.accel, 0.0);
         let none = ActuatorLimits::default();
         assert_eq!(
-            apply_limits(
-                SensorInput {
-                    accel: 5.0,
-                    omega: 9.0
-                },
-                3.0,
-                &none,
-                0.01
-            ),
-            SensorInput {
-                accel: 5.0,
-                omega: 9.0
-            }
+            apply_limits(SensorInput { accel: 5.0, omega: 9.0 }, 3.0, &none, 0.01),
+            SensorInput { accel: 5.0, omega: 9.0 }
         );
     }
 }

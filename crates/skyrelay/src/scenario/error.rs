@@ -32,25 +32,14 @@ pub enum ScenarioError {
 
 impl ScenarioError {
     /// An error at byte `span` of `text`.
-    pub(crate) fn at(
-        path: &std::path::Path,
-        text: &str,
-        span: Range<usize>,
-        message: impl Into<String>,
-    ) -> Self {
+    pub(crate) fn at(path: &std::path::Path, text: &str, span: Range<usize>, message: impl Into<String>) -> Self {
         let offset = span.start.min(text.len());
         let before = &text[..floor_char_boundary(text, offset)];
         let line = before.matches('\n').count() + 1;
         let line_start = before.rfind('\n').map_or(0, |i| i + 1);
         let column = before[line_start..].chars().count() + 1;
         let source_line = text[line_start..].lines().next().unwrap_or("").to_string();
-        ScenarioError::Invalid {
-            path: path.to_path_buf(),
-            line,
-            column,
-            message: message.into(),
-            source_line,
-        }
+        ScenarioError::Invalid { path: path.to_path_buf(), line, column, message: message.into(), source_line }
     }
 }
 

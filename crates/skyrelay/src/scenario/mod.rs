@@ -111,6 +111,13 @@ pub struct FieldOfView {
     pub half_angle: f64,
 }
 
+impl FieldOfView {
+    /// SPEC section 7's default: 0.6 m, and 0.5236 rad as printed there
+    /// (30 degrees to four places).
+    #[allow(clippy::approx_constant)]
+    pub const DEFAULT: FieldOfView = FieldOfView { range: 0.6, half_angle: 0.5236 };
+}
+
 /// Optional actuator limits of a mobile sensor (SPEC section 4).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ActuatorLimits {
@@ -169,6 +176,11 @@ pub struct PotentialGains {
     pub k4: f64,
 }
 
+impl PotentialGains {
+    /// The paper's gains (Sec. 5; SPEC section 7 defaults).
+    pub const PAPER: PotentialGains = PotentialGains { eta: 0.425, k3: 0.95, k4: 0.85 };
+}
+
 /// Which controller flies the router.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum RouterController {
@@ -200,6 +212,11 @@ pub struct RewardParams {
     pub weights: [f64; 3],
 }
 
+impl RewardParams {
+    /// The paper's values (Sec. 5; SPEC section 5 and 7 defaults).
+    pub const PAPER: RewardParams = RewardParams { zeta: 0.5, tau: 0.275, weights: [0.5; 3] };
+}
+
 /// Integration settings (SPEC section 6).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IntegratorParams {
@@ -212,13 +229,16 @@ pub struct IntegratorParams {
     pub atol: f64,
 }
 
+impl IntegratorParams {
+    /// SPEC section 7 defaults: `exact`, `rtol = 1e-6`, `atol = 1e-9`.
+    pub const DEFAULT: IntegratorParams = IntegratorParams { method: Method::Exact, rtol: 1e-6, atol: 1e-9 };
+}
+
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| ScenarioError::Io { path: path.to_path_buf(), source })?;
         Self::from_toml(&text, path)
     }
 
@@ -236,15 +256,10 @@ impl Scenario {
     /// Replaces the duration (s), checking it as the file's would be.
     pub fn set_duration(&mut self, duration: f64) -> Result<(), String> {
         if !duration.is_finite() || duration <= 0.0 {
-            return Err(format!(
-                "duration must be a finite number > 0 s, got {duration}"
-            ));
+            return Err(format!("duration must be a finite number > 0 s, got {duration}"));
         }
         if self.dt > duration {
-            return Err(format!(
-                "duration {duration} s is shorter than dt = {} s",
-                self.dt
-            ));
+            return Err(format!("duration {duration} s is shorter than dt = {} s", self.dt));
         }
         self.duration = duration;
         Ok(())

@@ -33,19 +33,11 @@ fn reject_non_finite(cx: &Ctx<'_>, table: &DeTable<'_>) -> Result<()> {
     fn walk(cx: &Ctx<'_>, value: &S<DeValue<'_>>) -> Result<()> {
         match value.get_ref() {
             DeValue::Float(f) => {
-                let finite = f
-                    .as_str()
-                    .replace('_', "")
-                    .parse::<f64>()
-                    .is_ok_and(f64::is_finite);
+                let finite = f.as_str().replace('_', "").parse::<f64>().is_ok_and(f64::is_finite);
                 if !finite {
-                    return Err(cx.err(
-                        value.span(),
-                        format!(
-                            "non-finite number `{}`, expected a finite number",
-                            f.as_str()
-                        ),
-                    ));
+                    return Err(
+                        cx.err(value.span(), format!("non-finite number `{}`, expected a finite number", f.as_str()))
+                    );
                 }
                 Ok(())
             }
@@ -64,10 +56,7 @@ impl Ctx<'_> {
 
     fn toml_error(&self, e: &toml::de::Error) -> ScenarioError {
         let mut message = e.message().trim().replace('\n', " ");
-        for (rust, plain) in [
-            ("expected f64", "expected a number"),
-            ("expected i64", "expected an integer"),
-        ] {
+        for (rust, plain) in [("expected f64", "expected a number"), ("expected i64", "expected an integer")] {
             message = message.replace(rust, plain);
         }
         if let Some(key) = message.strip_prefix("missing field ") {
@@ -79,11 +68,7 @@ impl Ctx<'_> {
     /// A number that must be > 0.
     fn positive(&self, v: &S<f64>, what: &str) -> Result<f64> {
         let x = *v.get_ref();
-        if x > 0.0 {
-            Ok(x)
-        } else {
-            Err(self.err(v.span(), format!("{what} must be > 0, got {x}")))
-        }
+        if x > 0.0 { Ok(x) } else { Err(self.err(v.span(), format!("{what} must be > 0, got {x}"))) }
     }
 
     /// An optional number that must be > 0 when given.
@@ -98,31 +83,22 @@ impl Ctx<'_> {
                 return Err(self.err(n.span(), "name must not be empty"));
             }
             Some(n) => n.get_ref().clone(),
-            None => self
-                .path
-                .file_stem()
-                .map_or_else(|| "scenario".into(), |s| s.to_string_lossy().into_owned()),
+            None => self.path.file_stem().map_or_else(|| "scenario".into(), |s| s.to_string_lossy().into_owned()),
         };
         let duration = self.positive(&sc.duration, "duration (s)")?;
         let dt = self.positive(&sc.dt, "dt (s)")?;
         if dt > duration {
             return Err(self.err(
                 sc.dt.span(),
-                format!(
-                    "dt = {dt} s is longer than duration = {duration} s, expected dt <= duration"
-                ),
+                format!("dt = {dt} s is longer than duration = {duration} s, expected dt <= duration"),
             ));
         }
         let seed = match &sc.seed {
             None => 1,
             Some(s) if *s.get_ref() < 0 => {
-                return Err(self.err(
-                    s.span(),
-                    format!(
-                        "seed must be an integer in [0, 2^63 - 1], got {}",
-                        s.get_ref()
-                    ),
-                ));
+                return Err(
+                    self.err(s.span(), format!("seed must be an integer in [0, 2^63 - 1], got {}", s.get_ref()))
+                );
             }
             Some(s) => *s.get_ref() as u64,
         };
@@ -131,44 +107,28 @@ impl Ctx<'_> {
         let bs = &raw.base_station.get_ref().position;
         let base_station = DVec3::from_array(*bs.get_ref());
         if !workspace.contains(base_station) {
-            return Err(self.err(
-                bs.span(),
-                "base station is outside the workspace, expected a point inside [min, max]",
-            ));
+            return Err(
+                self.err(bs.span(), "base station is outside the workspace, expected a point inside [min, max]")
+            );
         }
 
-        let obstacles = raw
-            .obstacle
-            .iter()
-            .map(|o| self.prism(o, "obstacle"))
-            .collect::<Result<Vec<_>>>()?;
-        let targets = raw
-            .target
-            .iter()
-            .map(|t| self.target(t, &workspace, &obstacles))
-            .collect::<Result<Vec<_>>>()?;
+        let obstacles = raw.obstacle.iter().map(|o| self.prism(o, "obstacle")).collect::<Result<Vec<_>>>()?;
+        let targets = raw.target.iter().map(|t| self.target(t, &workspace, &obstacles)).collect::<Result<Vec<_>>>()?;
 
         let router_table = raw.router.get_ref();
-        let coverage_radius =
-            self.positive(&router_table.coverage_radius, "coverage_radius (m)")?;
+        let coverage_radius = self.positive(&router_table.coverage_radius, "coverage_radius (m)")?;
         let sensors = self.sensor_params(raw.sensors.get_ref(), coverage_radius)?;
         if raw.sensor.is_empty() {
-            return Err(self.err(
-                raw.sensors.span(),
-                "no [[sensor]] table: a scenario needs at least one mobile sensor",
-            ));
+            return Err(
+                self.err(raw.sensors.span(), "no [[sensor]] table: a scenario needs at least one mobile sensor")
+            );
         }
         let mut sensor_starts = Vec::with_capacity(raw.sensor.len());
         for (i, s) in raw.sensor.iter().enumerate() {
             let start = self.sensor_start(s, i, &sensors, &workspace, &obstacles)?;
-            if let Some((j, _)) =
-                sensor_starts
-                    .iter()
-                    .enumerate()
-                    .find(|(_, other): &(usize, &SensorStart)| {
-                        other.position.distance(start.position) < 2.0 * sensors.body_radius
-                    })
-            {
+            if let Some((j, _)) = sensor_starts.iter().enumerate().find(|(_, other): &(usize, &SensorStart)| {
+                other.position.distance(start.position) < 2.0 * sensors.body_radius
+            }) {
                 return Err(self.err(
                     s.get_ref().pose.span(),
                     format!(
@@ -205,10 +165,7 @@ impl Ctx<'_> {
     }
 
     fn workspace(&self, w: &file::WorkspaceTable) -> Result<Workspace> {
-        let (min, max) = (
-            DVec3::from_array(*w.min.get_ref()),
-            DVec3::from_array(*w.max.get_ref()),
-        );
+        let (min, max) = (DVec3::from_array(*w.min.get_ref()), DVec3::from_array(*w.max.get_ref()));
         for axis in 0..3 {
             if min[axis] >= max[axis] {
                 return Err(self.err(
@@ -222,11 +179,7 @@ impl Ctx<'_> {
                 ));
             }
         }
-        Ok(Workspace {
-            min,
-            max,
-            walls: w.walls.unwrap_or(true),
-        })
+        Ok(Workspace { min, max, walls: w.walls.unwrap_or(true) })
     }
 
     /// A footprint and height from an `[[obstacle]]` or `[[target]]` table.
@@ -239,22 +192,11 @@ impl Ctx<'_> {
             ShapeKind::Polygon => "polygon",
         };
         let not_for = |span: Range<usize>, key: &str| {
-            self.err(
-                span,
-                format!("`{key}` does not apply to a {what} of shape = \"{kind_name}\""),
-            )
+            self.err(span, format!("`{key}` does not apply to a {what} of shape = \"{kind_name}\""))
         };
-        let missing = |key: &str| {
-            self.err(
-                t.shape.span(),
-                format!("{what} of shape = \"{kind_name}\" needs `{key}`"),
-            )
-        };
+        let missing = |key: &str| self.err(t.shape.span(), format!("{what} of shape = \"{kind_name}\" needs `{key}`"));
         if let (Some(yaw), false) = (&t.yaw, kind == ShapeKind::Box) {
-            return Err(self.err(
-                yaw.span(),
-                format!("`yaw` is only allowed on shape = \"box\", not on a {kind_name}"),
-            ));
+            return Err(self.err(yaw.span(), format!("`yaw` is only allowed on shape = \"box\", not on a {kind_name}")));
         }
         if kind != ShapeKind::Box
             && let Some(size) = &t.size
@@ -282,40 +224,22 @@ impl Ctx<'_> {
                 let size = t.size.as_ref().ok_or_else(|| missing("size"))?;
                 let [sx, sy] = *size.get_ref();
                 if sx <= 0.0 || sy <= 0.0 {
-                    return Err(self.err(
-                        size.span(),
-                        format!("box size must be > 0 on both axes, got [{sx}, {sy}]"),
-                    ));
+                    return Err(self.err(size.span(), format!("box size must be > 0 on both axes, got [{sx}, {sy}]")));
                 }
                 let yaw = t.yaw.as_ref().map_or(0.0, |y| *y.get_ref());
-                Shape::Box(OrientedBox::new(
-                    DVec2::from_array(*center.get_ref()),
-                    DVec2::new(sx, sy),
-                    yaw,
-                ))
+                Shape::Box(OrientedBox::new(DVec2::from_array(*center.get_ref()), DVec2::new(sx, sy), yaw))
             }
             ShapeKind::Circle => {
                 let center = t.center.as_ref().ok_or_else(|| missing("center"))?;
                 let radius = t.radius.as_ref().ok_or_else(|| missing("radius"))?;
                 let radius = self.positive(radius, "radius (m)")?;
-                Shape::Circle {
-                    center: DVec2::from_array(*center.get_ref()),
-                    radius,
-                }
+                Shape::Circle { center: DVec2::from_array(*center.get_ref()), radius }
             }
             ShapeKind::Polygon => {
                 let vertices = t.vertices.as_ref().ok_or_else(|| missing("vertices"))?;
-                let points = vertices
-                    .get_ref()
-                    .iter()
-                    .map(|v| DVec2::from_array(*v))
-                    .collect();
-                let polygon = ConvexPolygon::new(points).map_err(|e| {
-                    self.err(
-                        vertices.span(),
-                        format!("{e}; expected a strictly convex polygon"),
-                    )
-                })?;
+                let points = vertices.get_ref().iter().map(|v| DVec2::from_array(*v)).collect();
+                let polygon = ConvexPolygon::new(points)
+                    .map_err(|e| self.err(vertices.span(), format!("{e}; expected a strictly convex polygon")))?;
                 Shape::Polygon(polygon)
             }
         };
@@ -329,12 +253,7 @@ impl Ctx<'_> {
         Ok(Prism { footprint, height })
     }
 
-    fn target(
-        &self,
-        table: &S<ShapeTable>,
-        workspace: &Workspace,
-        obstacles: &[Prism],
-    ) -> Result<Target> {
+    fn target(&self, table: &S<ShapeTable>, workspace: &Workspace, obstacles: &[Prism]) -> Result<Target> {
         let prism = self.prism(table, "target")?;
         let t = table.get_ref();
         let points = match &t.points {
@@ -342,7 +261,13 @@ impl Ctx<'_> {
                 let [a, b] = p.get_ref().map(DVec2::from_array);
                 for q in [a, b] {
                     if !prism.footprint.contains(q, POINT_SLACK) {
-                        return Err(self.err(p.span(), format!("target point ({}, {}) lies outside its target, expected points inside the footprint", q.x, q.y)));
+                        return Err(self.err(
+                            p.span(),
+                            format!(
+                                "target point ({}, {}) lies outside its target, expected points inside the footprint",
+                                q.x, q.y
+                            ),
+                        ));
                     }
                 }
                 [a, b]
@@ -352,16 +277,10 @@ impl Ctx<'_> {
         let span = t.points.as_ref().map_or(t.shape.span(), |p| p.span());
         for q in points {
             if !workspace.contains_xy(q) {
-                return Err(self.err(
-                    span.clone(),
-                    format!("target point ({}, {}) is outside the workspace", q.x, q.y),
-                ));
+                return Err(self.err(span.clone(), format!("target point ({}, {}) is outside the workspace", q.x, q.y)));
             }
         }
-        if let Some(k) = obstacles
-            .iter()
-            .position(|o| o.footprint.overlaps(&prism.footprint))
-        {
+        if let Some(k) = obstacles.iter().position(|o| o.footprint.overlaps(&prism.footprint)) {
             return Err(self.err(
                 t.shape.span(),
                 format!("target overlaps (or touches) obstacle {}, expected targets clear of every obstacle", k + 1),
@@ -390,23 +309,18 @@ impl Ctx<'_> {
         let k0 = self.positive(&s.k0, "k0")?;
         let k1 = self.positive(&s.k1, "k1")?;
         let body_radius = self.positive(&s.body_radius, "body_radius (m)")?;
+        let default_fov = FieldOfView::DEFAULT;
         let fov = match &s.fov {
-            None => FieldOfView {
-                range: 0.6,
-                half_angle: 0.5236,
-            },
+            None => default_fov,
             Some(f) => {
                 let f = f.get_ref();
-                let range = self.positive_or(&f.range, "fov range (m)", 0.6)?;
+                let range = self.positive_or(&f.range, "fov range (m)", default_fov.range)?;
                 let half_angle = match &f.half_angle {
-                    None => 0.5236,
+                    None => default_fov.half_angle,
                     Some(h) => {
                         let a = *h.get_ref();
                         if !(a > 0.0 && a <= std::f64::consts::PI) {
-                            return Err(self.err(
-                                h.span(),
-                                format!("fov half_angle must be in (0, pi] rad, got {a}"),
-                            ));
+                            return Err(self.err(h.span(), format!("fov half_angle must be in (0, pi] rad, got {a}")));
                         }
                         a
                     }
@@ -418,8 +332,7 @@ impl Ctx<'_> {
             None | Some(file::AdvanceKind::All) => AdvanceRule::All,
             Some(file::AdvanceKind::Any) => AdvanceRule::Any,
         };
-        let limit =
-            |v: &Option<S<f64>>, what| v.as_ref().map(|v| self.positive(v, what)).transpose();
+        let limit = |v: &Option<S<f64>>, what| v.as_ref().map(|v| self.positive(v, what)).transpose();
         let limits = ActuatorLimits {
             v_max: limit(&s.v_max, "v_max (m/s)")?,
             a_max: limit(&s.a_max, "a_max (m/s^2)")?,
@@ -452,10 +365,7 @@ impl Ctx<'_> {
         let position = DVec2::new(x, y);
         let n = index + 1;
         if !workspace.contains_xy(position) {
-            return Err(self.err(
-                s.pose.span(),
-                format!("sensor {n} starts at ({x}, {y}), outside the workspace"),
-            ));
+            return Err(self.err(s.pose.span(), format!("sensor {n} starts at ({x}, {y}), outside the workspace")));
         }
         for (k, o) in obstacles.iter().enumerate() {
             let distance = o.footprint.proximity(position).distance;
@@ -492,43 +402,26 @@ impl Ctx<'_> {
         if let (Some(v_max), Some(sp)) = (params.limits.v_max, &s.speed)
             && speed.abs() > v_max
         {
-            return Err(self.err(
-                sp.span(),
-                format!("sensor {n} starts at speed {speed} m/s, above v_max = {v_max} m/s"),
-            ));
+            return Err(
+                self.err(sp.span(), format!("sensor {n} starts at speed {speed} m/s, above v_max = {v_max} m/s"))
+            );
         }
-        Ok(SensorStart {
-            position,
-            heading: wrap_angle(heading),
-            speed,
-        })
+        Ok(SensorStart { position, heading: wrap_angle(heading), speed })
     }
 
-    fn router(
-        &self,
-        r: &file::RouterTable,
-        workspace: &Workspace,
-        coverage_radius: f64,
-    ) -> Result<RouterParams> {
+    fn router(&self, r: &file::RouterTable, workspace: &Workspace, coverage_radius: f64) -> Result<RouterParams> {
         let position = DVec3::from_array(*r.position.get_ref());
         if !workspace.contains(position) {
-            return Err(self.err(
-                r.position.span(),
-                "router starts outside the workspace, expected a point inside [min, max]",
-            ));
+            return Err(
+                self.err(r.position.span(), "router starts outside the workspace, expected a point inside [min, max]")
+            );
         }
-        let velocity = r
-            .velocity
-            .as_ref()
-            .map_or(DVec3::ZERO, |v| DVec3::from_array(*v.get_ref()));
+        let velocity = r.velocity.as_ref().map_or(DVec3::ZERO, |v| DVec3::from_array(*v.get_ref()));
         if velocity.z != 0.0 {
             let span = r.velocity.as_ref().map(|v| v.span()).unwrap_or_default();
             return Err(self.err(
                 span,
-                format!(
-                    "router vertical speed must be 0 (it flies at its initial altitude), got {}",
-                    velocity.z
-                ),
+                format!("router vertical speed must be 0 (it flies at its initial altitude), got {}", velocity.z),
             ));
         }
         if let Some(c) = &r.controller
@@ -540,10 +433,10 @@ impl Ctx<'_> {
             ));
         }
         let gains = match &r.potential {
-            None => PotentialTableDefaults::GAINS,
+            None => PotentialGains::PAPER,
             Some(p) => {
                 let p = p.get_ref();
-                let d = PotentialTableDefaults::GAINS;
+                let d = PotentialGains::PAPER;
                 PotentialGains {
                     eta: self.positive_or(&p.eta, "potential eta", d.eta)?,
                     k3: self.positive_or(&p.k3, "potential k3", d.k3)?,
@@ -551,49 +444,35 @@ impl Ctx<'_> {
                 }
             }
         };
-        Ok(RouterParams {
-            position,
-            velocity,
-            coverage_radius,
-            controller: RouterController::Potential(gains),
-        })
+        Ok(RouterParams { position, velocity, coverage_radius, controller: RouterController::Potential(gains) })
     }
 
     fn reward(&self, r: Option<&file::RewardTable>) -> Result<RewardParams> {
+        let d = RewardParams::PAPER;
         let Some(r) = r else {
-            return Ok(RewardParams {
-                zeta: 0.5,
-                tau: 0.275,
-                weights: [0.5; 3],
-            });
+            return Ok(d);
         };
         let weights = match &r.weights {
-            None => [0.5; 3],
+            None => d.weights,
             Some(w) => {
                 let values = *w.get_ref();
                 if values.iter().any(|x| *x < 0.0) {
-                    return Err(self.err(
-                        w.span(),
-                        format!("reward weights must be >= 0, got {values:?}"),
-                    ));
+                    return Err(self.err(w.span(), format!("reward weights must be >= 0, got {values:?}")));
                 }
                 values
             }
         };
         Ok(RewardParams {
-            zeta: self.positive_or(&r.zeta, "reward zeta", 0.5)?,
-            tau: self.positive_or(&r.tau, "reward tau (m)", 0.275)?,
+            zeta: self.positive_or(&r.zeta, "reward zeta", d.zeta)?,
+            tau: self.positive_or(&r.tau, "reward tau (m)", d.tau)?,
             weights,
         })
     }
 
     fn integrator(&self, i: Option<&file::IntegratorTable>) -> Result<IntegratorParams> {
+        let d = IntegratorParams::DEFAULT;
         let Some(i) = i else {
-            return Ok(IntegratorParams {
-                method: Method::Exact,
-                rtol: 1e-6,
-                atol: 1e-9,
-            });
+            return Ok(d);
         };
         let method = match i.method.as_ref().map(|m| *m.get_ref()) {
             None | Some(file::MethodKind::Exact) => Method::Exact,
@@ -602,21 +481,10 @@ impl Ctx<'_> {
         };
         Ok(IntegratorParams {
             method,
-            rtol: self.positive_or(&i.rtol, "integrator rtol", 1e-6)?,
-            atol: self.positive_or(&i.atol, "integrator atol", 1e-9)?,
+            rtol: self.positive_or(&i.rtol, "integrator rtol", d.rtol)?,
+            atol: self.positive_or(&i.atol, "integrator atol", d.atol)?,
         })
     }
-}
-
-/// Defaults of `[router].potential`: the paper's gains (SPEC section 7).
-struct PotentialTableDefaults;
-
-impl PotentialTableDefaults {
-    const GAINS: PotentialGains = PotentialGains {
-        eta: 0.425,
-        k3: 0.95,
-        k4: 0.85,
-    };
 }
 
 /// Default reference points `o1, o2` of a target (SPEC sections 1 and 9).
@@ -626,10 +494,7 @@ fn default_points(footprint: &Shape) -> [DVec2; 2] {
             let c = b.corners();
             [c[0], c[2]]
         }
-        Shape::Circle { center, radius } => [
-            *center - DVec2::new(*radius, 0.0),
-            *center + DVec2::new(*radius, 0.0),
-        ],
+        Shape::Circle { center, radius } => [*center - DVec2::new(*radius, 0.0), *center + DVec2::new(*radius, 0.0)],
         Shape::Polygon(p) => {
             let (a, b) = farthest_vertex_pair(p.vertices());
             [a, b]
