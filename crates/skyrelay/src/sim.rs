@@ -200,7 +200,10 @@ impl Simulation {
 
     /// Runs `scenario` to the end, keeping everything in memory.
     pub fn run_to_memory(scenario: &Scenario) -> MemoryRecorder {
-        let mut rec = MemoryRecorder::with_capacity(scenario.steps() + 1, scenario.sensor_starts.len());
+        // Reserve for the whole run, but not absurdly much up front for a
+        // very long one: the vectors grow as needed past this.
+        let rows = scenario.steps().saturating_add(1).min(1 << 20);
+        let mut rec = MemoryRecorder::with_capacity(rows, scenario.sensor_starts.len());
         let mut sim = Simulation::new(scenario);
         sim.run(&mut rec).expect("recording to memory cannot fail");
         rec
