@@ -97,8 +97,13 @@ fn unicycle_kernels(phi: f64) -> (DVec2, DVec2) {
 /// F2(phi))`, `phi = omega dt`, with the series of [`unicycle_kernels`] near
 /// `phi = 0` so nothing divides by a tiny `omega`.
 pub fn unicycle_exact(s: MobileSensor, u: SensorInput, dt: f64) -> MobileSensor {
+    unicycle_exact_with(s, u, dt, s.heading.sin_cos())
+}
+
+/// [`unicycle_exact`] given `(sin theta_0, cos theta_0)`, which the
+/// controller has already computed for eq. (13).
+fn unicycle_exact_with(s: MobileSensor, u: SensorInput, dt: f64, (sin0, cos0): (f64, f64)) -> MobileSensor {
     let (f1, f2) = unicycle_kernels(u.omega * dt);
-    let (sin0, cos0) = s.heading.sin_cos();
     let w = f1 * (s.speed * dt) + f2 * (u.accel * dt * dt);
     let displacement = DVec2::new(cos0 * w.x - sin0 * w.y, sin0 * w.x + cos0 * w.y);
     MobileSensor {
@@ -181,6 +186,19 @@ const A: [[f64; 6]; 7] = [
 const E: [f64; 7] =
     [71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0];
 
+/// The team's controls, held over one step.
+#[derive(Debug, Clone, Copy)]
+pub struct HeldControls<'a> {
+    /// Each sensor's `[a, omega]`.
+    pub sensors: &'a [SensorInput],
+    /// `(sin, cos)` of each sensor's heading at the start of the step, when
+    /// the caller has them (the sensor controller computes them for eq. 13);
+    /// the closed form then does not compute them again.
+    pub heading_trig: Option<&'a [(f64, f64)]>,
+    /// The router's acceleration `u_r` (m/s^2).
+    pub router: DVec3,
+}
+
 /// Integrates the team over one control step with the chosen method.
 #[derive(Debug, Clone)]
 pub struct Integrator {
@@ -213,19 +231,20 @@ impl Integrator {
         (self.accepted, self.rejected)
     }
 
-    /// Advances every agent by `dt` with the controls held.
+    /// Advances every agent by `dt` (s) with the controls held.
     pub fn advance(
         &mut self,
         sensors: &mut [MobileSensor],
-        inputs: &[SensorInput],
         router: &mut MobileRouter,
-        router_input: DVec3,
+        controls: &HeldControls<'_>,
         dt: f64,
     ) {
+        let (inputs, router_input) = (controls.sensors, controls.router);
         match self.method {
             Method::Exact => {
-                for (s, u) in sensors.iter_mut().zip(inputs) {
-                    *s = unicycle_exact(*s, *u, dt);
+                for (i, (s, u)) in sensors.iter_mut().zip(inputs).enumerate() {
+                    let trig = controls.heading_trig.map_or_else(|| s.heading.sin_cos(), |t| t[i]);
+                    *s = unicycle_exact_with(*s, *u, dt, trig);
                 }
                 *router = router_exact(*router, router_input, dt);
             }
@@ -443,10 +462,11 @@ mod tests {
         let u_r = DVec3::new(0.3, 0.2, 0.0);
         let mut exact_s = sensors.clone();
         let mut exact_r = router;
-        Integrator::new(Method::Exact, 1e-6, 1e-9).advance(&mut exact_s, &inputs, &mut exact_r, u_r, 0.05);
+        let held = HeldControls { sensors: &inputs, heading_trig: None, router: u_r };
+        Integrator::new(Method::Exact, 1e-6, 1e-9).advance(&mut exact_s, &mut exact_r, &held, 0.05);
         for method in [Method::Rk4, Method::Dopri5] {
             let (mut s, mut r) = (sensors.clone(), router);
-            Integrator::new(method, 1e-10, 1e-12).advance(&mut s, &inputs, &mut r, u_r, 0.05);
+            Integrator::new(method, 1e-10, 1e-12).advance(&mut s, &mut r, &held, 0.05);
             for (a, b) in s.iter().zip(&exact_s) {
                 assert!((a.position - b.position).length() < 1e-9, "{method:?}");
                 assert!((a.heading - b.heading).abs() < 1e-12);
@@ -456,7 +476,7 @@ mod tests {
         }
         // Heading wraps across pi.
         sensors[0].heading = 3.1;
-        Integrator::new(Method::Exact, 1e-6, 1e-9).advance(&mut sensors, &inputs, &mut router, u_r, 0.1);
+        Integrator::new(Method::Exact, 1e-6, 1e-9).advance(&mut sensors, &mut router, &held, 0.1);
         assert!(sensors[0].heading < 0.0);
     }
 
@@ -468,8 +488,9 @@ mod tests {
         let mut exact = sensors.clone();
         let mut exact_r = router;
         let mut integ = Integrator::new(Method::Dopri5, 1e-9, 1e-12);
-        integ.advance(&mut sensors, &inputs, &mut router, DVec3::ZERO, 2.0);
-        Integrator::new(Method::Exact, 0.0, 0.0).advance(&mut exact, &inputs, &mut exact_r, DVec3::ZERO, 2.0);
+        let held = HeldControls { sensors: &inputs, heading_trig: None, router: DVec3::ZERO };
+        integ.advance(&mut sensors, &mut router, &held, 2.0);
+        Integrator::new(Method::Exact, 0.0, 0.0).advance(&mut exact, &mut exact_r, &held, 2.0);
         assert!(integ.substeps().0 > 5);
         assert!((sensors[0].position - exact[0].position).length() < 1e-7);
     }

@@ -3,7 +3,7 @@
 use crate::comms::is_covered;
 use crate::control::router::potential_router_control;
 use crate::control::sensor::{SensorCommand, SensorContext, sensor_control};
-use crate::integrate::Integrator;
+use crate::integrate::{HeldControls, Integrator};
 use crate::record::{Contact, Event, EventKind, Frame, MemoryRecorder, Recorder, RouterFrame, SensorFrame};
 use crate::reward::reward;
 use crate::scenario::{AdvanceRule, RouterController, Scenario};
@@ -52,6 +52,8 @@ pub struct Simulation {
     pair_contact: Vec<bool>,
     commands: Vec<SensorCommand>,
     inputs: Vec<SensorInput>,
+    /// `(sin, cos)` of each heading at this step, from the controller.
+    heading_trig: Vec<(f64, f64)>,
     /// `rho_o` of sensor `i` to repeller `k` at this step, `i * R + k`.
     distances: Vec<f64>,
     frames: Vec<SensorFrame>,
@@ -81,6 +83,7 @@ impl Simulation {
             pair_contact: vec![false; l * l],
             commands: Vec::with_capacity(l),
             inputs: vec![SensorInput::default(); l],
+            heading_trig: vec![(0.0, 1.0); l],
             distances: vec![0.0; l * r],
             frames: vec![SensorFrame::default(); l],
             events: Vec::new(),
@@ -187,7 +190,8 @@ impl Simulation {
             self.finished = true;
             return Ok(StepStatus::Finished);
         }
-        self.integrator.advance(&mut self.sensors, &self.inputs, &mut self.router, u_r, dt);
+        let held = HeldControls { sensors: &self.inputs, heading_trig: Some(&self.heading_trig), router: u_r };
+        self.integrator.advance(&mut self.sensors, &mut self.router, &held, dt);
         self.step += 1;
         Ok(StepStatus::Running)
     }
@@ -256,6 +260,7 @@ impl Simulation {
         for i in 0..self.sensors.len() {
             let cmd = sensor_control(i, &self.sensors, &cx, &mut self.distances[i * r..(i + 1) * r]);
             self.inputs[i] = cmd.input;
+            self.heading_trig[i] = cmd.heading_trig;
             self.commands.push(cmd);
         }
         let RouterController::Potential(gains) = &sc.router.controller;

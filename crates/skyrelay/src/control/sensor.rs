@@ -134,8 +134,9 @@ pub fn obstacle_gradient(p: DVec2, repeller: &Repeller, rho_o: f64, closest: DVe
 /// Eqs. (13)-(14) with SPEC section 4's reading of (14) (steer toward `-grad
 /// U`): `a = -(cos theta g_x + sin theta g_y) - k0 v`, `omega = k1
 /// wrap(atan2(-g_y, -g_x) - theta)` when `|g| > 1e-12`, else 0.
-pub fn control_law(g: DVec2, heading: f64, speed: f64, k0: f64, k1: f64) -> SensorInput {
-    let (sin, cos) = heading.sin_cos();
+/// `heading_trig` is `(sin theta, cos theta)`.
+pub fn control_law(g: DVec2, heading: f64, heading_trig: (f64, f64), speed: f64, k0: f64, k1: f64) -> SensorInput {
+    let (sin, cos) = heading_trig;
     let accel = -(cos * g.x + sin * g.y) - k0 * speed;
     let omega = if g.length() > MIN_STEERING_GRADIENT { k1 * wrap_angle((-g.y).atan2(-g.x) - heading) } else { 0.0 };
     SensorInput { accel, omega }
@@ -170,6 +171,8 @@ pub struct SensorCommand {
     pub errors: GainErrors,
     /// `grad_p U_i` with the chosen gains.
     pub gradient: DVec2,
+    /// `(sin theta_i, cos theta_i)` at this step, as eq. (13) used them.
+    pub heading_trig: (f64, f64),
 }
 
 /// What one sensor's controller reads besides the team's states.
@@ -236,9 +239,10 @@ pub fn sensor_control(
     let gains = adaptive_gains(errors, prm.beta);
     let gradient = g_t * gains.target + g_c * gains.connectivity + g_o * gains.obstacle;
     let s = &sensors[i];
-    let raw = control_law(gradient, s.heading, s.speed, prm.k0, prm.k1);
+    let heading_trig = s.heading.sin_cos();
+    let raw = control_law(gradient, s.heading, heading_trig, s.speed, prm.k0, prm.k1);
     let input = apply_limits(raw, s.speed, &prm.limits, cx.dt);
-    SensorCommand { input, gains, errors, gradient }
+    SensorCommand { input, gains, errors, gradient, heading_trig }
 }
 
 #[cfg(test)]
@@ -364,19 +368,26 @@ mod tests {
     #[test]
     fn control_law_of_eqs_13_14() {
         // Gradient pointing -x: force along +x, heading 0, at rest.
-        let u = control_law(DVec2::new(-2.0, 0.0), 0.0, 0.0, 0.75, 0.75);
+        let u = control_law(DVec2::new(-2.0, 0.0), 0.0, f64::sin_cos(0.0), 0.0, 0.75, 0.75);
         assert_eq!(u.accel, 2.0);
         assert_eq!(u.omega, 0.0);
         // Heading pi/2, force along +x: turn right by pi/2; a = -(0*g_x + 1*0) - k0 v.
-        let u = control_law(DVec2::new(-2.0, 0.0), std::f64::consts::FRAC_PI_2, 0.4, 0.75, 0.5);
+        let u = control_law(
+            DVec2::new(-2.0, 0.0),
+            std::f64::consts::FRAC_PI_2,
+            f64::sin_cos(std::f64::consts::FRAC_PI_2),
+            0.4,
+            0.75,
+            0.5,
+        );
         assert!((u.accel - (-(std::f64::consts::FRAC_PI_2.cos() * -2.0) - 0.3)).abs() < 1e-15);
         assert!((u.omega + 0.5 * std::f64::consts::FRAC_PI_2).abs() < 1e-15);
         // Force along -y from heading 3: the wrapped error takes the short way.
-        let u = control_law(DVec2::new(0.0, 1.0), 3.0, 0.0, 1.0, 1.0);
+        let u = control_law(DVec2::new(0.0, 1.0), 3.0, f64::sin_cos(3.0), 0.0, 1.0, 1.0);
         let expected = wrap_angle(-std::f64::consts::FRAC_PI_2 - 3.0);
         assert!((u.omega - expected).abs() < 1e-15 && expected > 0.0);
         // Vanishing gradient: no steering.
-        assert_eq!(control_law(DVec2::new(1e-13, 0.0), 1.0, 0.0, 1.0, 1.0).omega, 0.0);
+        assert_eq!(control_law(DVec2::new(1e-13, 0.0), 1.0, f64::sin_cos(1.0), 0.0, 1.0, 1.0).omega, 0.0);
     }
 
     #[test]
