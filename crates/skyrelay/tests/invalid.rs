@@ -78,7 +78,8 @@ fn missing_required_values() {
     let (text, _) = mutate("coverage_radius = 1.0\n", "");
     rejects(&text, line_of(&text, "[router]"), "missing required key `coverage_radius`");
     let (text, _) = mutate("height = 0.5\n", "");
-    rejects(&text, line_of(&text, "shape = \"box\""), "needs `height`");
+    // Table-level errors point at the table's header.
+    rejects(&text, line_of(&text, "[[obstacle]]"), "needs `height`");
 }
 
 #[test]
@@ -111,7 +112,8 @@ fn sizes_and_shapes() {
         "shape = \"circle\"\ncenter = [-0.5, 0.6]\nradius = 0.2\nyaw = 0.3 #<",
         "`yaw` is only allowed on shape = \"box\"",
     );
-    case(b, "shape = \"circle\"\ncenter = [-0.5, 0.6]", "needs `radius`");
+    let (text, line) = mutate(b, "shape = \"circle\"\ncenter = [-0.5, 0.6]");
+    rejects(&text, line - 1, "needs `radius`");
     case(b, "shape = \"circle\"\ncenter = [-0.5, 0.6]\nradius = 0.2\nsize = [1.0, 1.0] #<", "`size` does not apply");
     case(
         b,
@@ -153,18 +155,24 @@ fn sensor_starts() {
 fn targets_and_points() {
     // Overlapping and merely touching obstacle 1 (x in [-0.75, -0.25], y in [0.45, 0.75]).
     // Target errors point at the target's `shape`.
-    let t = "shape = \"box\"\ncenter = [1.3, -0.2]\nsize = [0.2, 0.2]";
-    case(t, "shape = \"box\"\ncenter = [-0.5, 0.4]\nsize = [0.2, 0.2]", "overlaps (or touches) obstacle 1");
-    case(t, "shape = \"box\"\ncenter = [-0.15, 0.6]\nsize = [0.2, 0.2]", "overlaps (or touches) obstacle 1");
-    case(t, "shape = \"box\"\ncenter = [1.95, -0.2]\nsize = [0.2, 0.2]", "outside the workspace");
+    let t = "[[target]]\nshape = \"box\"\ncenter = [1.3, -0.2]\nsize = [0.2, 0.2]";
+    case(t, "[[target]]\nshape = \"box\"\ncenter = [-0.5, 0.4]\nsize = [0.2, 0.2]", "overlaps (or touches) obstacle 1");
     case(
         t,
-        "shape = \"box\"\ncenter = [1.3, -0.2]\nsize = [0.2, 0.2]\npoints = [[1.3, -0.2], [1.5, -0.2]] #<",
+        "[[target]]\nshape = \"box\"\ncenter = [-0.15, 0.6]\nsize = [0.2, 0.2]",
+        "overlaps (or touches) obstacle 1",
+    );
+    case(t, "[[target]]\nshape = \"box\"\ncenter = [1.95, -0.2]\nsize = [0.2, 0.2]", "outside the workspace");
+    case(
+        t,
+        "[[target]]\nshape = \"box\"\ncenter = [1.3, -0.2]\nsize = [0.2, 0.2]\npoints = [[1.3, -0.2], [1.5, -0.2]] #<",
         "lies outside its target",
     );
     // Points on the boundary are inside.
-    let (text, _) =
-        mutate(t, "shape = \"box\"\ncenter = [1.3, -0.2]\nsize = [0.2, 0.2]\npoints = [[1.2, -0.2], [1.4, -0.2]]");
+    let (text, _) = mutate(
+        t,
+        "[[target]]\nshape = \"box\"\ncenter = [1.3, -0.2]\nsize = [0.2, 0.2]\npoints = [[1.2, -0.2], [1.4, -0.2]]",
+    );
     let s = Scenario::from_toml(&text, Path::new("ok.toml")).unwrap();
     assert_eq!(s.targets[0].points[1].x, 1.4);
     case("height = 0.5\n", "height = 0.5\npoints = [[0.0, 0.0], [0.0, 0.0]] #<\n", "only allowed on a [[target]]");

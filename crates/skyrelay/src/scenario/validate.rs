@@ -192,9 +192,9 @@ impl Ctx<'_> {
             ShapeKind::Polygon => "polygon",
         };
         let not_for = |span: Range<usize>, key: &str| {
-            self.err(span, format!("`{key}` does not apply to a {what} of shape = \"{kind_name}\""))
+            self.err(span, format!("`{key}` does not apply to shape = \"{kind_name}\" ({what})"))
         };
-        let missing = |key: &str| self.err(t.shape.span(), format!("{what} of shape = \"{kind_name}\" needs `{key}`"));
+        let missing = |key: &str| self.err(table.span(), format!("{what} of shape = \"{kind_name}\" needs `{key}`"));
         if let (Some(yaw), false) = (&t.yaw, kind == ShapeKind::Box) {
             return Err(self.err(yaw.span(), format!("`yaw` is only allowed on shape = \"box\", not on a {kind_name}")));
         }
@@ -274,7 +274,7 @@ impl Ctx<'_> {
             }
             None => default_points(&prism.footprint),
         };
-        let span = t.points.as_ref().map_or(t.shape.span(), |p| p.span());
+        let span = t.points.as_ref().map_or(table.span(), |p| p.span());
         for q in points {
             if !workspace.contains_xy(q) {
                 return Err(self.err(span.clone(), format!("target point ({}, {}) is outside the workspace", q.x, q.y)));
@@ -282,7 +282,7 @@ impl Ctx<'_> {
         }
         if let Some(k) = obstacles.iter().position(|o| o.footprint.overlaps(&prism.footprint)) {
             return Err(self.err(
-                t.shape.span(),
+                table.span(),
                 format!("target overlaps (or touches) obstacle {}, expected targets clear of every obstacle", k + 1),
             ));
         }
