@@ -128,6 +128,17 @@ fn check(path: &Path) -> Result<(), Failure> {
     Ok(())
 }
 
+/// `runs/<name>`, for a name that is one plain path component.
+fn default_run_dir(name: &str) -> Result<PathBuf, Failure> {
+    let mut parts = Path::new(name).components();
+    match (parts.next(), parts.next()) {
+        (Some(std::path::Component::Normal(_)), None) => Ok(Path::new("runs").join(name)),
+        _ => Err(Failure::BadInput(anyhow::anyhow!(
+            "scenario name {name:?} cannot name a directory under runs/; pass --out DIR"
+        ))),
+    }
+}
+
 fn run(args: RunArgs) -> Result<(), Failure> {
     let mut scenario = load(&args.scenario)?;
     if let Some(d) = args.duration {
@@ -136,7 +147,10 @@ fn run(args: RunArgs) -> Result<(), Failure> {
     if let Some(m) = args.integrator {
         scenario.integrator.method = m.into();
     }
-    let out = args.out.unwrap_or_else(|| Path::new("runs").join(&scenario.name));
+    let out = match args.out {
+        Some(dir) => dir,
+        None => default_run_dir(&scenario.name)?,
+    };
     let summary = output::write_run(&scenario, &out, args.force).map_err(|e| match e {
         OutputError::NotEmpty(_) | OutputError::NotADirectory(_) => Failure::BadInput(e.into()),
         OutputError::Io { .. } => Failure::Runtime(anyhow::Error::new(e).context("writing the run directory")),

@@ -81,6 +81,13 @@ fn refuses_to_overwrite_without_force() {
     let csv = std::fs::read_to_string(tmp.path().join("out/trajectory.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 21);
     assert_eq!(std::fs::read_to_string(tmp.path().join("out/notes.txt")).unwrap(), "mine");
+    // A scenario name that is not a plain directory name needs --out.
+    let odd = tmp.path().join("odd.toml");
+    std::fs::write(&odd, std::fs::read_to_string(&scenario).unwrap().replace("name = \"paper\"", "name = \"../up\""))
+        .unwrap();
+    let out = skyrelay(tmp.path(), &["run", odd.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("--out"), "{}", text(&out.stderr));
     // A file where the directory should be.
     std::fs::write(tmp.path().join("file"), "x").unwrap();
     assert_eq!(skyrelay(tmp.path(), &["run", s, "--out", "file"]).status.code(), Some(2));

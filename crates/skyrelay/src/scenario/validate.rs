@@ -126,9 +126,8 @@ impl Ctx<'_> {
         let mut sensor_starts = Vec::with_capacity(raw.sensor.len());
         for (i, s) in raw.sensor.iter().enumerate() {
             let start = self.sensor_start(s, i, &sensors, &workspace, &obstacles)?;
-            if let Some((j, _)) = sensor_starts.iter().enumerate().find(|(_, other): &(usize, &SensorStart)| {
-                other.position.distance(start.position) < 2.0 * sensors.body_radius
-            }) {
+            let too_close = |other: &SensorStart| other.position.distance(start.position) < 2.0 * sensors.body_radius;
+            if let Some(j) = sensor_starts.iter().position(too_close) {
                 return Err(self.err(
                     s.get_ref().pose.span(),
                     format!(
