@@ -8,10 +8,16 @@
 
 use glam::DVec2;
 
-/// Def. 3.2: whether a sensor at `sensor` is covered by a router at `router`
-/// (both xy, m) with coverage radius `delta_r` (m); the ball is open.
-pub fn is_covered(router: DVec2, sensor: DVec2, delta_r: f64) -> bool {
-    router.distance(sensor) < delta_r
+/// The xy distance `|p_r - p_i|` (m) between the router and a sensor, which
+/// coverage, the router potential and the reward all use.
+pub fn router_distance(router: DVec2, sensor: DVec2) -> f64 {
+    router.distance(sensor)
+}
+
+/// Def. 3.2: whether a sensor at xy distance `distance` (m) from the router
+/// is covered by its ball of radius `delta_r` (m); the ball is open.
+pub fn is_covered(distance: f64, delta_r: f64) -> bool {
+    distance < delta_r
 }
 
 /// Def. 3.1: sensors `i` and `l` can talk iff both are covered.
@@ -31,9 +37,10 @@ mod tests {
     #[test]
     fn coverage_ball_is_open() {
         let r = DVec2::new(0.0, 0.0);
-        assert!(is_covered(r, DVec2::new(0.6, 0.79), 1.0));
-        assert!(!is_covered(r, DVec2::new(0.6, 0.8), 1.0)); // exactly on the boundary
-        assert!(!is_covered(r, DVec2::new(1.0, 0.1), 1.0));
+        let covered = |x: f64, y: f64| is_covered(router_distance(r, DVec2::new(x, y)), 1.0);
+        assert!(covered(0.6, 0.79));
+        assert!(!covered(0.6, 0.8)); // exactly on the boundary
+        assert!(!covered(1.0, 0.1));
     }
 
     #[test]

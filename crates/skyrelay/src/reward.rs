@@ -1,7 +1,7 @@
 //! The router reward, eqs. (15)-(18) (SPEC section 5).
 
 use crate::scenario::RewardParams;
-use glam::{DVec2, DVec3};
+use glam::DVec3;
 
 /// The terms of eq. (18) at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -14,19 +14,16 @@ pub struct Reward {
     pub total: f64,
 }
 
-/// Eq. (16): `rho_r(i) = |p_r - p_i| - delta_r` (xy, m).
-pub fn separation(router: DVec2, sensor: DVec2, delta_r: f64) -> f64 {
-    router.distance(sensor) - delta_r
+/// Eq. (16): `rho_r(i) = |p_r - p_i| - delta_r` (m), from the xy distance
+/// `|p_r - p_i|` ([`crate::comms::router_distance`]).
+pub fn separation(distance: f64, delta_r: f64) -> f64 {
+    distance - delta_r
 }
 
-/// Eq. (15): `rho_c = sum_i zeta exp(-rho_r(i) / tau)`.
-pub fn connectivity_reward(
-    router: DVec2,
-    sensors: impl IntoIterator<Item = DVec2>,
-    delta_r: f64,
-    p: &RewardParams,
-) -> f64 {
-    sensors.into_iter().map(|s| p.zeta * (-separation(router, s, delta_r) / p.tau).exp()).sum()
+/// Eq. (15): `rho_c = sum_i zeta exp(-rho_r(i) / tau)`, over each sensor's xy
+/// distance to the router (m).
+pub fn connectivity_reward(distances: impl IntoIterator<Item = f64>, delta_r: f64, p: &RewardParams) -> f64 {
+    distances.into_iter().map(|d| p.zeta * (-separation(d, delta_r) / p.tau).exp()).sum()
 }
 
 /// Eq. (17): `u_r^T R u_r` with `R = diag(a, b, c)`.
@@ -35,15 +32,10 @@ pub fn effort_cost(u: DVec3, p: &RewardParams) -> f64 {
     a * u.x * u.x + b * u.y * u.y + c * u.z * u.z
 }
 
-/// Eq. (18): `Upsilon(q_r, u_r) = rho_c(q_r) - rho_r(u_r)`.
-pub fn reward(
-    router: DVec2,
-    sensors: impl IntoIterator<Item = DVec2>,
-    u: DVec3,
-    delta_r: f64,
-    p: &RewardParams,
-) -> Reward {
-    let connectivity = connectivity_reward(router, sensors, delta_r, p);
+/// Eq. (18): `Upsilon(q_r, u_r) = rho_c(q_r) - rho_r(u_r)`, from each
+/// sensor's xy distance to the router (m) and the router's control.
+pub fn reward(distances: impl IntoIterator<Item = f64>, u: DVec3, delta_r: f64, p: &RewardParams) -> Reward {
+    let connectivity = connectivity_reward(distances, delta_r, p);
     let effort = effort_cost(u, p);
     Reward { connectivity, effort, total: connectivity - effort }
 }
@@ -51,6 +43,8 @@ pub fn reward(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::comms::router_distance;
+    use glam::DVec2;
 
     const PAPER: RewardParams = RewardParams { zeta: 0.5, tau: 0.275, weights: [0.5, 0.5, 0.5] };
 
@@ -60,13 +54,14 @@ mod tests {
         // One sensor on the coverage boundary: exp(0) * 0.5 = 0.5.
         // One at distance 1.275: rho_r = 0.275, 0.5 * e^-1.
         let sensors = [DVec2::new(1.0, 0.0), DVec2::new(0.0, 1.275)];
+        let distances = sensors.map(|s| router_distance(r, s));
         let u = DVec3::new(0.2, -0.4, 0.0);
-        let out = reward(r, sensors, u, 1.0, &PAPER);
+        let out = reward(distances, u, 1.0, &PAPER);
         let expected_c = 0.5 + 0.5 * (-1.0f64).exp();
         assert!((out.connectivity - expected_c).abs() < 1e-15);
         assert!((out.effort - 0.5 * (0.04 + 0.16)).abs() < 1e-15);
         assert!((out.total - (expected_c - 0.1)).abs() < 1e-15);
-        assert!((separation(r, sensors[1], 1.0) - 0.275).abs() < 1e-15);
+        assert!((separation(distances[1], 1.0) - 0.275).abs() < 1e-15);
     }
 
     #[test]

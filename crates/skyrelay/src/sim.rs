@@ -1,6 +1,6 @@
 //! The step pipeline (SPEC section 6).
 
-use crate::comms::is_covered;
+use crate::comms::{is_covered, router_distance};
 use crate::control::router::potential_router_control;
 use crate::control::sensor::{SensorCommand, SensorContext, sensor_control};
 use crate::integrate::{HeldControls, Integrator};
@@ -52,6 +52,8 @@ pub struct Simulation {
     pair_contact: Vec<bool>,
     commands: Vec<SensorCommand>,
     inputs: Vec<SensorInput>,
+    /// Each sensor's xy distance to the router at this step (m).
+    router_distances: Vec<f64>,
     /// `(sin, cos)` of each heading at this step, from the controller.
     heading_trig: Vec<(f64, f64)>,
     /// `rho_o` of sensor `i` to repeller `k` at this step, `i * R + k`.
@@ -84,6 +86,7 @@ impl Simulation {
             commands: Vec::with_capacity(l),
             inputs: vec![SensorInput::default(); l],
             heading_trig: vec![(0.0, 1.0); l],
+            router_distances: vec![0.0; l],
             distances: vec![0.0; l * r],
             frames: vec![SensorFrame::default(); l],
             events: Vec::new(),
@@ -147,10 +150,8 @@ impl Simulation {
         self.update_targets(t);
         let u_r = self.compute_controls();
         let (connected, min_clearance, min_separation) = self.connectivity_and_contacts(t);
-        let sensor_xy = self.sensors.iter().map(|s| s.position);
         let upsilon = reward(
-            self.router.position.truncate(),
-            sensor_xy,
+            self.router_distances.iter().copied(),
             u_r,
             self.scenario.router.coverage_radius,
             &self.scenario.reward,
@@ -245,7 +246,8 @@ impl Simulation {
         }
     }
 
-    /// Stage 2: every sensor's command and the router's, held over the step.
+    /// Stage 2: every sensor's command and the router's, held over the step;
+    /// also each sensor's distance to the router, which stage 3 reuses.
     fn compute_controls(&mut self) -> DVec3 {
         let sc = &self.scenario;
         let cx = SensorContext {
@@ -263,15 +265,13 @@ impl Simulation {
             self.heading_trig[i] = cmd.heading_trig;
             self.commands.push(cmd);
         }
+        let router_xy = self.router.position.truncate();
+        for (d, s) in self.router_distances.iter_mut().zip(&self.sensors) {
+            *d = router_distance(router_xy, s.position);
+        }
         let RouterController::Potential(gains) = &sc.router.controller;
-        let sensor_xy = self.sensors.iter().map(|s| s.position);
-        potential_router_control(
-            self.router.position,
-            self.router.velocity,
-            sensor_xy,
-            gains,
-            sc.router.coverage_radius,
-        )
+        let sensors = self.sensors.iter().map(|s| s.position).zip(self.router_distances.iter().copied());
+        potential_router_control(self.router.position, self.router.velocity, sensors, gains, sc.router.coverage_radius)
     }
 
     /// Stage 3, before recording: coverage (Defs. 3.1-3.3) and collisions,
@@ -279,10 +279,9 @@ impl Simulation {
     /// row's minimum clearance and separation.
     fn connectivity_and_contacts(&mut self, t: f64) -> (bool, Option<f64>, Option<f64>) {
         let delta_r = self.scenario.router.coverage_radius;
-        let router_xy = self.router.position.truncate();
         let mut connected = true;
-        for (i, s) in self.sensors.iter().enumerate() {
-            let covered = is_covered(router_xy, s.position, delta_r);
+        for i in 0..self.sensors.len() {
+            let covered = is_covered(self.router_distances[i], delta_r);
             connected &= covered;
             self.frames[i].covered = covered;
             if covered != self.covered[i] {

@@ -6,14 +6,15 @@ use glam::{DVec2, DVec3};
 
 /// Gradient of `U_r = sum_i 1/2 eta_r rho_rs^2` over the sensors with `rho_rs
 /// >= delta_r / 2` (eq. 24), with respect to the router's xy position:
-/// `sum eta_r (p_r - p_i)`.
+/// `sum eta_r (p_r - p_i)`. `sensors` yields each sensor's xy position and
+/// its xy distance `rho_rs` to the router (m).
 pub fn router_potential_gradient(
     router: DVec2,
-    sensors: impl IntoIterator<Item = DVec2>,
+    sensors: impl IntoIterator<Item = (DVec2, f64)>,
     eta: f64,
     delta_r: f64,
 ) -> DVec2 {
-    sensors.into_iter().filter(|s| router.distance(*s) >= delta_r / 2.0).map(|s| (router - s) * eta).sum()
+    sensors.into_iter().filter(|(_, rho_rs)| *rho_rs >= delta_r / 2.0).map(|(s, _)| (router - s) * eta).sum()
 }
 
 /// Eqs. (25)-(26) as SPEC section 5 reads them:
@@ -22,7 +23,7 @@ pub fn router_potential_gradient(
 pub fn potential_router_control(
     position: DVec3,
     velocity: DVec3,
-    sensors: impl IntoIterator<Item = DVec2>,
+    sensors: impl IntoIterator<Item = (DVec2, f64)>,
     gains: &PotentialGains,
     delta_r: f64,
 ) -> DVec3 {
@@ -37,7 +38,7 @@ mod tests {
     #[test]
     fn only_far_sensors_attract() {
         let gains = PotentialGains { eta: 0.5, k3: 2.0, k4: 0.1 };
-        let sensors = [DVec2::new(1.0, 0.0), DVec2::new(0.0, 0.2), DVec2::new(0.0, -0.5)];
+        let sensors = [DVec2::new(1.0, 0.0), DVec2::new(0.0, 0.2), DVec2::new(0.0, -0.5)].map(|s| (s, s.length()));
         // delta_r = 1: sensors at 1.0 and 0.5 count (>= 0.5), the one at 0.2 does not.
         let g = router_potential_gradient(DVec2::ZERO, sensors, 0.5, 1.0);
         assert_eq!(g, DVec2::new(-0.5, 0.25));
