@@ -2,7 +2,7 @@
 
 use crate::comms::{is_covered, router_distance};
 use crate::control::router::potential_router_control;
-use crate::control::sensor::{SensorCommand, SensorContext, sensor_control};
+use crate::control::sensor::{Gains, SensorContext, sensor_control};
 use crate::integrate::{HeldControls, Integrator};
 use crate::record::{Contact, Event, EventKind, Frame, MemoryRecorder, Recorder, RouterFrame, SensorFrame};
 use crate::reward::reward;
@@ -50,8 +50,10 @@ pub struct Simulation {
     repeller_contact: Vec<bool>,
     /// Sensors `i < l` in collision at the previous row, `i * L + l`.
     pair_contact: Vec<bool>,
-    commands: Vec<SensorCommand>,
+    /// Each sensor's applied control at this step.
     inputs: Vec<SensorInput>,
+    /// Each sensor's gains from Algorithm 1 at this step.
+    gains: Vec<Gains>,
     /// Each sensor's xy distance to the router at this step (m).
     router_distances: Vec<f64>,
     /// `(sin, cos)` of each heading at this step, from the controller.
@@ -83,7 +85,7 @@ impl Simulation {
             covered: vec![true; l],
             repeller_contact: vec![false; l * r],
             pair_contact: vec![false; l * l],
-            commands: Vec::with_capacity(l),
+            gains: Vec::with_capacity(l),
             inputs: vec![SensorInput::default(); l],
             heading_trig: vec![(0.0, 1.0); l],
             router_distances: vec![0.0; l],
@@ -157,17 +159,17 @@ impl Simulation {
             &self.scenario.reward,
         );
 
-        for ((frame, s), cmd) in self.frames.iter_mut().zip(&self.sensors).zip(&self.commands) {
+        for (((frame, s), u), g) in self.frames.iter_mut().zip(&self.sensors).zip(&self.inputs).zip(&self.gains) {
             *frame = SensorFrame {
                 x: s.position.x,
                 y: s.position.y,
                 theta: s.heading,
                 v: s.speed,
-                a: cmd.input.accel,
-                omega: cmd.input.omega,
-                eta_t: cmd.gains.target,
-                eta_c: cmd.gains.connectivity,
-                eta_o: cmd.gains.obstacle,
+                a: u.accel,
+                omega: u.omega,
+                eta_t: g.target,
+                eta_c: g.connectivity,
+                eta_o: g.obstacle,
                 covered: frame.covered,
             };
         }
@@ -258,12 +260,12 @@ impl Simulation {
             dt: sc.dt,
         };
         let r = self.repellers.len();
-        self.commands.clear();
+        self.gains.clear();
         for i in 0..self.sensors.len() {
             let cmd = sensor_control(i, &self.sensors, &cx, &mut self.distances[i * r..(i + 1) * r]);
             self.inputs[i] = cmd.input;
             self.heading_trig[i] = cmd.heading_trig;
-            self.commands.push(cmd);
+            self.gains.push(cmd.gains);
         }
         let router_xy = self.router.position.truncate();
         for (d, s) in self.router_distances.iter_mut().zip(&self.sensors) {
