@@ -8,17 +8,35 @@ use skyrelay::scenario::{AdvanceRule, Prism, RouterController};
 use std::fmt::Write;
 use std::path::Path;
 
+/// A number for people: at most 6 decimals, trailing zeros dropped
+/// (`2.0500000000000003` -> `2.05`).
+fn num(x: f64) -> String {
+    let s = format!("{x:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".to_string() } else { s.to_string() }
+}
+
+/// An xy point for people.
+fn xy(x: f64, y: f64) -> String {
+    format!("({}, {})", num(x), num(y))
+}
+
 fn shape(p: &Prism) -> String {
     let body = match &p.footprint {
         Shape::Box(b) => {
-            let yaw = if b.yaw == 0.0 { String::new() } else { format!(", yaw {} rad", b.yaw) };
-            format!("box at ({}, {}), size {} x {} m{yaw}", b.center.x, b.center.y, 2.0 * b.half.x, 2.0 * b.half.y)
+            let yaw = if b.yaw == 0.0 { String::new() } else { format!(", yaw {} rad", num(b.yaw)) };
+            format!(
+                "box at {}, size {} x {} m{yaw}",
+                xy(b.center.x, b.center.y),
+                num(2.0 * b.half.x),
+                num(2.0 * b.half.y)
+            )
         }
         Shape::Circle { center, radius } => {
             format!("circle at ({}, {}), radius {radius} m", center.x, center.y)
         }
         Shape::Polygon(poly) => {
-            let v: Vec<String> = poly.vertices().iter().map(|v| format!("({}, {})", v.x, v.y)).collect();
+            let v: Vec<String> = poly.vertices().iter().map(|v| xy(v.x, v.y)).collect();
             format!("polygon {}", v.join(" "))
         }
         Shape::HalfPlane { wall, .. } => format!("wall {}", wall.name()),
@@ -86,12 +104,11 @@ pub fn describe(path: &Path, s: &Scenario) -> String {
     for (i, st) in s.sensor_starts.iter().enumerate() {
         let _ = writeln!(
             out,
-            "    sensor {}: at ({}, {}), heading {:.4} rad, speed {} m/s",
+            "    sensor {}: at {}, heading {:.4} rad, speed {} m/s",
             i + 1,
-            st.position.x,
-            st.position.y,
+            xy(st.position.x, st.position.y),
             st.heading,
-            st.speed
+            num(st.speed)
         );
     }
     let _ = writeln!(out, "  obstacles:  {}", s.obstacles.len());
@@ -109,16 +126,8 @@ pub fn describe(path: &Path, s: &Scenario) -> String {
     );
     for (j, t) in s.targets.iter().enumerate() {
         let [o1, o2] = t.points;
-        let _ = writeln!(
-            out,
-            "    target {}: {}; o1 ({}, {}), o2 ({}, {})",
-            j + 1,
-            shape(&t.prism),
-            o1.x,
-            o1.y,
-            o2.x,
-            o2.y
-        );
+        let _ =
+            writeln!(out, "    target {}: {}; o1 {}, o2 {}", j + 1, shape(&t.prism), xy(o1.x, o1.y), xy(o2.x, o2.y));
     }
     out
 }
