@@ -188,3 +188,15 @@ fn help_explains_the_commands() {
         assert!(help.contains(flag), "run --help lacks {flag}");
     }
 }
+
+#[test]
+fn a_binary_file_is_bad_input_with_its_position() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("binary.toml");
+    std::fs::write(&path, b"[scenario]\nname = \"a\xff\"\n").unwrap();
+    let out = skyrelay(tmp.path(), &["check", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = text(&out.stderr);
+    assert!(stderr.starts_with(&format!("{}:2:10: ", path.display())), "{stderr}");
+    assert!(stderr.contains("UTF-8"), "{stderr}");
+}
