@@ -29,17 +29,18 @@ pub enum OutputError {
     #[error("{}: exists and is not a directory", .0.display())]
     NotADirectory(PathBuf),
     /// A file operation failed.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file or directory.
         path: PathBuf,
-        /// The operating system's reason.
-        source: io::Error,
+        /// The operating system's reason (in the message, not chained, so
+        /// that it is printed once).
+        error: io::Error,
     },
 }
 
 fn io_at(path: &Path) -> impl FnOnce(io::Error) -> OutputError + '_ {
-    move |source| OutputError::Io { path: path.to_path_buf(), source }
+    move |error| OutputError::Io { path: path.to_path_buf(), error }
 }
 
 /// A file written under a temporary name and renamed into place by
@@ -68,7 +69,7 @@ impl AtomicFile {
     pub fn commit(mut self) -> Result<(), OutputError> {
         let writer = self.writer.take().expect("committed once");
         let file =
-            writer.into_inner().map_err(|e| OutputError::Io { path: self.partial.clone(), source: e.into_error() })?;
+            writer.into_inner().map_err(|e| OutputError::Io { path: self.partial.clone(), error: e.into_error() })?;
         drop(file);
         fs::rename(&self.partial, &self.target).map_err(io_at(&self.target))
     }

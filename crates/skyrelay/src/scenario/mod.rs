@@ -234,6 +234,22 @@ impl IntegratorParams {
     pub const DEFAULT: IntegratorParams = IntegratorParams { method: Method::Exact, rtol: 1e-6, atol: 1e-9 };
 }
 
+/// The most control steps one run may have: 1e9 (about 116 days of
+/// simulated time at the paper's `dt = 0.01` s). Beyond it `dt` is almost
+/// certainly a typo, and the run would fill the disk before it ended.
+pub const MAX_STEPS: f64 = 1e9;
+
+/// Checks that `N = floor(duration / dt + 0.5)` is at most [`MAX_STEPS`].
+fn check_step_count(duration: f64, dt: f64) -> Result<(), String> {
+    let steps = (duration / dt + 0.5).floor();
+    if steps > MAX_STEPS || !steps.is_finite() {
+        return Err(format!(
+            "duration / dt = {duration:e} s / {dt:e} s gives {steps:e} steps, more than the {MAX_STEPS:e} one run may have; expected a larger dt or a shorter duration"
+        ));
+    }
+    Ok(())
+}
+
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
@@ -266,6 +282,7 @@ impl Scenario {
         if self.dt > duration {
             return Err(format!("duration {duration} s is shorter than dt = {} s", self.dt));
         }
+        check_step_count(duration, self.dt)?;
         self.duration = duration;
         Ok(())
     }

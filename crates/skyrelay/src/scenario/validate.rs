@@ -93,6 +93,9 @@ impl Ctx<'_> {
                 format!("dt = {dt} s is longer than duration = {duration} s, expected dt <= duration"),
             ));
         }
+        if let Err(message) = check_step_count(duration, dt) {
+            return Err(self.err(sc.dt.span(), message));
+        }
         let seed = match &sc.seed {
             None => 1,
             Some(s) if *s.get_ref() < 0 => {
