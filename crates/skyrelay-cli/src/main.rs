@@ -1,6 +1,7 @@
 //! `skyrelay`: check and run scenario files.
 //!
-//! Exit codes: 0 success, 1 runtime failure (I/O), 2 bad input or usage.
+//! Exit codes: 0 success, 1 runtime failure (I/O, or a run that overflows
+//! double precision), 2 bad input or usage.
 
 mod describe;
 
@@ -154,6 +155,7 @@ fn run(args: RunArgs) -> Result<(), Failure> {
     let summary = output::write_run(&scenario, &out, args.force).map_err(|e| match e {
         OutputError::NotEmpty(_) | OutputError::NotADirectory(_) => Failure::BadInput(e.into()),
         OutputError::Io { .. } => Failure::Runtime(anyhow::Error::new(e).context("writing the run directory")),
+        OutputError::Simulation(_) => Failure::Runtime(anyhow::Error::new(e).context("no results were written")),
     })?;
     if !args.quiet {
         print!("{}", describe::run_report(&scenario, &summary, &out));

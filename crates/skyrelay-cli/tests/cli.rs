@@ -200,3 +200,21 @@ fn a_binary_file_is_bad_input_with_its_position() {
     assert!(stderr.starts_with(&format!("{}:2:10: ", path.display())), "{stderr}");
     assert!(stderr.contains("UTF-8"), "{stderr}");
 }
+
+/// Valid but absurd magnitudes overflow double precision: the run stops with
+/// a message and exit code 1, and writes no trajectory with infinities.
+#[test]
+fn overflow_stops_the_run_without_writing_infinities() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = std::fs::read_to_string(scenarios().join("paper.toml")).unwrap();
+    let path = tmp.path().join("fast.toml");
+    std::fs::write(&path, paper.replacen("speed = 0.0", "speed = 1e308", 1)).unwrap();
+    let out = skyrelay(tmp.path(), &["run", path.to_str().unwrap(), "--out", "fast"]);
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = text(&out.stderr);
+    assert!(stderr.contains("double precision") && stderr.contains("t = "), "{stderr}");
+    let dir = tmp.path().join("fast");
+    assert!(!dir.join("summary.json").exists() && !dir.join("trajectory.csv").exists());
+    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}

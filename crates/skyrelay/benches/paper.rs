@@ -21,7 +21,9 @@ fn integrators(c: &mut Criterion) {
     for method in [Method::Exact, Method::Rk4, Method::Dopri5] {
         let mut s = paper();
         s.integrator.method = method;
-        group.bench_function(method.name(), |b| b.iter(|| Simulation::run_to_memory(black_box(&s))));
+        group.bench_function(method.name(), |b| {
+            b.iter(|| Simulation::run_to_memory(black_box(&s)).expect("the paper scenario runs"))
+        });
     }
     group.finish();
 
@@ -35,7 +37,7 @@ fn integrators(c: &mut Criterion) {
         group.bench_function(method.name(), |b| {
             b.iter(|| {
                 rec.clear();
-                Simulation::new(black_box(&s)).run(&mut rec).expect("memory recording cannot fail");
+                Simulation::new(black_box(&s)).run(&mut rec).expect("the paper scenario runs");
                 rec.rows.len()
             })
         });
@@ -55,7 +57,9 @@ fn run_directory(c: &mut Criterion) {
 fn large_team(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/large-team.toml");
     let s = Scenario::load(&path).expect("valid");
-    c.bench_function("large_team_60s_to_memory", |b| b.iter(|| Simulation::run_to_memory(black_box(&s))));
+    c.bench_function("large_team_60s_to_memory", |b| {
+        b.iter(|| Simulation::run_to_memory(black_box(&s)).expect("the large-team scenario runs"))
+    });
 }
 
 criterion_group! {

@@ -27,9 +27,9 @@ fn main() {
     let started = std::time::Instant::now();
     for _ in 0..runs {
         if to_memory {
-            std::hint::black_box(Simulation::run_to_memory(&scenario));
+            std::hint::black_box(Simulation::run_to_memory(&scenario).expect("the paper scenario runs"));
         } else {
-            Simulation::new(&scenario).run(&mut Discard).expect("discarding cannot fail");
+            Simulation::new(&scenario).run(&mut Discard).expect("the paper scenario runs");
         }
     }
     let per_run = started.elapsed().as_secs_f64() / runs as f64;

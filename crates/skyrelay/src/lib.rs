@@ -36,7 +36,7 @@
 //! let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper.toml");
 //! let mut scenario = Scenario::load(&path)?;
 //! scenario.set_duration(5.0)?;
-//! let run = Simulation::run_to_memory(&scenario);
+//! let run = Simulation::run_to_memory(&scenario)?;
 //! assert_eq!(run.rows.len(), 501); // N + 1 rows for N = 5 s / 0.01 s
 //! let last = run.rows.last().unwrap();
 //! println!("router at {:?}, connected: {}", last.router.position, last.connected);

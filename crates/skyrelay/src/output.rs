@@ -6,7 +6,7 @@
 use crate::metrics::{Summary, SummaryRecorder};
 use crate::record::{CsvRecorder, EventLog};
 use crate::scenario::Scenario;
-use crate::sim::Simulation;
+use crate::sim::{SimError, Simulation};
 use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -28,6 +28,9 @@ pub enum OutputError {
     /// The path exists and is not a directory.
     #[error("{}: exists and is not a directory", .0.display())]
     NotADirectory(PathBuf),
+    /// The simulation stopped (see [`SimError`]); nothing was written.
+    #[error("{0}")]
+    Simulation(SimError),
     /// A file operation failed.
     #[error("{}: {error}", path.display())]
     Io {
@@ -123,7 +126,10 @@ pub fn write_run(scenario: &Scenario, dir: &Path, overwrite: bool) -> Result<Sum
         SummaryRecorder::new(&scenario.name, method, scenario.targets.len(), scenario.dt),
     );
     let started = Instant::now();
-    Simulation::new(scenario).run(&mut recorders).map_err(io_at(dir))?;
+    Simulation::new(scenario).run(&mut recorders).map_err(|e| match e {
+        SimError::Record(error) => OutputError::Io { path: dir.to_path_buf(), error },
+        other => OutputError::Simulation(other),
+    })?;
     let wall_time = started.elapsed().as_secs_f64();
     let (csv, log, summary) = recorders;
     csv.finish().map_err(io_at(dir))?;

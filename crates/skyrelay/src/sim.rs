@@ -11,6 +11,55 @@ use crate::world::{self, MobileRouter, MobileSensor, Repeller, RepellerId, Senso
 use glam::DVec3;
 use std::io;
 
+/// Why a run stopped before its end.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// A recorder failed to write.
+    #[error("recording the run failed: {0}")]
+    Record(#[from] io::Error),
+    /// A state, control or reward overflowed to infinity or NaN: the
+    /// scenario's magnitudes (speeds, gains, distances) exceed what double
+    /// precision can carry. Nothing non-finite is ever recorded.
+    #[error(
+        "the simulation left the range of double precision at t = {t} s ({what} is {value}); the scenario's magnitudes are too large"
+    )]
+    NonFinite {
+        /// Time of the row that could not be recorded (s).
+        t: f64,
+        /// Which quantity, e.g. "sensor 1 speed".
+        what: String,
+        /// Its value.
+        value: f64,
+    },
+}
+
+/// The first non-finite quantity of a row, named for a message.
+fn first_non_finite(sensors: &[SensorFrame], router: &RouterFrame, reward: f64) -> Option<(String, f64)> {
+    // Fast path: `x * 0` is 0 for every finite `x` and NaN otherwise, so the
+    // sum is 0 exactly when the whole row is finite.
+    let zero = |v: &[f64]| v.iter().map(|x| x * 0.0).sum::<f64>();
+    let mut probe = reward * 0.0;
+    for f in sensors {
+        probe += zero(&[f.x, f.y, f.theta, f.v, f.a, f.omega]);
+    }
+    probe += zero(&router.position.to_array()) + zero(&router.velocity.to_array()) + zero(&router.input.to_array());
+    if probe == 0.0 {
+        return None;
+    }
+    for (i, f) in sensors.iter().enumerate() {
+        let named =
+            [("x", f.x), ("y", f.y), ("heading", f.theta), ("speed", f.v), ("acceleration", f.a), ("omega", f.omega)];
+        if let Some((name, v)) = named.iter().find(|(_, v)| !v.is_finite()) {
+            return Some((format!("sensor {} {name}", i + 1), *v));
+        }
+    }
+    let named = [("position", router.position), ("velocity", router.velocity), ("control", router.input)];
+    if let Some((name, v)) = named.iter().find(|(_, v)| !v.is_finite()) {
+        return Some((format!("router {name}"), v.max_element().max(v.min_element().abs())));
+    }
+    (!reward.is_finite()).then(|| ("reward".to_string(), reward))
+}
+
 /// Whether the run goes on after a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StepStatus {
@@ -140,7 +189,10 @@ impl Simulation {
     ///    collisions;
     /// 4. unless this was the last row (`k = N`, or the mission is complete
     ///    with `stop_when_done`), integrate to `t_{k+1}`.
-    pub fn step<R: Recorder + ?Sized>(&mut self, recorder: &mut R) -> io::Result<StepStatus> {
+    ///
+    /// A row with any non-finite value is not recorded: the step fails with
+    /// [`SimError::NonFinite`] instead.
+    pub fn step<R: Recorder + ?Sized>(&mut self, recorder: &mut R) -> Result<StepStatus, SimError> {
         if self.finished {
             return Ok(StepStatus::Finished);
         }
@@ -173,6 +225,11 @@ impl Simulation {
                 covered: frame.covered,
             };
         }
+        let router = RouterFrame { position: self.router.position, velocity: self.router.velocity, input: u_r };
+        if let Some((what, value)) = first_non_finite(&self.frames, &router, upsilon.total) {
+            self.finished = true;
+            return Err(SimError::NonFinite { t, what, value });
+        }
         for e in &self.events {
             recorder.event(e)?;
         }
@@ -180,7 +237,7 @@ impl Simulation {
             step: k,
             t,
             sensors: &self.frames,
-            router: RouterFrame { position: self.router.position, velocity: self.router.velocity, input: u_r },
+            router,
             connected,
             reward: upsilon.total,
             target: self.mission.current,
@@ -200,20 +257,20 @@ impl Simulation {
     }
 
     /// Runs every remaining step into `recorder`.
-    pub fn run<R: Recorder + ?Sized>(&mut self, recorder: &mut R) -> io::Result<()> {
+    pub fn run<R: Recorder + ?Sized>(&mut self, recorder: &mut R) -> Result<(), SimError> {
         while self.step(recorder)? == StepStatus::Running {}
         Ok(())
     }
 
     /// Runs `scenario` to the end, keeping everything in memory.
-    pub fn run_to_memory(scenario: &Scenario) -> MemoryRecorder {
+    pub fn run_to_memory(scenario: &Scenario) -> Result<MemoryRecorder, SimError> {
         // Reserve for the whole run, but not absurdly much up front for a
         // very long one: the vectors grow as needed past this.
         let rows = scenario.steps().saturating_add(1).min(1 << 20);
         let mut rec = MemoryRecorder::with_capacity(rows, scenario.sensor_starts.len());
         let mut sim = Simulation::new(scenario);
-        sim.run(&mut rec).expect("recording to memory cannot fail");
-        rec
+        sim.run(&mut rec)?;
+        Ok(rec)
     }
 
     /// Stage 1: a sensor measures the current target at the first step where

@@ -30,7 +30,7 @@ fn run_with(method: Method, dt: Option<f64>) -> MemoryRecorder {
     if let Some(dt) = dt {
         s.dt = dt;
     }
-    Simulation::run_to_memory(&s)
+    Simulation::run_to_memory(&s).unwrap()
 }
 
 #[test]
