@@ -56,4 +56,9 @@ pub mod sim;
 pub mod world;
 
 pub use scenario::{Scenario, ScenarioError};
+
+/// The README's Rust examples are compiled as doctests, so they stay true.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+struct ReadmeDoctests;
 pub use sim::Simulation;
