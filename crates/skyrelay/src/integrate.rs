@@ -94,7 +94,7 @@ fn unicycle_kernels(phi: f64) -> (DVec2, DVec2) {
 
 /// Exact solution of the unicycle (5) over `dt` under constant `a, omega`:
 /// `(x + i y)(dt) = (x + i y)(0) + e^{i theta_0} (v_0 dt F1(phi) + a dt^2
-/// F2(phi))`, `phi = omega dt`, with the series of [`unicycle_kernels`] near
+/// F2(phi))`, `phi = omega dt`, with a Taylor series near
 /// `phi = 0` so nothing divides by a tiny `omega`.
 pub fn unicycle_exact(s: MobileSensor, u: SensorInput, dt: f64) -> MobileSensor {
     unicycle_exact_with(s, u, dt, s.heading.sin_cos())

@@ -1,7 +1,8 @@
 //! The scenario file as written (SPEC section 7): plain structs that mirror
 //! the TOML layout, every value kept with its byte span so that validation
 //! can point at the offending line and column. Nothing here is checked beyond
-//! TOML syntax, types and unknown keys; see [`super::validate`].
+//! TOML syntax, types and unknown keys; validation turns it into a
+//! [`super::Scenario`].
 
 use serde::Deserialize;
 use toml::Spanned;

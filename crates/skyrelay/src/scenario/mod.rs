@@ -1,7 +1,7 @@
 //! Scenario files (SPEC sections 7 and 9): parsing, validation, defaults.
 //!
 //! A file is read in three passes: TOML syntax plus a scan for non-finite
-//! numbers anywhere ([`validate::reject_non_finite`]), deserialisation into
+//! numbers anywhere, deserialisation into
 //! the raw [`file::ScenarioFile`] (types, unknown keys), and validation into a
 //! [`Scenario`] whose invariants the simulator relies on. Every failure is a
 //! [`ScenarioError`] naming the file, line and column.
