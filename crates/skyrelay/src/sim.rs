@@ -54,8 +54,10 @@ fn first_non_finite(sensors: &[SensorFrame], router: &RouterFrame, reward: f64) 
         }
     }
     let named = [("position", router.position), ("velocity", router.velocity), ("control", router.input)];
-    if let Some((name, v)) = named.iter().find(|(_, v)| !v.is_finite()) {
-        return Some((format!("router {name}"), v.max_element().max(v.min_element().abs())));
+    for (name, v) in named {
+        if let Some(x) = v.to_array().into_iter().find(|x| !x.is_finite()) {
+            return Some((format!("router {name}"), x));
+        }
     }
     (!reward.is_finite()).then(|| ("reward".to_string(), reward))
 }
