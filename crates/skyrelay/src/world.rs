@@ -95,14 +95,8 @@ pub fn repellers(scenario: &Scenario) -> Vec<Repeller> {
         .map(|(k, o)| Repeller { id: RepellerId::Obstacle(ObstacleId(k)), shape: o.footprint.clone() })
         .collect();
     if scenario.workspace.walls {
-        let (min, max) = (scenario.workspace.min, scenario.workspace.max);
-        let bounds = [min.x, max.x, min.y, max.y];
-        out.extend(
-            Wall::ALL
-                .iter()
-                .zip(bounds)
-                .map(|(&wall, bound)| Repeller { id: RepellerId::Wall(wall), shape: Shape::HalfPlane { wall, bound } }),
-        );
+        let walls = scenario.workspace.wall_shapes();
+        out.extend(walls.into_iter().map(|(wall, shape)| Repeller { id: RepellerId::Wall(wall), shape }));
     }
     out
 }

@@ -12,7 +12,7 @@ mod validate;
 
 pub use error::ScenarioError;
 
-use crate::geometry::Shape;
+use crate::geometry::{Shape, Wall};
 use crate::integrate::Method;
 use glam::{DVec2, DVec3};
 use std::path::Path;
@@ -72,6 +72,18 @@ impl Workspace {
     /// Whether the point lies in the closed box `W`.
     pub fn contains(&self, p: DVec3) -> bool {
         p.cmpge(self.min).all() && p.cmple(self.max).all()
+    }
+
+    /// The four walls as half-planes, in the order `x_min, x_max, y_min,
+    /// y_max` (SPEC section 9), whether or not `walls` is on.
+    pub fn wall_shapes(&self) -> [(Wall, Shape); 4] {
+        let wall = |wall, bound| (wall, Shape::HalfPlane { wall, bound });
+        [
+            wall(Wall::XMin, self.min.x),
+            wall(Wall::XMax, self.max.x),
+            wall(Wall::YMin, self.min.y),
+            wall(Wall::YMax, self.max.y),
+        ]
     }
 }
 

@@ -383,18 +383,13 @@ impl Ctx<'_> {
             }
         }
         if workspace.walls {
-            let gap = [
-                position.x - workspace.min.x,
-                workspace.max.x - position.x,
-                position.y - workspace.min.y,
-                workspace.max.y - position.y,
-            ];
-            if let Some(w) = gap.iter().position(|g| *g < params.body_radius) {
+            let walls = workspace.wall_shapes();
+            if let Some((wall, _)) = walls.iter().find(|(_, w)| w.proximity(position).distance < params.body_radius) {
                 return Err(self.err(
                     s.pose.span(),
                     format!(
                         "sensor {n} starts closer than its body radius to the {} wall, expected at least {} m",
-                        crate::geometry::Wall::ALL[w].name(),
+                        wall.name(),
                         params.body_radius
                     ),
                 ));
