@@ -251,8 +251,13 @@ impl IntegratorParams {
 /// certainly a typo, and the run would fill the disk before it ended.
 pub const MAX_STEPS: f64 = 1e9;
 
-/// Checks that `N = floor(duration / dt + 0.5)` is at most [`MAX_STEPS`].
-fn check_step_count(duration: f64, dt: f64) -> Result<(), String> {
+/// Checks the time grid of positive `duration` and `dt` (s): `dt <= duration`
+/// (SPEC section 9) and `N = floor(duration / dt + 0.5)` at most
+/// [`MAX_STEPS`].
+fn check_time_grid(duration: f64, dt: f64) -> Result<(), String> {
+    if dt > duration {
+        return Err(format!("dt = {dt} s is longer than duration = {duration} s, expected dt <= duration"));
+    }
     let steps = (duration / dt + 0.5).floor();
     if steps > MAX_STEPS || !steps.is_finite() {
         return Err(format!(
@@ -291,10 +296,7 @@ impl Scenario {
         if !duration.is_finite() || duration <= 0.0 {
             return Err(format!("duration must be a finite number > 0 s, got {duration}"));
         }
-        if self.dt > duration {
-            return Err(format!("duration {duration} s is shorter than dt = {} s", self.dt));
-        }
-        check_step_count(duration, self.dt)?;
+        check_time_grid(duration, self.dt)?;
         self.duration = duration;
         Ok(())
     }

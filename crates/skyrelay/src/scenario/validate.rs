@@ -87,13 +87,7 @@ impl Ctx<'_> {
         };
         let duration = self.positive(&sc.duration, "duration (s)")?;
         let dt = self.positive(&sc.dt, "dt (s)")?;
-        if dt > duration {
-            return Err(self.err(
-                sc.dt.span(),
-                format!("dt = {dt} s is longer than duration = {duration} s, expected dt <= duration"),
-            ));
-        }
-        if let Err(message) = check_step_count(duration, dt) {
+        if let Err(message) = check_time_grid(duration, dt) {
             return Err(self.err(sc.dt.span(), message));
         }
         let seed = match &sc.seed {
