@@ -226,11 +226,9 @@ pub fn sensor_control(
     for (k, rep) in cx.repellers.iter().enumerate() {
         let prox = rep.shape.proximity(p);
         repeller_distances[k] = prox.distance;
+        // Beyond d_obj both the error and the gradient of eq. (12) are zero.
         if prox.distance <= prm.obstacle_distance {
-            let e = obstacle_error(prox.distance, prm.obstacle_distance);
-            if e > e_o {
-                e_o = e;
-            }
+            e_o = e_o.max(obstacle_error(prox.distance, prm.obstacle_distance));
             g_o += obstacle_gradient(p, rep, prox.distance, prox.closest, prm.obstacle_distance);
         }
     }
