@@ -3,6 +3,7 @@
 
 use skyrelay::Scenario;
 use skyrelay::geometry::Shape;
+use skyrelay::lspi::pilot::{LspiSettings, PolicySource};
 use skyrelay::metrics::Summary;
 use skyrelay::scenario::{AdvanceRule, Prism, RouterController};
 use std::fmt::Write;
@@ -73,11 +74,14 @@ pub fn describe(path: &Path, s: &Scenario) -> String {
     let b = s.base_station;
     let _ = writeln!(out, "  base:       ({}, {}, {})", b.x, b.y, b.z);
     let r = &s.router;
-    let RouterController::Potential(g) = &r.controller;
+    let controller = match &r.controller {
+        RouterController::Potential(g) => format!("potential controller (eta {}, k3 {}, k4 {})", g.eta, g.k3, g.k4),
+        RouterController::Lspi(l) => lspi_description(l),
+    };
     let _ = writeln!(
         out,
-        "  router:     at ({}, {}, {}), coverage radius {} m, potential controller (eta {}, k3 {}, k4 {})",
-        r.position.x, r.position.y, r.position.z, r.coverage_radius, g.eta, g.k3, g.k4
+        "  router:     at ({}, {}, {}), coverage radius {} m, {controller}",
+        r.position.x, r.position.y, r.position.z, r.coverage_radius
     );
     let p = &s.sensors;
     let _ = writeln!(
@@ -182,4 +186,21 @@ pub fn run_report(s: &Scenario, sum: &Summary, out_dir: &Path) -> String {
     );
     let _ = writeln!(out, "  wrote:       {}/{{trajectory.csv, events.jsonl, summary.json}}", out_dir.display());
     out
+}
+
+/// One line on an LSPI router: its policy, whether it learns, its MDP size.
+pub fn lspi_description(l: &LspiSettings) -> String {
+    let policy = match &l.source {
+        PolicySource::Builtin => "the shipped policy".to_string(),
+        PolicySource::Untrained => "no policy (from scratch)".to_string(),
+        PolicySource::File(p) => format!("policy {}", p.display()),
+    };
+    let mode = if l.learn { "learning" } else { "frozen" };
+    format!(
+        "LSPI controller ({policy}, {mode}; {} RBFs x {} actions = {} features, decision every {} s)",
+        l.mdp.grid.len(),
+        l.mdp.n_actions(),
+        l.mdp.n_features(),
+        l.mdp.decision_period
+    )
 }

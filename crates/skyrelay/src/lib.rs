@@ -47,6 +47,7 @@ pub mod comms;
 pub mod control;
 pub mod geometry;
 pub mod integrate;
+pub mod lspi;
 pub mod metrics;
 pub mod output;
 pub mod record;

@@ -4,12 +4,15 @@ use crate::comms::{is_covered, router_distance};
 use crate::control::router::potential_router_control;
 use crate::control::sensor::{Gains, SensorContext, sensor_control};
 use crate::integrate::{HeldControls, Integrator};
+use crate::lspi::pilot::LspiPilot;
+use crate::metrics::{Summary, SummaryRecorder};
 use crate::record::{Contact, Event, EventKind, Frame, MemoryRecorder, Recorder, RouterFrame, SensorFrame};
-use crate::reward::reward;
-use crate::scenario::{AdvanceRule, RouterController, Scenario};
+use crate::reward::{connectivity_reward, effort_cost};
+use crate::scenario::{AdvanceRule, PotentialGains, RouterController, Scenario};
 use crate::world::{self, MobileRouter, MobileSensor, Repeller, RepellerId, SensorId, SensorInput, TargetId};
 use glam::DVec3;
 use std::io;
+use std::time::Instant;
 
 /// Why a run stopped before its end.
 #[derive(Debug, thiserror::Error)]
@@ -80,6 +83,26 @@ pub struct Mission {
     pub measured: Vec<bool>,
 }
 
+/// The controller flying the router, with its state.
+#[derive(Debug, Clone)]
+pub enum RouterPilot {
+    /// The potential router, eqs. (24)-(26).
+    Potential(PotentialGains),
+    /// The LSPI router (Algorithm 2), frozen or learning.
+    Lspi(Box<LspiPilot>),
+}
+
+impl RouterPilot {
+    /// The pilot `scenario` asks for; an LSPI router explores with the
+    /// scenario's seed.
+    pub fn for_scenario(scenario: &Scenario) -> Self {
+        match &scenario.router.controller {
+            RouterController::Potential(gains) => RouterPilot::Potential(*gains),
+            RouterController::Lspi(settings) => RouterPilot::Lspi(Box::new(LspiPilot::new(settings, scenario.seed))),
+        }
+    }
+}
+
 /// A run in progress: the scenario, the world state, and the scratch space
 /// of the step loop. [`Simulation::step`] does one step; [`Simulation::run`]
 /// does them all.
@@ -90,6 +113,7 @@ pub struct Simulation {
     sensors: Vec<MobileSensor>,
     router: MobileRouter,
     mission: Mission,
+    pilot: RouterPilot,
     integrator: Integrator,
     step: usize,
     last_step: usize,
@@ -118,6 +142,16 @@ pub struct Simulation {
 impl Simulation {
     /// A simulation at `t = 0` of `scenario`.
     pub fn new(scenario: &Scenario) -> Self {
+        Self::with_pilot(scenario, RouterPilot::for_scenario(scenario))
+    }
+
+    /// A simulation at `t = 0` of `scenario` with the router flown by
+    /// `pilot` instead of the scenario's controller: how a learner is
+    /// carried from one episode to the next ([`Self::into_pilot`]).
+    pub fn with_pilot(scenario: &Scenario, mut pilot: RouterPilot) -> Self {
+        if let RouterPilot::Lspi(p) = &mut pilot {
+            p.begin_episode(scenario.dt);
+        }
         let (sensors, router) = world::initial_agents(scenario);
         let repellers = world::repellers(scenario);
         let l = sensors.len();
@@ -133,6 +167,7 @@ impl Simulation {
             last_step: scenario.steps(),
             finished: false,
             mission_announced: false,
+            pilot,
             covered: vec![true; l],
             repeller_contact: vec![false; l * r],
             pair_contact: vec![false; l * l],
@@ -163,6 +198,16 @@ impl Simulation {
     /// The router's current state.
     pub fn router(&self) -> &MobileRouter {
         &self.router
+    }
+
+    /// The router's controller.
+    pub fn pilot(&self) -> &RouterPilot {
+        &self.pilot
+    }
+
+    /// Ends the simulation, handing back the router's controller.
+    pub fn into_pilot(self) -> RouterPilot {
+        self.pilot
     }
 
     /// Target progress.
@@ -204,14 +249,10 @@ impl Simulation {
         self.events.clear();
 
         self.update_targets(t);
-        let u_r = self.compute_controls();
+        let (u_r, rho_c) = self.compute_controls(k);
         let (connected, min_clearance, min_separation) = self.connectivity_and_contacts(t);
-        let upsilon = reward(
-            self.router_distances.iter().copied(),
-            u_r,
-            self.scenario.router.coverage_radius,
-            &self.scenario.reward,
-        );
+        // Eq. (18): Upsilon_k = rho_c(t_k) - u_r,k^T R u_r,k.
+        let upsilon = rho_c - effort_cost(u_r, &self.scenario.reward);
 
         for (((frame, s), u), g) in self.frames.iter_mut().zip(&self.sensors).zip(&self.inputs).zip(&self.gains) {
             *frame = SensorFrame {
@@ -228,7 +269,7 @@ impl Simulation {
             };
         }
         let router = RouterFrame { position: self.router.position, velocity: self.router.velocity, input: u_r };
-        if let Some((what, value)) = first_non_finite(&self.frames, &router, upsilon.total) {
+        if let Some((what, value)) = first_non_finite(&self.frames, &router, upsilon) {
             self.finished = true;
             return Err(SimError::NonFinite { t, what, value });
         }
@@ -241,7 +282,7 @@ impl Simulation {
             sensors: &self.frames,
             router,
             connected,
-            reward: upsilon.total,
+            reward: upsilon,
             target: self.mission.current,
             min_clearance,
             min_separation,
@@ -273,6 +314,17 @@ impl Simulation {
         let mut sim = Simulation::new(scenario);
         sim.run(&mut rec)?;
         Ok(rec)
+    }
+
+    /// Runs `scenario` to the end with `pilot` flying the router, keeping
+    /// only its summary; returns the pilot too (a learner carries over).
+    pub fn run_summary(scenario: &Scenario, pilot: RouterPilot) -> Result<(Summary, RouterPilot), SimError> {
+        let method = scenario.integrator.method.name();
+        let mut summary = SummaryRecorder::new(&scenario.name, method, scenario.targets.len(), scenario.dt);
+        let started = Instant::now();
+        let mut sim = Simulation::with_pilot(scenario, pilot);
+        sim.run(&mut summary)?;
+        Ok((summary.finish(started.elapsed().as_secs_f64()), sim.into_pilot()))
     }
 
     /// Stage 1: a sensor measures the current target at the first step where
@@ -308,8 +360,9 @@ impl Simulation {
     }
 
     /// Stage 2: every sensor's command and the router's, held over the step;
-    /// also each sensor's distance to the router, which stage 3 reuses.
-    fn compute_controls(&mut self) -> DVec3 {
+    /// also each sensor's distance to the router, which stage 3 reuses, and
+    /// `rho_c(t_k)` (eq. 15), which the reward and the LSPI router use.
+    fn compute_controls(&mut self, k: usize) -> (DVec3, f64) {
         let sc = &self.scenario;
         let cx = SensorContext {
             params: &sc.sensors,
@@ -330,9 +383,16 @@ impl Simulation {
         for (d, s) in self.router_distances.iter_mut().zip(&self.sensors) {
             *d = router_distance(router_xy, s.position);
         }
-        let RouterController::Potential(gains) = &sc.router.controller;
-        let sensors = self.sensors.iter().map(|s| s.position).zip(self.router_distances.iter().copied());
-        potential_router_control(self.router.position, self.router.velocity, sensors, gains, sc.router.coverage_radius)
+        let delta_r = sc.router.coverage_radius;
+        let rho_c = connectivity_reward(self.router_distances.iter().copied(), delta_r, &sc.reward);
+        let u_r = match &mut self.pilot {
+            RouterPilot::Potential(gains) => {
+                let sensors = self.sensors.iter().map(|s| s.position).zip(self.router_distances.iter().copied());
+                potential_router_control(self.router.position, self.router.velocity, sensors, gains, delta_r)
+            }
+            RouterPilot::Lspi(pilot) => pilot.control(k, &self.router, &self.sensors, rho_c, &sc.reward),
+        };
+        (u_r, rho_c)
     }
 
     /// Stage 3, before recording: coverage (Defs. 3.1-3.3) and collisions,

@@ -65,7 +65,41 @@ fn wrong_types_and_enum_values() {
     case("center = [-0.5, 0.6]", "center = [-0.5]", "length 1");
     case("shape = \"box\"", "shape = \"triangle\"", "unknown variant `triangle`");
     case("method = \"exact\"", "method = \"euler\"", "unknown variant `euler`");
-    case("controller = \"potential\"", "controller = \"lspi\"", "reserved");
+    case("controller = \"potential\"", "controller = \"learned\"", "unknown variant `learned`");
+}
+
+/// The paper scenario flown by the LSPI router with `lspi` as its table.
+fn lspi_case(lspi: &str, expected: &str) {
+    case("controller = \"potential\"", &format!("controller = \"lspi\"\nlspi = {{ {lspi} }} #<"), expected);
+}
+
+#[test]
+fn lspi_tables() {
+    lspi_case("accel = 0.7", "does not match the policy's accel = ");
+    lspi_case("centres = [[0.0], [0.0], [0.0], [0.0]]", "does not match the policy's centres");
+    lspi_case("policy = \"none\"", "untrained router");
+    lspi_case("policy = \"no-such-policy.json\"", "cannot use the policy: no-such-policy.json");
+    lspi_case("policy = \"none\", learn = true, levels = 1", "levels must be an integer from 2 to 9");
+    lspi_case("policy = \"none\", learn = true, decision_period = 0.015", "not a whole number of steps");
+    lspi_case("policy = \"none\", learn = true, centres = [[0.0], [0.0]]", "expected 4");
+    lspi_case("policy = \"none\", learn = true, widths = [1.0, 1.0, 0.0, 1.0]", "width of state dimension 3");
+    lspi_case("policy = \"none\", learn = true, centres = [[1.0, 0.0], [0.0], [0.0], [0.0]]", "strictly increasing");
+    lspi_case("policy = \"none\", learn = true, gamma = 1.0", "gamma must be in [0, 1)");
+    lspi_case("k_theta = 0", "k_theta must be an integer >= 1");
+    lspi_case("epsilon = { start = 0.1, min = 0.2 }", "above start");
+    lspi_case("epsilon = { decay = 1.5 }", "epsilon decay must be in [0, 1]");
+    lspi_case("solver = \"qr\"", "unknown variant `qr`");
+    lspi_case("bogus = 1", "unknown field `bogus`");
+}
+
+#[test]
+fn lspi_table_defaults_fly_the_shipped_policy() {
+    let (text, _) = mutate("controller = \"potential\"", "controller = \"lspi\"");
+    let s = Scenario::from_toml(&text, Path::new("paper.toml")).unwrap();
+    let skyrelay::scenario::RouterController::Lspi(l) = &s.router.controller else { panic!("not lspi") };
+    assert_eq!(l.source, skyrelay::lspi::pilot::PolicySource::Builtin);
+    assert!(!l.learn);
+    assert_eq!(l.theta.as_deref(), Some(&skyrelay::lspi::policy::Policy::builtin().theta[..]));
 }
 
 #[test]
@@ -245,7 +279,7 @@ potential = { k3 = 2.0 }
     assert_eq!(s.sensors.fov.range, 0.6);
     assert_eq!(s.sensor_starts[0].speed, 0.0);
     assert!((s.sensor_starts[0].heading - (4.0 - std::f64::consts::TAU)).abs() < 1e-15);
-    let skyrelay::scenario::RouterController::Potential(g) = s.router.controller;
+    let skyrelay::scenario::RouterController::Potential(g) = s.router.controller else { panic!("not potential") };
     assert_eq!((g.eta, g.k3, g.k4), (0.425, 2.0, 0.85));
     assert_eq!((s.reward.zeta, s.reward.tau, s.reward.weights), (0.5, 0.275, [0.5; 3]));
     assert_eq!(s.integrator.method, skyrelay::integrate::Method::Exact);

@@ -140,8 +140,59 @@ pub struct RouterTable {
     pub coverage_radius: S<f64>,
     pub controller: Option<S<ControllerKind>>,
     pub potential: Option<S<PotentialTable>>,
-    /// Reserved for the LSPI router (Algorithm 2); its keys are not read yet.
-    pub lspi: Option<S<toml::Table>>,
+    pub lspi: Option<S<LspiTable>>,
+}
+
+/// `lspi = { ... }` or `[router.lspi]`: the learning router (docs/lspi.md).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LspiTable {
+    pub policy: Option<S<String>>,
+    pub learn: Option<S<bool>>,
+    pub decision_period: Option<S<f64>>,
+    pub accel: Option<S<f64>>,
+    pub levels: Option<S<i64>>,
+    pub velocity: Option<S<VelocityKind>>,
+    pub centres: Option<S<Vec<Vec<f64>>>>,
+    pub widths: Option<S<Vec<f64>>>,
+    pub gamma: Option<S<f64>>,
+    pub k_theta: Option<S<i64>>,
+    pub beta_gamma: Option<S<f64>>,
+    pub epsilon: Option<S<EpsilonTable>>,
+    pub solver: Option<S<SolverKind>>,
+}
+
+/// `velocity = "relative" | "absolute"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityKind {
+    Relative,
+    Absolute,
+}
+
+/// `solver = "sherman-morrison" | "dense"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverKind {
+    ShermanMorrison,
+    Dense,
+}
+
+/// `epsilon = { start, min, decay }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EpsilonTable {
+    pub start: Option<S<f64>>,
+    pub min: Option<S<f64>>,
+    pub decay: Option<S<f64>>,
+}
+
+/// A learner configuration file for `skyrelay train --config`: one `[lspi]`
+/// table with the keys of `[router.lspi]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LspiConfigFile {
+    pub lspi: S<LspiTable>,
 }
 
 /// `potential = { eta, k3, k4 }`.

@@ -14,6 +14,7 @@ pub use error::ScenarioError;
 
 use crate::geometry::{Shape, Wall};
 use crate::integrate::Method;
+use crate::lspi::pilot::LspiSettings;
 use glam::{DVec2, DVec3};
 use std::path::Path;
 
@@ -194,14 +195,16 @@ impl PotentialGains {
 }
 
 /// Which controller flies the router.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum RouterController {
     /// The potential-field router the paper simulated (SPEC section 5).
     Potential(PotentialGains),
+    /// Online LSPI (Algorithm 2, SPEC section 5), trained or learning.
+    Lspi(Box<LspiSettings>),
 }
 
 /// The mobile router (SPEC section 2).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct RouterParams {
     /// Initial position (m); its z is the flight altitude.
     pub position: DVec3,
@@ -278,6 +281,17 @@ impl Scenario {
             ScenarioError::at(path, &prefix, valid..valid, "the file is not valid UTF-8 text, expected a TOML file")
         })?;
         Self::from_toml(&text, path)
+    }
+
+    /// Reads a learner configuration for `skyrelay train --config`: a TOML
+    /// file with one `[lspi]` table of `[router.lspi]`'s keys, where
+    /// `policy` defaults to `"none"` (learn from scratch) and learning is
+    /// always on. `dt` (s) is the control step the decision period must be
+    /// a whole multiple of.
+    pub fn load_lspi_config(path: &Path, dt: f64) -> Result<LspiSettings, ScenarioError> {
+        let bytes = std::fs::read(path).map_err(|source| ScenarioError::Io { path: path.to_path_buf(), source })?;
+        let text = String::from_utf8_lossy(&bytes);
+        validate::parse_lspi_config(&text, path, dt)
     }
 
     /// Parses and validates scenario text; `path` names it in messages and

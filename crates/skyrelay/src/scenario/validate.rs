@@ -4,6 +4,11 @@
 use super::file::{self, S, ScenarioFile, ShapeKind, ShapeTable};
 use super::*;
 use crate::geometry::{ConvexPolygon, OrientedBox, farthest_vertex_pair, wrap_angle};
+use crate::lspi::features::RbfGrid;
+use crate::lspi::learner::{Epsilon, LspiConfig, Solver};
+use crate::lspi::pilot::PolicySource;
+use crate::lspi::policy::{MAX_LEVELS, Policy, check_mdp};
+use crate::lspi::{RouterMdp, STATE_DIM, VelocityFrame};
 use std::ops::Range;
 use toml::de::{DeTable, DeValue};
 
@@ -138,7 +143,7 @@ impl Ctx<'_> {
             sensor_starts.push(start);
         }
 
-        let router = self.router(router_table, &workspace, coverage_radius)?;
+        let router = self.router(router_table, &workspace, coverage_radius, dt)?;
         let reward = self.reward(raw.reward.as_ref().map(|r| r.get_ref()))?;
         let integrator = self.integrator(raw.integrator.as_ref().map(|r| r.get_ref()))?;
 
@@ -400,7 +405,13 @@ impl Ctx<'_> {
         Ok(SensorStart { position, heading: wrap_angle(heading), speed })
     }
 
-    fn router(&self, r: &file::RouterTable, workspace: &Workspace, coverage_radius: f64) -> Result<RouterParams> {
+    fn router(
+        &self,
+        r: &file::RouterTable,
+        workspace: &Workspace,
+        coverage_radius: f64,
+        dt: f64,
+    ) -> Result<RouterParams> {
         let position = DVec3::from_array(*r.position.get_ref());
         if !workspace.contains(position) {
             return Err(
@@ -418,10 +429,13 @@ impl Ctx<'_> {
         if let Some(c) = &r.controller
             && *c.get_ref() == file::ControllerKind::Lspi
         {
-            return Err(self.err(
-                c.span(),
-                "controller = \"lspi\" (online LSPI, Algorithm 2) is reserved and not available in this version, expected \"potential\"",
-            ));
+            let settings = self.lspi(r.lspi.as_ref(), dt, false)?;
+            return Ok(RouterParams {
+                position,
+                velocity,
+                coverage_radius,
+                controller: RouterController::Lspi(Box::new(settings)),
+            });
         }
         let gains = match &r.potential {
             None => PotentialGains::PAPER,
@@ -436,6 +450,205 @@ impl Ctx<'_> {
             }
         };
         Ok(RouterParams { position, velocity, coverage_radius, controller: RouterController::Potential(gains) })
+    }
+
+    /// `[router.lspi]` (docs/lspi.md): the starting policy, the MDP (taken
+    /// from the policy, where every key given must agree with it, or from
+    /// the keys and their defaults for an untrained learner) and the
+    /// learner. `training`: for `skyrelay train --config`, where `policy`
+    /// defaults to `"none"` and learning is always on.
+    fn lspi(&self, table: Option<&S<file::LspiTable>>, dt: f64, training: bool) -> Result<LspiSettings> {
+        let empty = file::LspiTable {
+            policy: None,
+            learn: None,
+            decision_period: None,
+            accel: None,
+            levels: None,
+            velocity: None,
+            centres: None,
+            widths: None,
+            gamma: None,
+            k_theta: None,
+            beta_gamma: None,
+            epsilon: None,
+            solver: None,
+        };
+        let table_span = table.map(|t| t.span()).unwrap_or_default();
+        let t = table.map_or(&empty, |t| t.get_ref());
+
+        let source = match t.policy.as_ref().map(|p| p.get_ref().as_str()) {
+            None if training => PolicySource::Untrained,
+            None | Some("builtin") => PolicySource::Builtin,
+            Some("none") => PolicySource::Untrained,
+            Some(path) => {
+                let dir = self.path.parent().unwrap_or(Path::new(""));
+                PolicySource::File(dir.join(path))
+            }
+        };
+        let policy_span = t.policy.as_ref().map_or(table_span.clone(), |p| p.span());
+        let policy = match &source {
+            PolicySource::Builtin => Some(Policy::builtin().clone()),
+            PolicySource::Untrained => None,
+            PolicySource::File(path) => Some(
+                Policy::load(path).map_err(|e| self.err(policy_span.clone(), format!("cannot use the policy: {e}")))?,
+            ),
+        };
+        let learn = training || t.learn.as_ref().is_some_and(|l| *l.get_ref());
+        if policy.is_none() && !learn {
+            let span = t.learn.as_ref().map_or(policy_span.clone(), |l| l.span());
+            return Err(self.err(
+                span,
+                "policy = \"none\" with learn = false would fly an untrained router, expected learn = true (or a trained policy)",
+            ));
+        }
+
+        let mdp = match &policy {
+            Some(p) => {
+                self.lspi_keys_agree(t, &p.mdp)?;
+                p.mdp.clone()
+            }
+            None => self.lspi_mdp(t)?,
+        };
+        let steps = mdp.decision_period / dt;
+        if steps.round() < 1.0 || (steps - steps.round()).abs() > 1e-9 * steps {
+            let span = t.decision_period.as_ref().map_or(table_span.clone(), |d| d.span());
+            return Err(self.err(
+                span,
+                format!(
+                    "decision_period = {} s is not a whole number of steps of dt = {dt} s, expected a multiple of dt",
+                    mdp.decision_period
+                ),
+            ));
+        }
+
+        let k_theta = match &t.k_theta {
+            None => 10,
+            Some(k) if *k.get_ref() >= 1 => *k.get_ref() as u64,
+            Some(k) => return Err(self.err(k.span(), format!("k_theta must be an integer >= 1, got {}", k.get_ref()))),
+        };
+        let beta_gamma = self.positive_or(&t.beta_gamma, "beta_gamma", 1e-3)?;
+        let epsilon = self.epsilon(t.epsilon.as_ref())?;
+        let solver = match t.solver.as_ref().map(|s| *s.get_ref()) {
+            None | Some(file::SolverKind::ShermanMorrison) => Solver::ShermanMorrison,
+            Some(file::SolverKind::Dense) => Solver::Dense,
+        };
+        let learner = LspiConfig { gamma: mdp.gamma, k_theta, beta_gamma, epsilon, solver };
+        let theta = policy.map(|p| p.theta.into());
+        Ok(LspiSettings { mdp, theta, source, learn, learner })
+    }
+
+    /// With a policy, every MDP key given must equal the policy's value.
+    fn lspi_keys_agree(&self, t: &file::LspiTable, mdp: &RouterMdp) -> Result<()> {
+        let axes = mdp.grid.axes();
+        let velocity = match mdp.velocity {
+            VelocityFrame::Relative => file::VelocityKind::Relative,
+            VelocityFrame::Absolute => file::VelocityKind::Absolute,
+        };
+        let centres: Vec<Vec<f64>> = axes.iter().map(|a| a.centres.clone()).collect();
+        let widths: Vec<f64> = axes.iter().map(|a| a.width).collect();
+        self.agrees("decision_period", &t.decision_period, &mdp.decision_period)?;
+        self.agrees("accel", &t.accel, &mdp.accel)?;
+        self.agrees("levels", &t.levels, &(mdp.levels as i64))?;
+        self.agrees("velocity", &t.velocity, &velocity)?;
+        self.agrees("gamma", &t.gamma, &mdp.gamma)?;
+        self.agrees("centres", &t.centres, &centres)?;
+        self.agrees("widths", &t.widths, &widths)
+    }
+
+    /// `key`, when given, equals the policy's value.
+    fn agrees<T: PartialEq + std::fmt::Debug>(&self, key: &str, given: &Option<S<T>>, policy: &T) -> Result<()> {
+        match given {
+            Some(g) if g.get_ref() != policy => {
+                let show = |v: &T| format!("{v:?}").to_lowercase();
+                Err(self.err(
+                    g.span(),
+                    format!(
+                        "{key} = {} does not match the policy's {key} = {}; remove {key} to fly the policy as trained, or set policy = \"none\" to learn a new one",
+                        show(g.get_ref()),
+                        show(policy)
+                    ),
+                ))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// The MDP of an untrained learner: each key or its default.
+    fn lspi_mdp(&self, t: &file::LspiTable) -> Result<RouterMdp> {
+        let d = RouterMdp::defaults();
+        let decision_period = self.positive_or(&t.decision_period, "decision_period (s)", d.decision_period)?;
+        let accel = self.positive_or(&t.accel, "accel (m/s^2)", d.accel)?;
+        let levels = match &t.levels {
+            None => d.levels,
+            Some(l) if (2..=MAX_LEVELS as i64).contains(l.get_ref()) => *l.get_ref() as usize,
+            Some(l) => {
+                return Err(self
+                    .err(l.span(), format!("levels must be an integer from 2 to {MAX_LEVELS}, got {}", l.get_ref())));
+            }
+        };
+        let velocity = t.velocity.as_ref().map_or(d.velocity, |v| velocity_frame(*v.get_ref()));
+        let gamma = match &t.gamma {
+            None => d.gamma,
+            Some(g) if (0.0..1.0).contains(g.get_ref()) => *g.get_ref(),
+            Some(g) => return Err(self.err(g.span(), format!("gamma must be in [0, 1), got {}", g.get_ref()))),
+        };
+        let mut axes = d.grid.axes().to_vec();
+        if let Some(c) = &t.centres {
+            if c.get_ref().len() != STATE_DIM {
+                return Err(self.err(
+                    c.span(),
+                    format!("centres has {} lists, expected {STATE_DIM} (e_x, e_y, w_x, w_y)", c.get_ref().len()),
+                ));
+            }
+            for (axis, centres) in axes.iter_mut().zip(c.get_ref()) {
+                axis.centres.clone_from(centres);
+            }
+        }
+        if let Some(w) = &t.widths {
+            if w.get_ref().len() != STATE_DIM {
+                return Err(self.err(
+                    w.span(),
+                    format!("widths has {} values, expected {STATE_DIM} (e_x, e_y, w_x, w_y)", w.get_ref().len()),
+                ));
+            }
+            for (axis, width) in axes.iter_mut().zip(w.get_ref()) {
+                axis.width = *width;
+            }
+        }
+        let grid_span =
+            t.centres.as_ref().map(|c| c.span()).or(t.widths.as_ref().map(|w| w.span())).unwrap_or_default();
+        let grid = RbfGrid::new(axes).map_err(|e| self.err(grid_span.clone(), e))?;
+        let mdp = RouterMdp { decision_period, accel, levels, velocity, grid, gamma };
+        check_mdp(&mdp).map_err(|e| self.err(grid_span, e))?;
+        Ok(mdp)
+    }
+
+    fn epsilon(&self, e: Option<&S<file::EpsilonTable>>) -> Result<Epsilon> {
+        let d = DEFAULT_EPSILON;
+        let Some(e) = e else {
+            return Ok(d);
+        };
+        let span = e.span();
+        let e = e.get_ref();
+        let unit = |v: &Option<S<f64>>, name: &str, default: f64| -> Result<f64> {
+            match v {
+                None => Ok(default),
+                Some(x) if (0.0..=1.0).contains(x.get_ref()) => Ok(*x.get_ref()),
+                Some(x) => Err(self.err(x.span(), format!("epsilon {name} must be in [0, 1], got {}", x.get_ref()))),
+            }
+        };
+        let start = unit(&e.start, "start", d.start)?;
+        let min = unit(&e.min, "min", d.min.min(start))?;
+        let decay = unit(&e.decay, "decay", d.decay)?;
+        if decay == 0.0 {
+            let span = e.decay.as_ref().map_or(span.clone(), |x| x.span());
+            return Err(self.err(span, "epsilon decay must be in (0, 1], got 0"));
+        }
+        if min > start {
+            let span = e.min.as_ref().map_or(span, |x| x.span());
+            return Err(self.err(span, format!("epsilon min = {min} is above start = {start}, expected min <= start")));
+        }
+        Ok(Epsilon { start, min, decay })
     }
 
     fn reward(&self, r: Option<&file::RewardTable>) -> Result<RewardParams> {
@@ -475,6 +688,25 @@ impl Ctx<'_> {
             rtol: self.positive_or(&i.rtol, "integrator rtol", d.rtol)?,
             atol: self.positive_or(&i.atol, "integrator atol", d.atol)?,
         })
+    }
+}
+
+/// Parses a `skyrelay train --config` file: one `[lspi]` table.
+pub(super) fn parse_lspi_config(text: &str, path: &Path, dt: f64) -> Result<LspiSettings, ScenarioError> {
+    let cx = Ctx { text, path };
+    let document = DeTable::parse(text).map_err(|e| cx.toml_error(&e))?;
+    reject_non_finite(&cx, document.get_ref())?;
+    let raw: file::LspiConfigFile = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
+    cx.lspi(Some(&raw.lspi), dt, true)
+}
+
+/// The default exploration schedule: `eps_k = max(0.05, 0.5 0.9999^k)`.
+pub const DEFAULT_EPSILON: Epsilon = Epsilon { start: 0.5, min: 0.05, decay: 0.9999 };
+
+fn velocity_frame(v: file::VelocityKind) -> VelocityFrame {
+    match v {
+        file::VelocityKind::Relative => VelocityFrame::Relative,
+        file::VelocityKind::Absolute => VelocityFrame::Absolute,
     }
 }
 

@@ -1,0 +1,196 @@
+//! The learning router: online least-squares policy iteration (Sec. 4.2,
+//! Algorithm 2, SPEC section 5), which the paper proposed and did not
+//! implement.
+//!
+//! - [`features`]: normalised Gaussian RBFs over the learner's state.
+//! - [`learner`]: LSTD-Q (eqs. 22-23) with an incremental Sherman-Morrison
+//!   solver, and Algorithm 2 itself, independent of the robots.
+//! - [`RouterMdp`] (here): what the learner sees and does: the state (the
+//!   router relative to the team), the discrete accelerations, the decision
+//!   period, the discount.
+//! - [`policy`]: `theta` with its [`RouterMdp`] in a versioned file.
+//! - [`pilot`]: the controller that flies the router inside a
+//!   [`crate::Simulation`], deciding every decision period and learning from
+//!   the reward (eq. 18) when asked to.
+//! - [`train`]: many episodes over many scenarios with one learner.
+//!
+//! `docs/lspi.md` explains the MDP and the parameters, with results.
+
+pub mod features;
+pub mod learner;
+pub mod pilot;
+pub mod policy;
+pub mod train;
+
+use crate::world::{MobileRouter, MobileSensor};
+use features::{Axis, RbfGrid};
+use glam::DVec2;
+
+/// Dimension of the learner's state.
+pub const STATE_DIM: usize = 4;
+
+/// Which velocity the learner's state holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VelocityFrame {
+    /// `q_r' - mean_i v_i (cos theta_i, sin theta_i)`: the router's velocity
+    /// relative to the team's mean velocity (default).
+    Relative,
+    /// `q_r'` itself.
+    Absolute,
+}
+
+impl VelocityFrame {
+    /// The name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            VelocityFrame::Relative => "relative",
+            VelocityFrame::Absolute => "absolute",
+        }
+    }
+}
+
+/// The router's decision problem as the learner sees it: everything needed
+/// to rebuild the features and actions of a policy (SPEC section 5).
+///
+/// - State `x = [e_x, e_y, w_x, w_y]`, with `e = p_r - mean_i p_i` (m) and
+///   `w` the router's xy velocity, relative to the team's mean velocity
+///   ([`VelocityFrame`], m/s).
+/// - Actions: the `levels x levels` grid of xy accelerations with each
+///   component in `linspace(-accel, accel, levels)` (m/s^2), `u_z = 0`;
+///   index `ix levels + iy`.
+/// - Held for `decision_period` (s); one transition per decision.
+/// - Discount `gamma` per decision.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RouterMdp {
+    /// Seconds between decisions (a whole number of steps).
+    pub decision_period: f64,
+    /// Largest acceleration component (m/s^2).
+    pub accel: f64,
+    /// Acceleration levels per axis, >= 2.
+    pub levels: usize,
+    /// The velocity in the state.
+    pub velocity: VelocityFrame,
+    /// RBFs over `x`, in the order `e_x, e_y, w_x, w_y`.
+    pub grid: RbfGrid,
+    /// `gamma` in [0, 1).
+    pub gamma: f64,
+}
+
+impl RouterMdp {
+    /// Default decision period (s), SPEC section 5.
+    pub const DECISION_PERIOD: f64 = 0.1;
+    /// Default largest acceleration (m/s^2).
+    pub const ACCEL: f64 = 0.5;
+    /// Default levels per axis: `{-a, 0, a}`.
+    pub const LEVELS: usize = 3;
+    /// Default discount per decision.
+    pub const GAMMA: f64 = 0.9;
+
+    /// Default centres of the position error `e` (m), per axis.
+    pub fn default_position_axis() -> Axis {
+        Axis { centres: vec![-0.6, 0.0, 0.6], width: 0.3 }
+    }
+
+    /// Default centres of the velocity `w` (m/s), per axis.
+    pub fn default_velocity_axis() -> Axis {
+        Axis { centres: vec![-0.4, 0.0, 0.4], width: 0.2 }
+    }
+
+    /// The default grid: [`Self::default_position_axis`] for `e_x, e_y`,
+    /// [`Self::default_velocity_axis`] for `w_x, w_y`.
+    pub fn default_grid() -> RbfGrid {
+        let (p, v) = (Self::default_position_axis(), Self::default_velocity_axis());
+        RbfGrid::new(vec![p.clone(), p, v.clone(), v]).expect("the default grid is valid")
+    }
+
+    /// The documented defaults.
+    pub fn defaults() -> Self {
+        RouterMdp {
+            decision_period: Self::DECISION_PERIOD,
+            accel: Self::ACCEL,
+            levels: Self::LEVELS,
+            velocity: VelocityFrame::Relative,
+            grid: Self::default_grid(),
+            gamma: Self::GAMMA,
+        }
+    }
+
+    /// `|A| = levels^2`.
+    pub fn n_actions(&self) -> usize {
+        self.levels * self.levels
+    }
+
+    /// `m = n_rbf |A|`.
+    pub fn n_features(&self) -> usize {
+        self.grid.len() * self.n_actions()
+    }
+
+    /// The xy acceleration of action `index` (m/s^2).
+    pub fn action(&self, index: usize) -> DVec2 {
+        let level = |i: usize| -self.accel + 2.0 * self.accel * i as f64 / (self.levels - 1) as f64;
+        DVec2::new(level(index / self.levels), level(index % self.levels))
+    }
+
+    /// Action indices by increasing `|u|`, then index: the tie-breaking
+    /// order of the greedy policy, so an untrained policy hovers.
+    pub fn preference(&self) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.n_actions()).collect();
+        order.sort_by(|&a, &b| {
+            self.action(a).length_squared().total_cmp(&self.action(b).length_squared()).then(a.cmp(&b))
+        });
+        order
+    }
+
+    /// The learner's state `x` (see [`RouterMdp`]).
+    pub fn state(&self, router: &MobileRouter, sensors: &[MobileSensor]) -> [f64; STATE_DIM] {
+        let n = sensors.len().max(1) as f64;
+        let centroid = sensors.iter().map(|s| s.position).sum::<DVec2>() / n;
+        let e = router.position.truncate() - centroid;
+        let mut w = router.velocity.truncate();
+        if self.velocity == VelocityFrame::Relative {
+            let (sum_x, sum_y) = sensors
+                .iter()
+                .fold((0.0, 0.0), |(x, y), s| (x + s.speed * s.heading.cos(), y + s.speed * s.heading.sin()));
+            w -= DVec2::new(sum_x, sum_y) / n;
+        }
+        [e.x, e.y, w.x, w.y]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    #[test]
+    fn actions_are_the_grid() {
+        let mdp = RouterMdp { accel: 2.0, ..RouterMdp::defaults() };
+        assert_eq!(mdp.n_actions(), 9);
+        assert_eq!(mdp.action(0), DVec2::new(-2.0, -2.0));
+        assert_eq!(mdp.action(4), DVec2::ZERO);
+        assert_eq!(mdp.action(5), DVec2::new(0.0, 2.0));
+        assert_eq!(mdp.action(8), DVec2::new(2.0, 2.0));
+        let pref = mdp.preference();
+        assert_eq!(pref[0], 4);
+        assert_eq!(&pref[1..5], &[1, 3, 5, 7]);
+        assert_eq!(mdp.n_features(), 81 * 9);
+    }
+
+    #[test]
+    fn state_is_relative_to_the_team() {
+        let sensors = [
+            MobileSensor { position: DVec2::new(1.0, 0.0), heading: 0.0, speed: 0.2 },
+            MobileSensor { position: DVec2::new(-1.0, 2.0), heading: std::f64::consts::FRAC_PI_2, speed: 0.4 },
+        ];
+        let router = MobileRouter { position: DVec3::new(0.5, 0.5, 1.0), velocity: DVec3::new(0.3, -0.1, 0.0) };
+        let mdp = RouterMdp::defaults();
+        let x = mdp.state(&router, &sensors);
+        // centroid (0, 1); team velocity ((0.2 + 0) / 2, (0 + 0.4) / 2) = (0.1, 0.2).
+        assert_eq!(x[0], 0.5);
+        assert_eq!(x[1], -0.5);
+        assert!((x[2] - 0.2).abs() < 1e-15);
+        assert!((x[3] + 0.3).abs() < 1e-15);
+        let abs = RouterMdp { velocity: VelocityFrame::Absolute, ..mdp }.state(&router, &sensors);
+        assert_eq!([abs[2], abs[3]], [0.3, -0.1]);
+    }
+}

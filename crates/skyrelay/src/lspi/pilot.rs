@@ -1,0 +1,179 @@
+//! The LSPI router inside a simulation: a decision every
+//! `decision_period`, the action held in between (SPEC section 5), and,
+//! when learning, one Algorithm 2 transition per decision interval.
+//!
+//! At the decision step `k`, the pilot
+//! 1. reads the state `x_k` and its features;
+//! 2. if learning and a decision was made before, learns from the transition
+//!    `(x_{k-1}, u_{k-1}) -> Upsilon_k, x_k`, where `Upsilon_k` is eq. (18)
+//!    at the end of the interval with the applied action
+//!    `rho_c(t_k) - u_{k-1}^T R u_{k-1}` (Algorithm 2, lines 6-14);
+//! 3. picks `u_k`: greedy in the current `theta` (line 12), or, when
+//!    learning, a uniform random action with probability `eps_k` (line 5).
+
+use super::RouterMdp;
+use super::learner::{LspiConfig, OnlineLspi, greedy};
+use crate::reward::effort_cost;
+use crate::scenario::RewardParams;
+use crate::world::{MobileRouter, MobileSensor};
+use glam::DVec3;
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// Where an LSPI router's policy comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PolicySource {
+    /// The policy shipped with skyrelay (`policies/lspi-router.json`).
+    Builtin,
+    /// None: `theta = 0`, learned from scratch.
+    Untrained,
+    /// A policy file.
+    File(PathBuf),
+}
+
+/// A validated `[router.lspi]` table: the MDP, the starting policy, and
+/// whether and how to keep learning.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LspiSettings {
+    /// Features, actions, timing, discount.
+    pub mdp: RouterMdp,
+    /// The starting `theta` (`None`: untrained, all zero).
+    pub theta: Option<Arc<[f64]>>,
+    /// Where `theta` came from.
+    pub source: PolicySource,
+    /// Whether the router keeps learning during the run.
+    pub learn: bool,
+    /// Algorithm 2's parameters (`gamma` equals `mdp.gamma`).
+    pub learner: LspiConfig,
+}
+
+/// What one episode taught, for progress reports and learning curves.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EpisodeStats {
+    /// Transitions learned from.
+    pub transitions: u64,
+    /// Decisions that explored.
+    pub explored: u64,
+    /// Sum of the transitions' rewards.
+    pub reward_sum: f64,
+}
+
+/// The LSPI router controller (see the module documentation).
+#[derive(Debug, Clone)]
+pub struct LspiPilot {
+    mdp: RouterMdp,
+    preference: Vec<usize>,
+    /// The frozen policy's `theta` when not learning.
+    theta: Vec<f64>,
+    learner: Option<OnlineLspi>,
+    rng: Xoshiro256PlusPlus,
+    steps_per_decision: usize,
+    action: usize,
+    /// The action of the last decision of this episode, if any.
+    pending: Option<usize>,
+    psi: Vec<f64>,
+    psi_prev: Vec<f64>,
+    episode: EpisodeStats,
+}
+
+impl LspiPilot {
+    /// A pilot for `settings`, exploring with a generator seeded by `seed`.
+    pub fn new(settings: &LspiSettings, seed: u64) -> Self {
+        let mdp = settings.mdp.clone();
+        let preference = mdp.preference();
+        let m = mdp.n_features();
+        let theta = settings.theta.as_deref().map_or_else(|| vec![0.0; m], <[f64]>::to_vec);
+        let learner = settings.learn.then(|| {
+            let config = LspiConfig { gamma: mdp.gamma, ..settings.learner };
+            OnlineLspi::new(mdp.grid.len(), mdp.n_actions(), config, Some(theta.clone()), preference.clone())
+        });
+        let n = mdp.grid.len();
+        LspiPilot {
+            action: preference[0],
+            preference,
+            theta,
+            learner,
+            rng: Xoshiro256PlusPlus::seed_from_u64(seed),
+            steps_per_decision: 1,
+            pending: None,
+            psi: vec![0.0; n],
+            psi_prev: vec![0.0; n],
+            episode: EpisodeStats::default(),
+            mdp,
+        }
+    }
+
+    /// The MDP.
+    pub fn mdp(&self) -> &RouterMdp {
+        &self.mdp
+    }
+
+    /// The current policy's `theta`.
+    pub fn theta(&self) -> &[f64] {
+        self.learner.as_ref().map_or(&self.theta, |l| l.theta())
+    }
+
+    /// The learner, when learning.
+    pub fn learner(&self) -> Option<&OnlineLspi> {
+        self.learner.as_ref()
+    }
+
+    /// This episode's statistics so far.
+    pub fn episode(&self) -> EpisodeStats {
+        self.episode
+    }
+
+    /// Starts an episode with control step `dt` (s): no pending
+    /// transition, the hover action held until the first decision. The
+    /// decision period is rounded to a whole number of steps (at least one).
+    pub fn begin_episode(&mut self, dt: f64) {
+        self.steps_per_decision = ((self.mdp.decision_period / dt).round() as usize).max(1);
+        self.pending = None;
+        self.action = self.preference[0];
+        self.episode = EpisodeStats::default();
+    }
+
+    /// The router's control at step `k` (see the module documentation),
+    /// given `rho_c(t_k)` (eq. 15) and the reward weights.
+    pub fn control(
+        &mut self,
+        k: usize,
+        router: &MobileRouter,
+        sensors: &[MobileSensor],
+        rho_c: f64,
+        reward: &RewardParams,
+    ) -> DVec3 {
+        if k % self.steps_per_decision == 0 {
+            self.decide(router, sensors, rho_c, reward);
+        }
+        self.mdp.action(self.action).extend(0.0)
+    }
+
+    fn decide(&mut self, router: &MobileRouter, sensors: &[MobileSensor], rho_c: f64, reward: &RewardParams) {
+        let x = self.mdp.state(router, sensors);
+        self.mdp.grid.evaluate(&x, &mut self.psi);
+        let action = match &mut self.learner {
+            None => greedy(&self.theta, &self.psi, &self.preference),
+            Some(learner) => {
+                if let Some(prev) = self.pending {
+                    let upsilon = rho_c - effort_cost(self.mdp.action(prev).extend(0.0), reward);
+                    learner.learn(&self.psi_prev, prev, upsilon, &self.psi);
+                    self.episode.transitions += 1;
+                    self.episode.reward_sum += upsilon;
+                }
+                let explore = self.rng.random::<f64>() < learner.epsilon();
+                if explore {
+                    self.episode.explored += 1;
+                    self.rng.random_range(0..self.mdp.n_actions() as u32) as usize
+                } else {
+                    learner.greedy(&self.psi)
+                }
+            }
+        };
+        self.action = action;
+        self.pending = Some(action);
+        std::mem::swap(&mut self.psi, &mut self.psi_prev);
+    }
+}
