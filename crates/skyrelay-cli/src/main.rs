@@ -1,14 +1,18 @@
-//! `skyrelay`: check and run scenario files.
+//! `skyrelay`: check and run scenario files; generate scenarios, train the
+//! LSPI router and compare routers.
 //!
 //! Exit codes: 0 success, 1 runtime failure (I/O, or a run that overflows
 //! double precision), 2 bad input or usage.
 
 mod describe;
+mod learning;
 
 use clap::{Parser, Subcommand, ValueEnum};
+use skyrelay::generate::Counts;
 use skyrelay::integrate::Method;
 use skyrelay::output::{self, OutputError};
 use skyrelay::{Scenario, ScenarioError};
+use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -37,6 +41,95 @@ Invalid files get one message FILE:LINE:COL: what is wrong, and exit code 2.")]
     Check {
         /// The scenario file (TOML, see the README for the format).
         scenario: PathBuf,
+    },
+    /// Write random valid scenarios (varied teams, obstacles, targets) for
+    /// training and evaluating routers.
+    #[command(after_help = "Example:  skyrelay generate --count 200 --seed 1 --out scenarios/train")]
+    Generate {
+        /// How many scenarios.
+        #[arg(long)]
+        count: usize,
+        /// Seed of the generator; the same seed gives the same files.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output directory (new or empty, unless --force).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Sensors per scenario, A..B (inclusive) or N.
+        #[arg(long, value_name = "A..B", default_value = "2..5", value_parser = learning::parse_range)]
+        sensors: RangeInclusive<usize>,
+        /// Obstacles per scenario.
+        #[arg(long, value_name = "A..B", default_value = "0..6", value_parser = learning::parse_range)]
+        obstacles: RangeInclusive<usize>,
+        /// Targets per scenario.
+        #[arg(long, value_name = "A..B", default_value = "1..3", value_parser = learning::parse_range)]
+        targets: RangeInclusive<usize>,
+        /// Write into a non-empty directory.
+        #[arg(long)]
+        force: bool,
+        /// Print nothing on success.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Train the LSPI router (online LSPI, Algorithm 2) over many episodes and
+    /// save the policy and its learning curve.
+    #[command(
+        after_help = "Example:  skyrelay train scenarios/train --episodes 200 --seed 1 --out policies/lspi-router.json
+A directory stands for the .toml files in it. The learner's settings are the documented
+defaults, or the [lspi] table of --config FILE (the keys of [router.lspi])."
+    )]
+    Train {
+        /// Scenario files or directories of them.
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+        /// Episodes (full runs), visiting the scenarios in a seeded random order.
+        #[arg(long)]
+        episodes: u64,
+        /// Where to write the policy (JSON).
+        #[arg(long, value_name = "POLICY")]
+        out: PathBuf,
+        /// Seed of exploration and episode order.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// A TOML file with an [lspi] table of learner settings.
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// The learning curve CSV [default: POLICY with extension .curve.csv].
+        #[arg(long, value_name = "FILE")]
+        curve: Option<PathBuf>,
+        /// Overwrite an existing policy and curve.
+        #[arg(long)]
+        force: bool,
+        /// No progress bar or report.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Run every scenario with every router, in parallel, and tabulate
+    /// connectivity, reward and effort per router.
+    #[command(
+        after_help = "Example:  skyrelay compare scenarios/eval --router potential --router lspi --out runs/compare
+Routers: potential; lspi (the shipped policy, frozen); lspi:POLICY (frozen);
+lspi-online (learning from scratch during each run); lspi-online:POLICY (from POLICY, still learning)."
+    )]
+    Compare {
+        /// Scenario files or directories of them.
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+        /// A router to compare (repeat the option for each).
+        #[arg(long = "router", required = true, value_parser = learning::parse_router)]
+        routers: Vec<learning::RouterChoice>,
+        /// Parallel runs [default: one per core].
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Directory for compare.csv, compare.md and runs.csv.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Overwrite the results in a non-empty output directory.
+        #[arg(long)]
+        force: bool,
+        /// No progress bar or table.
+        #[arg(long, short)]
+        quiet: bool,
     },
 }
 
@@ -92,6 +185,15 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => run(args),
         Command::Check { scenario } => check(&scenario),
+        Command::Generate { count, seed, out, sensors, obstacles, targets, force, quiet } => {
+            learning::generate(count, seed, Counts { sensors, obstacles, targets }, &out, force, quiet)
+        }
+        Command::Train { scenarios, episodes, out, seed, config, curve, force, quiet } => {
+            learning::train(learning::TrainOptions { scenarios, episodes, out, seed, config, curve, force, quiet })
+        }
+        Command::Compare { scenarios, routers, jobs, out, force, quiet } => {
+            learning::compare(learning::CompareOptions { scenarios, routers, jobs, out, force, quiet })
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -117,6 +219,11 @@ fn render(e: &anyhow::Error) -> String {
         return e.to_string();
     }
     format!("skyrelay: error: {e:#}")
+}
+
+/// A bad-input failure with a plain message.
+fn bad(message: impl Into<String>) -> Failure {
+    Failure::BadInput(anyhow::anyhow!(message.into()))
 }
 
 fn load(path: &Path) -> Result<Scenario, Failure> {

@@ -218,3 +218,69 @@ fn overflow_stops_the_run_without_writing_infinities() {
     let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
+
+/// `generate`, then `train` with a small feature grid, then `compare`.
+#[test]
+fn generate_train_compare() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let out = skyrelay(dir, &["generate", "--count", "3", "--seed", "4", "--out", "gen", "--sensors", "1..3"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("gen")).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    assert_eq!(files.len(), 3);
+    for f in &files {
+        let out = skyrelay(dir, &["check", f.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    }
+    // Never into a non-empty directory without --force.
+    let again = skyrelay(dir, &["generate", "--count", "1", "--out", "gen"]);
+    assert_eq!(again.status.code(), Some(2));
+
+    // 4 RBFs x 9 actions keeps the debug build fast.
+    std::fs::write(dir.join("small.toml"), "[lspi]\ncentres = [[0.0, 1.0], [0.0, 1.0], [0.0], [0.0]]\n").unwrap();
+    let train = ["train", "gen", "--episodes", "2", "--seed", "3", "--config", "small.toml", "--out", "p.json", "-q"];
+    let out = skyrelay(dir, &train);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let policy: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("p.json")).unwrap()).unwrap();
+    assert_eq!(policy["theta"].as_array().unwrap().len(), 36);
+    assert_eq!(policy["training"]["transitions"], 2 * 600);
+    let curve = std::fs::read_to_string(dir.join("p.curve.csv")).unwrap();
+    assert_eq!(curve.lines().count(), 3);
+    assert!(curve.starts_with("episode,scenario,reward_mean,connected_fraction"));
+    assert_eq!(skyrelay(dir, &train).status.code(), Some(2), "refuses to overwrite the policy");
+
+    let compare = ["compare", "gen", "--router", "potential", "--router", "lspi:p.json", "--jobs", "2", "--out", "cmp"];
+    let out = skyrelay(dir, &compare);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("lspi:p.json"));
+    let csv = std::fs::read_to_string(dir.join("cmp/compare.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(header.starts_with(
+        "router,scenarios,connected_fraction_mean,connected_fraction_min,longest_outage_max,reward_mean,router_effort_mean,scenarios_with_outage"
+    ));
+    assert_eq!(csv.lines().count(), 3);
+    assert_eq!(std::fs::read_to_string(dir.join("cmp/runs.csv")).unwrap().lines().count(), 7);
+    assert!(std::fs::read_to_string(dir.join("cmp/compare.md")).unwrap().contains("| potential | 3 |"));
+
+    // A corrupt policy is refused before anything runs.
+    let text_policy = std::fs::read_to_string(dir.join("p.json")).unwrap();
+    std::fs::write(dir.join("bad.json"), &text_policy[..text_policy.len() / 2]).unwrap();
+    let out = skyrelay(dir, &["compare", "gen", "--router", "lspi:bad.json"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("not valid JSON"), "{}", text(&out.stderr));
+}
+
+#[test]
+fn run_flies_the_shipped_lspi_policy() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 3.0);
+    let lspi =
+        std::fs::read_to_string(&scenario).unwrap().replace("controller = \"potential\"", "controller = \"lspi\"");
+    std::fs::write(&scenario, lspi).unwrap();
+    let out = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "r"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let check = skyrelay(tmp.path(), &["check", scenario.to_str().unwrap()]);
+    assert!(text(&check.stdout).contains("LSPI controller (the shipped policy, frozen"), "{}", text(&check.stdout));
+}

@@ -45,6 +45,7 @@
 
 pub mod comms;
 pub mod control;
+pub mod generate;
 pub mod geometry;
 pub mod integrate;
 pub mod lspi;

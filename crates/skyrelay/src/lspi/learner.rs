@@ -206,6 +206,9 @@ pub struct Epsilon {
 }
 
 impl Epsilon {
+    /// The default schedule: `eps_k = max(0.05, 0.5 0.9999^k)`.
+    pub const DEFAULT: Epsilon = Epsilon { start: 0.5, min: 0.05, decay: 0.9999 };
+
     /// `eps_k`.
     pub fn at(&self, k: u64) -> f64 {
         // powf of an integer-valued exponent: exact enough, and deterministic.
@@ -226,6 +229,25 @@ pub struct LspiConfig {
     pub epsilon: Epsilon,
     /// How eq. (23) is solved.
     pub solver: Solver,
+}
+
+impl LspiConfig {
+    /// Default `K_theta`.
+    pub const K_THETA: u64 = 10;
+    /// Default `beta_Gamma`.
+    pub const BETA_GAMMA: f64 = 1e-3;
+
+    /// The defaults for discount `gamma`: `K_theta = 10`, `beta_Gamma =
+    /// 1e-3`, [`Epsilon::DEFAULT`], Sherman-Morrison.
+    pub fn defaults(gamma: f64) -> Self {
+        LspiConfig {
+            gamma,
+            k_theta: Self::K_THETA,
+            beta_gamma: Self::BETA_GAMMA,
+            epsilon: Epsilon::DEFAULT,
+            solver: Solver::ShermanMorrison,
+        }
+    }
 }
 
 /// Online LSPI (Algorithm 2): the greedy policy `h_l` of the current

@@ -29,6 +29,14 @@ use glam::DVec2;
 /// Dimension of the learner's state.
 pub const STATE_DIM: usize = 4;
 
+/// The decision period `period` (s) as a whole number of control steps
+/// `dt` (s), if it is one (to 1e-9 relative).
+pub fn steps_per_decision(period: f64, dt: f64) -> Option<usize> {
+    let steps = period / dt;
+    let whole = steps.round();
+    (whole >= 1.0 && (steps - whole).abs() <= 1e-9 * steps).then_some(whole as usize)
+}
+
 /// Which velocity the learner's state holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum VelocityFrame {
@@ -60,6 +68,13 @@ impl VelocityFrame {
 ///   index `ix levels + iy`.
 /// - Held for `decision_period` (s); one transition per decision.
 /// - Discount `gamma` per decision.
+/// - With `mirror` (default), the features see the state reflected into the
+///   quadrant `e_x >= 0, e_y >= 0` (each axis whose `e` is negative has `e`
+///   and `w` negated), and the chosen action is reflected back. The router's
+///   dynamics and the reward are unchanged by these reflections, so the
+///   Q-function of the reflected problem is the same; the learner sees four
+///   times the data per feature, and its policy is symmetric by
+///   construction.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RouterMdp {
     /// Seconds between decisions (a whole number of steps).
@@ -74,26 +89,29 @@ pub struct RouterMdp {
     pub grid: RbfGrid,
     /// `gamma` in [0, 1).
     pub gamma: f64,
+    /// Learn on the mirror-reflected state (see above).
+    pub mirror: bool,
 }
 
 impl RouterMdp {
     /// Default decision period (s), SPEC section 5.
     pub const DECISION_PERIOD: f64 = 0.1;
     /// Default largest acceleration (m/s^2).
-    pub const ACCEL: f64 = 0.5;
+    pub const ACCEL: f64 = 1.0;
     /// Default levels per axis: `{-a, 0, a}`.
     pub const LEVELS: usize = 3;
-    /// Default discount per decision.
-    pub const GAMMA: f64 = 0.9;
+    /// Default discount per decision (a horizon of about 5 s).
+    pub const GAMMA: f64 = 0.98;
 
-    /// Default centres of the position error `e` (m), per axis.
+    /// Default centres of the (mirrored, so non-negative) position error
+    /// `e` (m), per axis.
     pub fn default_position_axis() -> Axis {
-        Axis { centres: vec![-0.6, 0.0, 0.6], width: 0.3 }
+        Axis { centres: vec![0.0, 0.5, 1.0], width: 0.25 }
     }
 
     /// Default centres of the velocity `w` (m/s), per axis.
     pub fn default_velocity_axis() -> Axis {
-        Axis { centres: vec![-0.4, 0.0, 0.4], width: 0.2 }
+        Axis { centres: vec![-0.5, 0.0, 0.5], width: 0.25 }
     }
 
     /// The default grid: [`Self::default_position_axis`] for `e_x, e_y`,
@@ -112,6 +130,7 @@ impl RouterMdp {
             velocity: VelocityFrame::Relative,
             grid: Self::default_grid(),
             gamma: Self::GAMMA,
+            mirror: true,
         }
     }
 
@@ -139,6 +158,29 @@ impl RouterMdp {
             self.action(a).length_squared().total_cmp(&self.action(b).length_squared()).then(a.cmp(&b))
         });
         order
+    }
+
+    /// The state the features see and the reflections that gave it: with
+    /// `mirror`, each axis whose `e` is negative is negated (see
+    /// [`RouterMdp`]); the flags say which.
+    pub fn canonical(&self, x: [f64; STATE_DIM]) -> ([f64; STATE_DIM], [bool; 2]) {
+        let flip = [self.mirror && x[0] < 0.0, self.mirror && x[1] < 0.0];
+        let sign = |f: bool| if f { -1.0 } else { 1.0 };
+        let (sx, sy) = (sign(flip[0]), sign(flip[1]));
+        ([sx * x[0], sy * x[1], sx * x[2], sy * x[3]], flip)
+    }
+
+    /// Action `index` with its components negated on the `flip`ped axes
+    /// (an involution: it maps canonical actions to actual ones and back).
+    pub fn reflect_action(&self, index: usize, flip: [bool; 2]) -> usize {
+        let (mut ix, mut iy) = (index / self.levels, index % self.levels);
+        if flip[0] {
+            ix = self.levels - 1 - ix;
+        }
+        if flip[1] {
+            iy = self.levels - 1 - iy;
+        }
+        ix * self.levels + iy
     }
 
     /// The learner's state `x` (see [`RouterMdp`]).
@@ -174,6 +216,22 @@ mod tests {
         assert_eq!(pref[0], 4);
         assert_eq!(&pref[1..5], &[1, 3, 5, 7]);
         assert_eq!(mdp.n_features(), 81 * 9);
+        assert!(mdp.mirror);
+    }
+
+    #[test]
+    fn mirroring_reflects_state_and_actions() {
+        let mdp = RouterMdp::defaults();
+        let (x, flip) = mdp.canonical([-0.5, 0.25, 0.1, -0.2]);
+        assert_eq!((x, flip), ([0.5, 0.25, -0.1, -0.2], [true, false]));
+        // (-a, +a) on a flipped x axis is (+a, +a).
+        assert_eq!(mdp.reflect_action(2, flip), 8);
+        for a in 0..9 {
+            assert_eq!(mdp.reflect_action(mdp.reflect_action(a, [true, true]), [true, true]), a);
+            assert_eq!(mdp.action(mdp.reflect_action(a, [true, true])), -mdp.action(a));
+        }
+        let plain = RouterMdp { mirror: false, ..mdp };
+        assert_eq!(plain.canonical([-0.5, 0.25, 0.1, -0.2]).1, [false, false]);
     }
 
     #[test]

@@ -3,16 +3,19 @@
 //! when learning, one Algorithm 2 transition per decision interval.
 //!
 //! At the decision step `k`, the pilot
-//! 1. reads the state `x_k` and its features;
+//! 1. reads the state `x_k` and the features of its mirror image
+//!    ([`RouterMdp::canonical`]);
 //! 2. if learning and a decision was made before, learns from the transition
 //!    `(x_{k-1}, u_{k-1}) -> Upsilon_k, x_k`, where `Upsilon_k` is eq. (18)
 //!    at the end of the interval with the applied action
 //!    `rho_c(t_k) - u_{k-1}^T R u_{k-1}` (Algorithm 2, lines 6-14);
 //! 3. picks `u_k`: greedy in the current `theta` (line 12), or, when
-//!    learning, a uniform random action with probability `eps_k` (line 5).
+//!    learning, a uniform random action with probability `eps_k` (line 5),
+//!    in the mirrored frame, and applies its reflection back.
 
 use super::RouterMdp;
 use super::learner::{LspiConfig, OnlineLspi, greedy};
+use super::policy::Policy;
 use crate::reward::effort_cost;
 use crate::scenario::RewardParams;
 use crate::world::{MobileRouter, MobileSensor};
@@ -47,6 +50,28 @@ pub struct LspiSettings {
     pub learn: bool,
     /// Algorithm 2's parameters (`gamma` equals `mdp.gamma`).
     pub learner: LspiConfig,
+}
+
+impl LspiSettings {
+    /// A learner from scratch with the documented defaults
+    /// ([`RouterMdp::defaults`], [`LspiConfig::defaults`]).
+    pub fn untrained() -> Self {
+        let mdp = RouterMdp::defaults();
+        let learner = LspiConfig::defaults(mdp.gamma);
+        LspiSettings { mdp, theta: None, source: PolicySource::Untrained, learn: true, learner }
+    }
+
+    /// `policy` flown frozen or, with `learn`, still learning with the
+    /// default learner parameters.
+    pub fn from_policy(policy: &Policy, source: PolicySource, learn: bool) -> Self {
+        LspiSettings {
+            mdp: policy.mdp.clone(),
+            theta: Some(policy.theta.clone().into()),
+            source,
+            learn,
+            learner: LspiConfig::defaults(policy.mdp.gamma),
+        }
+    }
 }
 
 /// What one episode taught, for progress reports and learning curves.
@@ -152,13 +177,15 @@ impl LspiPilot {
     }
 
     fn decide(&mut self, router: &MobileRouter, sensors: &[MobileSensor], rho_c: f64, reward: &RewardParams) {
-        let x = self.mdp.state(router, sensors);
+        let (x, flip) = self.mdp.canonical(self.mdp.state(router, sensors));
         self.mdp.grid.evaluate(&x, &mut self.psi);
         let action = match &mut self.learner {
             None => greedy(&self.theta, &self.psi, &self.preference),
             Some(learner) => {
                 if let Some(prev) = self.pending {
-                    let upsilon = rho_c - effort_cost(self.mdp.action(prev).extend(0.0), reward);
+                    // `prev` is canonical in the previous state's frame, like
+                    // `psi_prev`; the reward takes the action as applied.
+                    let upsilon = rho_c - effort_cost(self.mdp.action(self.action).extend(0.0), reward);
                     learner.learn(&self.psi_prev, prev, upsilon, &self.psi);
                     self.episode.transitions += 1;
                     self.episode.reward_sum += upsilon;
@@ -172,7 +199,8 @@ impl LspiPilot {
                 }
             }
         };
-        self.action = action;
+        // The canonical choice, reflected back into the world frame.
+        self.action = self.mdp.reflect_action(action, flip);
         self.pending = Some(action);
         std::mem::swap(&mut self.psi, &mut self.psi_prev);
     }

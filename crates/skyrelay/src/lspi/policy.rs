@@ -87,6 +87,7 @@ struct PolicyFile {
     levels: u64,
     velocity: String,
     gamma: f64,
+    mirror: bool,
     /// One axis per state dimension: `e_x, e_y, w_x, w_y`.
     features: Vec<Axis>,
     theta: Vec<f64>,
@@ -154,6 +155,7 @@ impl Policy {
             velocity,
             grid,
             gamma: file.gamma,
+            mirror: file.mirror,
         };
         check_mdp(&mdp).map_err(invalid)?;
         if file.theta.len() != mdp.n_features() {
@@ -188,6 +190,7 @@ impl Policy {
             levels: self.mdp.levels as u64,
             velocity: self.mdp.velocity.name().into(),
             gamma: self.mdp.gamma,
+            mirror: self.mdp.mirror,
             features: self.mdp.grid.axes().to_vec(),
             theta: self.theta.clone(),
             checksum: checksum(&self.theta),

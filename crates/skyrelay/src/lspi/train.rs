@@ -80,8 +80,7 @@ pub fn train(
     }
     let period = settings.mdp.decision_period;
     for s in scenarios {
-        let steps = period / s.dt;
-        if steps.round() < 1.0 || (steps - steps.round()).abs() > 1e-9 * steps {
+        if super::steps_per_decision(period, s.dt).is_none() {
             return Err(TrainError::DecisionPeriod { name: s.name.clone(), period, dt: s.dt });
         }
     }

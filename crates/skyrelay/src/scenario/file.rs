@@ -153,6 +153,7 @@ pub struct LspiTable {
     pub accel: Option<S<f64>>,
     pub levels: Option<S<i64>>,
     pub velocity: Option<S<VelocityKind>>,
+    pub mirror: Option<S<bool>>,
     pub centres: Option<S<Vec<Vec<f64>>>>,
     pub widths: Option<S<Vec<f64>>>,
     pub gamma: Option<S<f64>>,

@@ -8,7 +8,7 @@ use crate::lspi::features::RbfGrid;
 use crate::lspi::learner::{Epsilon, LspiConfig, Solver};
 use crate::lspi::pilot::PolicySource;
 use crate::lspi::policy::{MAX_LEVELS, Policy, check_mdp};
-use crate::lspi::{RouterMdp, STATE_DIM, VelocityFrame};
+use crate::lspi::{RouterMdp, STATE_DIM, VelocityFrame, steps_per_decision};
 use std::ops::Range;
 use toml::de::{DeTable, DeValue};
 
@@ -465,6 +465,7 @@ impl Ctx<'_> {
             accel: None,
             levels: None,
             velocity: None,
+            mirror: None,
             centres: None,
             widths: None,
             gamma: None,
@@ -509,8 +510,7 @@ impl Ctx<'_> {
             }
             None => self.lspi_mdp(t)?,
         };
-        let steps = mdp.decision_period / dt;
-        if steps.round() < 1.0 || (steps - steps.round()).abs() > 1e-9 * steps {
+        if steps_per_decision(mdp.decision_period, dt).is_none() {
             let span = t.decision_period.as_ref().map_or(table_span.clone(), |d| d.span());
             return Err(self.err(
                 span,
@@ -522,11 +522,11 @@ impl Ctx<'_> {
         }
 
         let k_theta = match &t.k_theta {
-            None => 10,
+            None => LspiConfig::K_THETA,
             Some(k) if *k.get_ref() >= 1 => *k.get_ref() as u64,
             Some(k) => return Err(self.err(k.span(), format!("k_theta must be an integer >= 1, got {}", k.get_ref()))),
         };
-        let beta_gamma = self.positive_or(&t.beta_gamma, "beta_gamma", 1e-3)?;
+        let beta_gamma = self.positive_or(&t.beta_gamma, "beta_gamma", LspiConfig::BETA_GAMMA)?;
         let epsilon = self.epsilon(t.epsilon.as_ref())?;
         let solver = match t.solver.as_ref().map(|s| *s.get_ref()) {
             None | Some(file::SolverKind::ShermanMorrison) => Solver::ShermanMorrison,
@@ -551,6 +551,7 @@ impl Ctx<'_> {
         self.agrees("levels", &t.levels, &(mdp.levels as i64))?;
         self.agrees("velocity", &t.velocity, &velocity)?;
         self.agrees("gamma", &t.gamma, &mdp.gamma)?;
+        self.agrees("mirror", &t.mirror, &mdp.mirror)?;
         self.agrees("centres", &t.centres, &centres)?;
         self.agrees("widths", &t.widths, &widths)
     }
@@ -618,13 +619,14 @@ impl Ctx<'_> {
         let grid_span =
             t.centres.as_ref().map(|c| c.span()).or(t.widths.as_ref().map(|w| w.span())).unwrap_or_default();
         let grid = RbfGrid::new(axes).map_err(|e| self.err(grid_span.clone(), e))?;
-        let mdp = RouterMdp { decision_period, accel, levels, velocity, grid, gamma };
+        let mirror = t.mirror.as_ref().map_or(d.mirror, |m| *m.get_ref());
+        let mdp = RouterMdp { decision_period, accel, levels, velocity, grid, gamma, mirror };
         check_mdp(&mdp).map_err(|e| self.err(grid_span, e))?;
         Ok(mdp)
     }
 
     fn epsilon(&self, e: Option<&S<file::EpsilonTable>>) -> Result<Epsilon> {
-        let d = DEFAULT_EPSILON;
+        let d = Epsilon::DEFAULT;
         let Some(e) = e else {
             return Ok(d);
         };
@@ -699,9 +701,6 @@ pub(super) fn parse_lspi_config(text: &str, path: &Path, dt: f64) -> Result<Lspi
     let raw: file::LspiConfigFile = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
     cx.lspi(Some(&raw.lspi), dt, true)
 }
-
-/// The default exploration schedule: `eps_k = max(0.05, 0.5 0.9999^k)`.
-pub const DEFAULT_EPSILON: Epsilon = Epsilon { start: 0.5, min: 0.05, decay: 0.9999 };
 
 fn velocity_frame(v: file::VelocityKind) -> VelocityFrame {
     match v {

@@ -1,0 +1,437 @@
+//! `skyrelay generate`, `train` and `compare`: random scenarios, online
+//! LSPI training, and routers side by side.
+
+use crate::{Failure, bad, load};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use skyrelay::Scenario;
+use skyrelay::generate::{self, Counts};
+use skyrelay::lspi::pilot::{LspiPilot, LspiSettings, PolicySource};
+use skyrelay::lspi::policy::Policy;
+use skyrelay::lspi::{steps_per_decision, train};
+use skyrelay::metrics::Summary;
+use skyrelay::output::{AtomicFile, OutputError, prepare_run_dir};
+use skyrelay::sim::{RouterPilot, Simulation};
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::ops::RangeInclusive;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+fn runtime(e: impl Into<anyhow::Error>) -> Failure {
+    Failure::Runtime(e.into())
+}
+
+fn output_failure(e: OutputError) -> Failure {
+    match e {
+        OutputError::NotEmpty(_) | OutputError::NotADirectory(_) => Failure::BadInput(e.into()),
+        other => runtime(other),
+    }
+}
+
+/// `A..B` or `N` as an inclusive range.
+pub fn parse_range(text: &str) -> Result<RangeInclusive<usize>, String> {
+    let number = |s: &str| s.trim().parse::<usize>().map_err(|_| format!("`{s}` is not a whole number"));
+    match text.split_once("..") {
+        Some((a, b)) => {
+            let b = b.strip_prefix('=').unwrap_or(b);
+            let (a, b) = (number(a)?, number(b)?);
+            if a > b {
+                return Err(format!("{a}..{b} is empty, expected A <= B"));
+            }
+            Ok(a..=b)
+        }
+        None => number(text).map(|n| n..=n),
+    }
+}
+
+/// Writes `text` to `dir/name` through a temporary file.
+fn write_file(dir: &Path, name: &str, text: &str) -> Result<(), Failure> {
+    let mut file = AtomicFile::create(dir, name).map_err(output_failure)?;
+    file.writer().write_all(text.as_bytes()).map_err(|e| runtime(anyhow::Error::new(e).context(name.to_string())))?;
+    file.commit().map_err(output_failure)
+}
+
+/// `skyrelay generate`.
+pub fn generate(count: usize, seed: u64, counts: Counts, out: &Path, force: bool, quiet: bool) -> Result<(), Failure> {
+    prepare_run_dir(out, force).map_err(output_failure)?;
+    let prefix = format!("gen-s{seed}");
+    let files = generate::scenarios(count, seed, &counts, &prefix).map_err(|e| Failure::BadInput(e.into()))?;
+    for (name, text) in &files {
+        write_file(out, &format!("{name}.toml"), text)?;
+    }
+    if !quiet {
+        println!("wrote {count} scenarios to {} ({prefix}-*.toml, seed {seed})", out.display());
+    }
+    Ok(())
+}
+
+/// The scenario files named on the command line; a directory stands for
+/// the `*.toml` files in it, in name order.
+fn scenario_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
+    let mut files = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut inside: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| bad(format!("{}: {e}", p.display())))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            inside.sort();
+            if inside.is_empty() {
+                return Err(bad(format!("{}: no .toml scenario files in this directory", p.display())));
+            }
+            files.extend(inside);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    Ok(files)
+}
+
+fn progress(total: u64, quiet: bool) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta} {msg}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+/// Options of `skyrelay train`.
+pub struct TrainOptions {
+    pub scenarios: Vec<PathBuf>,
+    pub episodes: u64,
+    pub out: PathBuf,
+    pub seed: u64,
+    pub config: Option<PathBuf>,
+    pub curve: Option<PathBuf>,
+    pub force: bool,
+    pub quiet: bool,
+}
+
+/// `skyrelay train`.
+pub fn train(o: TrainOptions) -> Result<(), Failure> {
+    let files = scenario_files(&o.scenarios)?;
+    let scenarios = files.iter().map(|f| load(f)).collect::<Result<Vec<Scenario>, _>>()?;
+    let curve_path = o.curve.clone().unwrap_or_else(|| o.out.with_extension("curve.csv"));
+    for path in [&o.out, &curve_path] {
+        if path.exists() && !o.force {
+            return Err(bad(format!(
+                "{}: exists; pass --force to overwrite it, or choose another path",
+                path.display()
+            )));
+        }
+    }
+    let settings = match &o.config {
+        Some(c) => Scenario::load_lspi_config(c, scenarios[0].dt).map_err(|e| Failure::BadInput(e.into()))?,
+        None => LspiSettings::untrained(),
+    };
+    let bar = progress(o.episodes, o.quiet);
+    bar.set_prefix("training");
+    let mut curve = String::from(
+        "episode,scenario,reward_mean,connected_fraction,longest_outage,router_effort,transitions,explored,epsilon,improvements\n",
+    );
+    let started = Instant::now();
+    let policy = train::train(&scenarios, &settings, o.episodes, o.seed, |r| {
+        let s = &r.summary;
+        let _ = writeln!(
+            curve,
+            "{},{},{},{},{},{},{},{},{},{}",
+            r.episode,
+            files[r.scenario].display(),
+            s.reward_mean,
+            s.connected_fraction,
+            s.longest_outage,
+            s.router_effort,
+            r.transitions,
+            r.stats.explored,
+            r.epsilon,
+            r.improvements
+        );
+        bar.set_message(format!(
+            "reward {:.2} connected {:.3} eps {:.3}",
+            s.reward_mean, s.connected_fraction, r.epsilon
+        ));
+        bar.inc(1);
+    })
+    .map_err(runtime)?;
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    policy.save(&o.out, o.force).map_err(runtime)?;
+    let dir = match curve_path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let name = curve_path.file_name().and_then(|n| n.to_str()).ok_or_else(|| bad("--curve: not a file name"))?;
+    write_file(dir, name, &curve)?;
+    if !o.quiet {
+        let info = policy.training.as_ref().expect("trained");
+        println!(
+            "trained {} episodes over {} scenarios in {wall:.1} s: {} transitions, {} policy improvements, {} features",
+            o.episodes,
+            scenarios.len(),
+            info.transitions,
+            info.improvements,
+            policy.mdp.n_features()
+        );
+        println!("policy: {}\nlearning curve: {}", o.out.display(), curve_path.display());
+    }
+    Ok(())
+}
+
+/// A router to compare, as named on the command line.
+#[derive(Debug, Clone)]
+pub struct RouterChoice {
+    /// The name as given (`potential`, `lspi:POLICY`, ...).
+    pub label: String,
+    kind: Choice,
+}
+
+#[derive(Debug, Clone)]
+enum Choice {
+    Potential,
+    Lspi(Box<LspiSettings>),
+}
+
+/// Parses `potential`, `lspi[:POLICY]` (frozen; the shipped policy when no
+/// file is named) or `lspi-online[:POLICY]` (learning during each run, from
+/// scratch when no file is named).
+pub fn parse_router(text: &str) -> Result<RouterChoice, String> {
+    let (name, file) = match text.split_once(':') {
+        Some((n, f)) => (n, Some(PathBuf::from(f))),
+        None => (text, None),
+    };
+    let policy = |f: &Path| Policy::load(f).map_err(|e| e.to_string());
+    let kind = match (name, file) {
+        ("potential", None) => Choice::Potential,
+        ("lspi", None) => {
+            Choice::Lspi(Box::new(LspiSettings::from_policy(Policy::builtin(), PolicySource::Builtin, false)))
+        }
+        ("lspi", Some(f)) => {
+            Choice::Lspi(Box::new(LspiSettings::from_policy(&policy(&f)?, PolicySource::File(f), false)))
+        }
+        ("lspi-online", None) => Choice::Lspi(Box::new(LspiSettings::untrained())),
+        ("lspi-online", Some(f)) => {
+            Choice::Lspi(Box::new(LspiSettings::from_policy(&policy(&f)?, PolicySource::File(f), true)))
+        }
+        _ => {
+            return Err(format!(
+                "unknown router `{text}`, expected potential, lspi, lspi:POLICY, lspi-online or lspi-online:POLICY"
+            ));
+        }
+    };
+    Ok(RouterChoice { label: text.to_string(), kind })
+}
+
+/// One router over all scenarios.
+struct Aggregate {
+    label: String,
+    scenarios: usize,
+    connected_mean: f64,
+    connected_min: f64,
+    outage_max: f64,
+    reward_mean: f64,
+    effort_mean: f64,
+    with_outage: usize,
+    complete: usize,
+    collisions: usize,
+}
+
+fn aggregate(label: &str, runs: &[&Summary]) -> Aggregate {
+    let n = runs.len() as f64;
+    let mean = |f: fn(&Summary) -> f64| runs.iter().map(|s| f(s)).sum::<f64>() / n;
+    Aggregate {
+        label: label.to_string(),
+        scenarios: runs.len(),
+        connected_mean: mean(|s| s.connected_fraction),
+        connected_min: runs.iter().map(|s| s.connected_fraction).fold(f64::INFINITY, f64::min),
+        outage_max: runs.iter().map(|s| s.longest_outage).fold(0.0, f64::max),
+        reward_mean: mean(|s| s.reward_mean),
+        effort_mean: mean(|s| s.router_effort),
+        with_outage: runs.iter().filter(|s| s.connected_fraction < 1.0).count(),
+        complete: runs.iter().filter(|s| s.mission_complete).count(),
+        collisions: runs.iter().map(|s| s.collisions).sum(),
+    }
+}
+
+const COLUMNS: [&str; 11] = [
+    "router",
+    "scenarios",
+    "connected_fraction_mean",
+    "connected_fraction_min",
+    "longest_outage_max",
+    "reward_mean",
+    "router_effort_mean",
+    "scenarios_with_outage",
+    "missions_complete",
+    "collisions",
+    "wins_reward",
+];
+
+fn cells(a: &Aggregate, wins: usize) -> [String; 11] {
+    [
+        a.label.clone(),
+        a.scenarios.to_string(),
+        format!("{:.4}", a.connected_mean),
+        format!("{:.4}", a.connected_min),
+        format!("{:.2}", a.outage_max),
+        format!("{:.4}", a.reward_mean),
+        format!("{:.4}", a.effort_mean),
+        a.with_outage.to_string(),
+        a.complete.to_string(),
+        a.collisions.to_string(),
+        wins.to_string(),
+    ]
+}
+
+/// Options of `skyrelay compare`.
+pub struct CompareOptions {
+    pub scenarios: Vec<PathBuf>,
+    pub routers: Vec<RouterChoice>,
+    pub jobs: Option<usize>,
+    pub out: Option<PathBuf>,
+    pub force: bool,
+    pub quiet: bool,
+}
+
+/// `skyrelay compare`.
+pub fn compare(o: CompareOptions) -> Result<(), Failure> {
+    let files = scenario_files(&o.scenarios)?;
+    let scenarios = files.iter().map(|f| load(f)).collect::<Result<Vec<Scenario>, _>>()?;
+    for r in &o.routers {
+        if let Choice::Lspi(l) = &r.kind
+            && let Some((f, s)) =
+                files.iter().zip(&scenarios).find(|(_, s)| steps_per_decision(l.mdp.decision_period, s.dt).is_none())
+        {
+            return Err(bad(format!(
+                "{}: dt = {} s does not divide the decision period {} s of router {}",
+                f.display(),
+                s.dt,
+                l.mdp.decision_period,
+                r.label
+            )));
+        }
+    }
+    if let Some(out) = &o.out {
+        prepare_run_dir(out, o.force).map_err(output_failure)?;
+    }
+    let jobs: Vec<(usize, usize)> =
+        (0..o.routers.len()).flat_map(|r| (0..scenarios.len()).map(move |s| (r, s))).collect();
+    let bar = progress(jobs.len() as u64, o.quiet);
+    bar.set_prefix("comparing");
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(o.jobs.unwrap_or(0)).build().map_err(runtime)?;
+    let results: Vec<Result<Summary, String>> = pool.install(|| {
+        jobs.par_iter()
+            .map(|&(r, s)| {
+                let scenario = &scenarios[s];
+                let pilot = match &o.routers[r].kind {
+                    Choice::Potential => match &scenario.router.controller {
+                        skyrelay::scenario::RouterController::Potential(g) => RouterPilot::Potential(*g),
+                        _ => RouterPilot::Potential(skyrelay::scenario::PotentialGains::PAPER),
+                    },
+                    Choice::Lspi(l) => RouterPilot::Lspi(Box::new(LspiPilot::new(l, scenario.seed))),
+                };
+                let out = Simulation::run_summary(scenario, pilot)
+                    .map(|(summary, _)| summary)
+                    .map_err(|e| format!("{} with {}: {e}", files[s].display(), o.routers[r].label));
+                bar.inc(1);
+                out
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let results = results.into_iter().collect::<Result<Vec<_>, _>>().map_err(|e| runtime(anyhow::anyhow!(e)))?;
+    let n = scenarios.len();
+    let per_router: Vec<Vec<&Summary>> =
+        (0..o.routers.len()).map(|r| results[r * n..(r + 1) * n].iter().collect()).collect();
+    let aggregates: Vec<Aggregate> =
+        o.routers.iter().zip(&per_router).map(|(r, runs)| aggregate(&r.label, runs)).collect();
+    // Scenario by scenario: which router has the highest mean reward.
+    let mut wins = vec![0usize; o.routers.len()];
+    let reward = |r: usize, s: usize| per_router[r][s].reward_mean;
+    for best in (0..n).filter_map(|s| (0..o.routers.len()).max_by(|&a, &b| reward(a, s).total_cmp(&reward(b, s)))) {
+        wins[best] += 1;
+    }
+    let rows: Vec<[String; 11]> = aggregates.iter().zip(&wins).map(|(a, w)| cells(a, *w)).collect();
+
+    let mut csv = COLUMNS.join(",") + "\n";
+    for r in &rows {
+        csv += &(r.join(",") + "\n");
+    }
+    let mut md = format!("| {} |\n|{}\n", COLUMNS.join(" | "), "---|".repeat(COLUMNS.len()));
+    for r in &rows {
+        md += &format!("| {} |\n", r.join(" | "));
+    }
+    if !o.quiet {
+        println!("{} scenarios x {} routers\n", n, o.routers.len());
+        print!("{}", table(&rows));
+    }
+    if let Some(out) = &o.out {
+        let mut runs = String::from(
+            "router,scenario,name,connected_fraction,longest_outage,reward_mean,reward_min,router_effort,mission_complete,completion_time,collisions,steps\n",
+        );
+        for (r, router) in o.routers.iter().enumerate() {
+            for (s, summary) in per_router[r].iter().enumerate() {
+                let _ = writeln!(
+                    runs,
+                    "{},{},{},{},{},{},{},{},{},{},{},{}",
+                    router.label,
+                    files[s].display(),
+                    summary.scenario,
+                    summary.connected_fraction,
+                    summary.longest_outage,
+                    summary.reward_mean,
+                    summary.reward_min,
+                    summary.router_effort,
+                    summary.mission_complete,
+                    summary.completion_time.map_or(String::new(), |t| t.to_string()),
+                    summary.collisions,
+                    summary.steps
+                );
+            }
+        }
+        write_file(out, "runs.csv", &runs)?;
+        write_file(out, "compare.md", &md)?;
+        write_file(out, "compare.csv", &csv)?;
+        if !o.quiet {
+            println!("\nwrote {}/compare.csv, compare.md, runs.csv", out.display());
+        }
+    }
+    Ok(())
+}
+
+/// A plain-text table with aligned columns, one router per row.
+fn table(rows: &[[String; 11]]) -> String {
+    let headers = [
+        "router",
+        "n",
+        "connected",
+        "min conn.",
+        "max outage s",
+        "reward",
+        "effort",
+        "with outage",
+        "complete",
+        "collisions",
+        "wins",
+    ];
+    let mut widths: Vec<usize> = headers.iter().map(|h| h.len()).collect();
+    for r in rows {
+        for (w, c) in widths.iter_mut().zip(r) {
+            *w = (*w).max(c.len());
+        }
+    }
+    let line = |cells: Vec<&str>| {
+        cells.iter().zip(&widths).map(|(c, w)| format!("{c:>w$}")).collect::<Vec<_>>().join("  ") + "\n"
+    };
+    let mut out = line(headers.to_vec());
+    for r in rows {
+        out += &line(r.iter().map(String::as_str).collect());
+    }
+    out
+}
