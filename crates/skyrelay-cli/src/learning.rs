@@ -10,10 +10,9 @@ use skyrelay::lspi::pilot::{LspiPilot, LspiSettings, PolicySource};
 use skyrelay::lspi::policy::Policy;
 use skyrelay::lspi::{steps_per_decision, train};
 use skyrelay::metrics::Summary;
-use skyrelay::output::{AtomicFile, OutputError, prepare_run_dir};
+use skyrelay::output::{OutputError, prepare_run_dir, write_atomic};
 use skyrelay::sim::{RouterPilot, Simulation};
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -47,9 +46,7 @@ pub fn parse_range(text: &str) -> Result<RangeInclusive<usize>, String> {
 
 /// Writes `text` to `dir/name` through a temporary file.
 fn write_file(dir: &Path, name: &str, text: &str) -> Result<(), Failure> {
-    let mut file = AtomicFile::create(dir, name).map_err(output_failure)?;
-    file.writer().write_all(text.as_bytes()).map_err(|e| runtime(anyhow::Error::new(e).context(name.to_string())))?;
-    file.commit().map_err(output_failure)
+    write_atomic(&dir.join(name), text.as_bytes()).map_err(output_failure)
 }
 
 /// `skyrelay generate`.
@@ -163,12 +160,7 @@ pub fn train(o: TrainOptions) -> Result<(), Failure> {
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
     policy.save(&o.out, o.force).map_err(runtime)?;
-    let dir = match curve_path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let name = curve_path.file_name().and_then(|n| n.to_str()).ok_or_else(|| bad("--curve: not a file name"))?;
-    write_file(dir, name, &curve)?;
+    write_atomic(&curve_path, curve.as_bytes()).map_err(output_failure)?;
     if !o.quiet {
         let info = policy.training.as_ref().expect("trained");
         println!(

@@ -86,6 +86,22 @@ impl Drop for AtomicFile {
     }
 }
 
+/// Writes `bytes` to the file `path` through a temporary file in the same
+/// directory, renamed into place once complete.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let name = path.file_name().and_then(|n| n.to_str()).ok_or_else(|| OutputError::Io {
+        path: path.to_path_buf(),
+        error: io::Error::new(io::ErrorKind::InvalidInput, "not a file name"),
+    })?;
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let mut file = AtomicFile::create(dir, name)?;
+    file.writer().write_all(bytes).map_err(io_at(path))?;
+    file.commit()
+}
+
 /// Checks that `dir` may receive a run: absent, empty, or `overwrite`; then
 /// creates it. With `overwrite`, a previous `summary.json` is removed first
 /// so the directory never looks complete while the new run is written.

@@ -7,9 +7,8 @@
 
 use super::features::{Axis, RbfGrid};
 use super::{RouterMdp, STATE_DIM, VelocityFrame};
-use crate::output::{AtomicFile, OutputError};
+use crate::output::{OutputError, write_atomic};
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -211,21 +210,10 @@ impl Policy {
                 message: "exists; pass --force to overwrite it, or choose another path".into(),
             });
         }
-        let name = path
-            .file_name()
-            .and_then(|n| n.to_str())
-            .ok_or_else(|| PolicyError::Invalid { path: path.to_path_buf(), message: "not a file name".into() })?;
-        let dir = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        let unwrap = |e: OutputError| match e {
+        write_atomic(path, self.to_json().as_bytes()).map_err(|e| match e {
             OutputError::Io { error, .. } => io(error),
             other => PolicyError::Invalid { path: path.to_path_buf(), message: other.to_string() },
-        };
-        let mut file = AtomicFile::create(dir, name).map_err(unwrap)?;
-        file.writer().write_all(self.to_json().as_bytes()).map_err(io)?;
-        file.commit().map_err(unwrap)
+        })
     }
 }
 
