@@ -194,3 +194,26 @@ fn a_frozen_policy_flies_deterministically_and_holds_actions() {
         }
     }
 }
+
+/// The incremental solver against the dense solve at the default size
+/// (m = 729) after 30 episodes of the paper scenario (18,000 transitions).
+/// Slow in a debug build: `cargo test --release -p skyrelay --test lspi -- --ignored`.
+#[test]
+#[ignore]
+fn sherman_morrison_matches_dense_at_full_size() {
+    use skyrelay::lspi::pilot::LspiPilot;
+    use skyrelay::sim::{RouterPilot, Simulation};
+    let scenario = common::load("paper.toml");
+    let mut pilot = RouterPilot::Lspi(Box::new(LspiPilot::new(&fresh_settings(), 5)));
+    for _ in 0..30 {
+        pilot = Simulation::run_summary(&scenario, pilot).unwrap().1;
+    }
+    let RouterPilot::Lspi(p) = pilot else { unreachable!() };
+    let learner = p.learner().unwrap();
+    assert_eq!(learner.transitions(), 18_000);
+    let dense = learner.statistics().solve_dense();
+    let norm = dense.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let diff = learner.theta().iter().zip(&dense).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+    eprintln!("m = {}: |theta_sm - theta_dense| / |theta_dense| = {:e}", learner.theta().len(), diff / norm);
+    assert!(diff <= 1e-8 * norm, "{diff} / {norm}");
+}
