@@ -100,8 +100,8 @@ impl RouterMdp {
     pub const ACCEL: f64 = 1.0;
     /// Default levels per axis: `{-a, 0, a}`.
     pub const LEVELS: usize = 3;
-    /// Default discount per decision (a horizon of about 5 s).
-    pub const GAMMA: f64 = 0.98;
+    /// Default discount per decision (a horizon of about 10 s).
+    pub const GAMMA: f64 = 0.99;
 
     /// Default centres of the (mirrored, so non-negative) position error
     /// `e` (m), per axis.

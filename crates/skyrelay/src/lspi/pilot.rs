@@ -14,7 +14,7 @@
 //!    in the mirrored frame, and applies its reflection back.
 
 use super::RouterMdp;
-use super::learner::{LspiConfig, OnlineLspi, greedy};
+use super::learner::{Epsilon, LspiConfig, OnlineLspi, greedy};
 use super::policy::Policy;
 use crate::reward::effort_cost;
 use crate::scenario::RewardParams;
@@ -62,15 +62,16 @@ impl LspiSettings {
     }
 
     /// `policy` flown frozen or, with `learn`, still learning with the
-    /// default learner parameters.
+    /// default learner parameters, except that exploration stays at the
+    /// rate the policy's training ended with (its epsilon floor; 0.05 when
+    /// unknown) instead of starting over.
     pub fn from_policy(policy: &Policy, source: PolicySource, learn: bool) -> Self {
-        LspiSettings {
-            mdp: policy.mdp.clone(),
-            theta: Some(policy.theta.clone().into()),
-            source,
-            learn,
-            learner: LspiConfig::defaults(policy.mdp.gamma),
-        }
+        let rate = policy.training.as_ref().map_or(0.05, |t| t.epsilon[1]);
+        let learner = LspiConfig {
+            epsilon: Epsilon { start: rate, min: rate, decay: 1.0 },
+            ..LspiConfig::defaults(policy.mdp.gamma)
+        };
+        LspiSettings { mdp: policy.mdp.clone(), theta: Some(policy.theta.clone().into()), source, learn, learner }
     }
 }
 

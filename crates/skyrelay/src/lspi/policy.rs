@@ -240,8 +240,9 @@ pub fn check_mdp(mdp: &RouterMdp) -> Result<(), String> {
 
 /// Most acceleration levels per axis.
 pub const MAX_LEVELS: usize = 9;
-/// Most features `m` (the learner holds two `m x m` matrices).
-pub const MAX_FEATURES: usize = 8192;
+/// Most features `m`: a learner holds two `m x m` matrices, 268 MB at
+/// this size.
+pub const MAX_FEATURES: usize = 4096;
 
 #[cfg(test)]
 mod tests {
