@@ -527,7 +527,12 @@ impl Ctx<'_> {
             Some(k) => return Err(self.err(k.span(), format!("k_theta must be an integer >= 1, got {}", k.get_ref()))),
         };
         let beta_gamma = self.positive_or(&t.beta_gamma, "beta_gamma", LspiConfig::BETA_GAMMA)?;
-        let epsilon = self.epsilon(t.epsilon.as_ref())?;
+        // Learning on from a trained policy explores at the rate its
+        // training ended with, unless told otherwise.
+        let epsilon = match (&t.epsilon, &policy) {
+            (None, Some(p)) => LspiSettings::from_policy(p, source.clone(), learn).learner.epsilon,
+            _ => self.epsilon(t.epsilon.as_ref())?,
+        };
         let solver = match t.solver.as_ref().map(|s| *s.get_ref()) {
             None | Some(file::SolverKind::ShermanMorrison) => Solver::ShermanMorrison,
             Some(file::SolverKind::Dense) => Solver::Dense,
