@@ -2,11 +2,18 @@
 //! transition (eq. 22 plus the Sherman-Morrison update of `B^-1`) and one
 //! policy improvement (eq. 23, `theta = B^-1 z`), for m = 225 and m = 2025
 //! features (25 and 225 RBFs x 9 actions); and, for reference, the dense LU
-//! solve of eq. (23) at m = 225.
+//! solve of eq. (23) at m = 225; and training itself, 10 episodes.
+//!
+//! Run: `cargo bench -p skyrelay --bench lspi`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use skyrelay::Scenario;
+use skyrelay::generate;
 use skyrelay::lspi::learner::{Lstdq, Solver};
+use skyrelay::lspi::pilot::LspiSettings;
+use skyrelay::lspi::train;
 use std::hint::black_box;
+use std::path::Path;
 
 const ACTIONS: usize = 9;
 
@@ -47,9 +54,27 @@ fn lspi(c: &mut Criterion) {
     g.finish();
 }
 
+/// Training with the default 729 features: 10 episodes of 60 s over 10
+/// generated scenarios (simulation and learning), a twentieth of
+/// `scripts/train-policy.sh`'s 200.
+fn training(c: &mut Criterion) {
+    let scenarios: Vec<Scenario> = generate::scenarios(10, 1, &generate::Counts::default(), "bench")
+        .expect("generation works")
+        .iter()
+        .map(|(name, text)| Scenario::from_toml(text, Path::new(name)).expect("generated scenarios are valid"))
+        .collect();
+    let settings = LspiSettings::untrained();
+    let mut g = c.benchmark_group("lspi_training");
+    g.sample_size(10);
+    g.bench_function("10_episodes_of_60s", |b| {
+        b.iter(|| train::train(black_box(&scenarios), &settings, 10, 1, |_| {}).expect("training runs"))
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = lspi
+    targets = lspi, training
 }
 criterion_main!(benches);
