@@ -69,6 +69,9 @@ pub struct Frame<'a> {
     pub min_clearance: Option<f64>,
     /// Smallest distance between two sensors (m); `None` with one sensor.
     pub min_separation: Option<f64>,
+    /// Whether this is the run's last row (`k = N`, or the first complete
+    /// row with `stop_when_done`).
+    pub last: bool,
 }
 
 /// What a collision is with.
@@ -168,6 +171,33 @@ impl<R: Recorder + ?Sized> Recorder for &mut R {
     }
     fn event(&mut self, event: &Event) -> io::Result<()> {
         (**self).event(event)
+    }
+}
+
+/// Forwards every `every`-th row (`k = 0, K, 2K, ...`) and the last row to
+/// `inner`, and every event: `--record-every K`, for long runs whose
+/// trajectory would otherwise be too large.
+#[derive(Debug)]
+pub struct EveryKth<R> {
+    /// The recorder that receives the kept rows.
+    pub inner: R,
+    every: usize,
+}
+
+impl<R> EveryKth<R> {
+    /// Keeps rows `k` with `k % every == 0` (`every >= 1`) and the last.
+    pub fn new(inner: R, every: usize) -> Self {
+        assert!(every >= 1, "record every K >= 1 rows");
+        Self { inner, every }
+    }
+}
+
+impl<R: Recorder> Recorder for EveryKth<R> {
+    fn frame(&mut self, frame: &Frame<'_>) -> io::Result<()> {
+        if frame.step % self.every == 0 || frame.last { self.inner.frame(frame) } else { Ok(()) }
+    }
+    fn event(&mut self, event: &Event) -> io::Result<()> {
+        self.inner.event(event)
     }
 }
 
@@ -415,6 +445,7 @@ mod tests {
             target: Some(TargetId(0)),
             min_clearance: None,
             min_separation: None,
+            last: true,
         };
         let mut rec = CsvRecorder::new(Vec::new());
         rec.frame(&frame).unwrap();

@@ -123,8 +123,11 @@ pub struct Simulation {
     covered: Vec<bool>,
     /// Sensor `i` vs repeller `k` in collision at the previous row, `i * R + k`.
     repeller_contact: Vec<bool>,
-    /// Sensors `i < l` in collision at the previous row, `i * L + l`.
-    pair_contact: Vec<bool>,
+    /// Sensor pairs `(i, l)`, `i < l`, in collision at the previous row, in
+    /// increasing order (sparse: memory grows with contacts, not `L^2`).
+    pair_contact: Vec<(usize, usize)>,
+    /// The same for this row, being built.
+    pair_contact_now: Vec<(usize, usize)>,
     /// Each sensor's applied control at this step.
     inputs: Vec<SensorInput>,
     /// Each sensor's gains from Algorithm 1 at this step.
@@ -170,7 +173,8 @@ impl Simulation {
             pilot,
             covered: vec![true; l],
             repeller_contact: vec![false; l * r],
-            pair_contact: vec![false; l * l],
+            pair_contact: Vec::new(),
+            pair_contact_now: Vec::new(),
             gains: Vec::with_capacity(l),
             inputs: vec![SensorInput::default(); l],
             heading_trig: vec![(0.0, 1.0); l],
@@ -276,6 +280,8 @@ impl Simulation {
         for e in &self.events {
             recorder.event(e)?;
         }
+        let complete = self.mission.current.is_none();
+        let last = k >= self.last_step || (self.scenario.stop_when_done && complete);
         recorder.frame(&Frame {
             step: k,
             t,
@@ -286,10 +292,10 @@ impl Simulation {
             target: self.mission.current,
             min_clearance,
             min_separation,
+            last,
         })?;
 
-        let complete = self.mission.current.is_none();
-        if k >= self.last_step || (self.scenario.stop_when_done && complete) {
+        if last {
             self.finished = true;
             return Ok(StepStatus::Finished);
         }
@@ -418,6 +424,9 @@ impl Simulation {
         let (l, r) = (self.sensors.len(), self.repellers.len());
         let mut min_distance = f64::INFINITY;
         let mut min_separation = f64::INFINITY;
+        self.pair_contact_now.clear();
+        // Walks `pair_contact` (sorted) alongside the pairs in the same order.
+        let mut previous = self.pair_contact.iter().copied().peekable();
         for i in 0..l {
             let sensor = SensorId(i);
             let distances = &self.distances[i * r..(i + 1) * r];
@@ -442,15 +451,20 @@ impl Simulation {
                 if rho_s < min_separation {
                     min_separation = rho_s;
                 }
-                let touching = rho_s < 2.0 * body;
-                let contact = &mut self.pair_contact[i * l + m];
-                if touching && !*contact {
-                    self.events
-                        .push(Event { t, kind: EventKind::Collision { sensor, with: Contact::Sensor(SensorId(m)) } });
+                if rho_s < 2.0 * body {
+                    while previous.next_if(|p| *p < (i, m)).is_some() {}
+                    if previous.next_if_eq(&(i, m)).is_none() {
+                        self.events.push(Event {
+                            t,
+                            kind: EventKind::Collision { sensor, with: Contact::Sensor(SensorId(m)) },
+                        });
+                    }
+                    self.pair_contact_now.push((i, m));
                 }
-                *contact = touching;
             }
         }
+        drop(previous);
+        std::mem::swap(&mut self.pair_contact, &mut self.pair_contact_now);
         let min_clearance = (r > 0).then_some(min_distance - body);
         let min_separation = (l > 1).then_some(min_separation);
         (connected, min_clearance, min_separation)

@@ -105,6 +105,7 @@ fn sampled_rows(run: &MemoryRecorder) -> String {
             target: row.target,
             min_clearance: None,
             min_separation: None,
+            last: false,
         };
         rec.frame(&frame).unwrap();
     }
