@@ -15,6 +15,7 @@ use skyrelay::{Scenario, ScenarioError};
 use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Simulate a team of ground mobile sensors and an aerial mobile router that
 /// keeps them connected (the adaptive potential field of Algorithm 1 and the
@@ -146,9 +147,14 @@ struct RunArgs {
     /// Simulated duration in seconds, overriding the file's.
     #[arg(long, value_name = "S", allow_hyphen_values = true)]
     duration: Option<f64>,
-    /// Overwrite the results in a non-empty output directory.
+    /// Overwrite the results in a non-empty output directory (they stay
+    /// untouched until the new run has finished).
     #[arg(long)]
     force: bool,
+    /// Keep every K-th row of trajectory.csv (and the last), for long runs;
+    /// events and the summary still see every step.
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    record_every: u64,
     /// Print nothing on success.
     #[arg(long, short)]
     quiet: bool,
@@ -174,10 +180,12 @@ impl From<IntegratorArg> for Method {
     }
 }
 
-/// How a command failed: bad input (exit 2) or a runtime failure (exit 1).
+/// How a command failed: bad input (exit 2), a runtime failure (exit 1), or
+/// an interruption by Ctrl-C / SIGINT / SIGTERM (exit 130).
 enum Failure {
     BadInput(anyhow::Error),
     Runtime(anyhow::Error),
+    Interrupted(anyhow::Error),
 }
 
 fn main() -> ExitCode {
@@ -204,6 +212,10 @@ fn main() -> ExitCode {
         Err(Failure::Runtime(e)) => {
             eprintln!("skyrelay: error: {e:#}");
             ExitCode::from(1)
+        }
+        Err(Failure::Interrupted(e)) => {
+            eprintln!("skyrelay: {e:#}");
+            ExitCode::from(130)
         }
     }
 }
@@ -259,8 +271,20 @@ fn run(args: RunArgs) -> Result<(), Failure> {
         Some(dir) => dir,
         None => default_run_dir(&scenario.name)?,
     };
-    let summary = output::write_run(&scenario, &out, args.force).map_err(|e| match e {
+    // Ctrl-C (SIGINT) and SIGTERM stop the run at the next step; the run
+    // directory is then marked incomplete (see output::write_run_with).
+    static CANCEL: AtomicBool = AtomicBool::new(false);
+    let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::Relaxed));
+    let options = output::RunOptions {
+        overwrite: args.force,
+        record_every: usize::try_from(args.record_every).unwrap_or(usize::MAX),
+        cancel: Some(&CANCEL),
+    };
+    let summary = output::write_run_with(&scenario, &out, &options).map_err(|e| match e {
         OutputError::NotEmpty(_) | OutputError::NotADirectory(_) => Failure::BadInput(e.into()),
+        OutputError::Interrupted { .. } => {
+            Failure::Interrupted(anyhow::Error::new(e).context(format!("{} is marked INCOMPLETE", out.display())))
+        }
         OutputError::Io { .. } => Failure::Runtime(anyhow::Error::new(e).context("writing the run directory")),
         OutputError::Simulation(_) => Failure::Runtime(anyhow::Error::new(e).context("no results were written")),
     })?;

@@ -215,8 +215,125 @@ fn overflow_stops_the_run_without_writing_infinities() {
     assert!(stderr.contains("double precision") && stderr.contains("t = "), "{stderr}");
     let dir = tmp.path().join("fast");
     assert!(!dir.join("summary.json").exists() && !dir.join("trajectory.csv").exists());
-    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
-    assert!(leftovers.is_empty(), "{leftovers:?}");
+    // Only the marker is left, saying why.
+    assert_eq!(names(&dir), ["INCOMPLETE"]);
+    let marker = std::fs::read_to_string(dir.join("INCOMPLETE")).unwrap();
+    assert!(marker.contains("double precision"), "{marker}");
+}
+
+/// The file names in `dir`, sorted.
+fn names(dir: &Path) -> Vec<String> {
+    let mut n: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    n.sort();
+    n
+}
+
+/// A forced rerun that fails leaves the earlier complete run exactly as it
+/// was: its files are replaced only once the new run has finished.
+#[test]
+fn a_failed_forced_rerun_keeps_the_earlier_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    let good = short_paper(tmp.path(), 2.0);
+    assert_eq!(skyrelay(tmp.path(), &["run", good.to_str().unwrap(), "--out", "r", "-q"]).status.code(), Some(0));
+    let before: Vec<Vec<u8>> = ["trajectory.csv", "events.jsonl", "summary.json"]
+        .map(|f| std::fs::read(tmp.path().join("r").join(f)).unwrap())
+        .to_vec();
+    let text_good = std::fs::read_to_string(&good).unwrap();
+    let bad = tmp.path().join("fast.toml");
+    std::fs::write(&bad, text_good.replacen("speed = 0.0", "speed = 1e308", 1)).unwrap();
+    let out = skyrelay(tmp.path(), &["run", bad.to_str().unwrap(), "--out", "r", "--force"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(names(&tmp.path().join("r")), ["events.jsonl", "summary.json", "trajectory.csv"]);
+    let after: Vec<Vec<u8>> = ["trajectory.csv", "events.jsonl", "summary.json"]
+        .map(|f| std::fs::read(tmp.path().join("r").join(f)).unwrap())
+        .to_vec();
+    assert!(before == after, "the earlier run changed");
+}
+
+/// `--record-every K` keeps rows 0, K, 2K, ... and the last; the summary
+/// still counts every step.
+#[test]
+fn record_every_thins_the_trajectory_only() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 10.0);
+    let out = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "r", "--record-every", "300", "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let csv = std::fs::read_to_string(tmp.path().join("r/trajectory.csv")).unwrap();
+    let times: Vec<&str> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(times, ["0.0", "3.0", "6.0", "9.0", "10.0"]);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("r/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 1000);
+    let out = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "s", "--record-every", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+/// SIGINT stops a run at the next step: exit code 130, no partial files,
+/// and the directory marked INCOMPLETE with the time it stopped.
+#[test]
+fn an_interrupted_run_is_marked_incomplete() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 2.0);
+    let child = Command::new(env!("CARGO_BIN_EXE_skyrelay"))
+        .args(["run", scenario.to_str().unwrap(), "--out", "r", "--duration", "1e7", "--record-every", "100000"])
+        .current_dir(tmp.path())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the run has started writing.
+    let marker = tmp.path().join("r/INCOMPLETE");
+    for _ in 0..200 {
+        if marker.exists() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let kill = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("INCOMPLETE"), "{}", text(&out.stderr));
+    assert_eq!(names(&tmp.path().join("r")), ["INCOMPLETE"]);
+    assert!(std::fs::read_to_string(&marker).unwrap().contains("interrupted at t = "));
+}
+
+/// A full disk, simulated by a file-size limit (`ulimit -f`, with SIGXFSZ
+/// ignored so that writes fail with EFBIG): a clear message, exit code 1,
+/// no partial or complete-looking file.
+#[test]
+fn a_full_disk_fails_cleanly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 60.0);
+    let script = format!(
+        "trap '' XFSZ; ulimit -f 256; exec '{}' run '{}' --out r",
+        env!("CARGO_BIN_EXE_skyrelay"),
+        scenario.display()
+    );
+    let out = Command::new("sh").args(["-c", &script]).current_dir(tmp.path()).output().unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    let stderr = text(&out.stderr);
+    assert!(stderr.contains("File too large") || stderr.contains("No space"), "{stderr}");
+    assert_eq!(names(&tmp.path().join("r")), ["INCOMPLETE"]);
+}
+
+/// An output directory that cannot be created, and a scenario path that is
+/// a directory: messages naming them and non-zero exit codes.
+#[test]
+fn unwritable_output_and_unreadable_scenario() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 1.0);
+    let out = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "/proc/skyrelay-cannot-write-here"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("/proc/skyrelay-cannot-write-here"), "{}", text(&out.stderr));
+    std::fs::write(tmp.path().join("file"), "x").unwrap();
+    let out = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "file"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("not a directory"), "{}", text(&out.stderr));
+    let out = skyrelay(tmp.path(), &["run", tmp.path().to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("cannot read the scenario file"), "{}", text(&out.stderr));
 }
 
 /// `generate`, then `train` with a small feature grid, then `compare`.

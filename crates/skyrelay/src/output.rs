@@ -1,15 +1,24 @@
 //! The run directory (SPEC section 8): `trajectory.csv`, `events.jsonl` and
 //! `summary.json`, each written to a hidden `.NAME.partial` file and renamed
-//! into place only when complete. `summary.json` is renamed last, so a
-//! directory with a `summary.json` holds a complete run.
+//! into place only when complete.
+//!
+//! While a run is being written its directory holds a plain file
+//! `INCOMPLETE` saying so; it is removed only after `summary.json` is in
+//! place. So a directory is either complete (a `summary.json` and no
+//! `INCOMPLETE`), or marked incomplete, also when the process was killed.
+//! A run that fails or is interrupted removes its partial files and says
+//! why in `INCOMPLETE`; when it was replacing a complete earlier run
+//! (`--force`) and had not yet renamed anything into place, it removes the
+//! marker instead, leaving the earlier run exactly as it was.
 
 use crate::metrics::{Summary, SummaryRecorder};
-use crate::record::{CsvRecorder, EventLog};
+use crate::record::{CsvRecorder, EventLog, EveryKth};
 use crate::scenario::Scenario;
-use crate::sim::{SimError, Simulation};
+use crate::sim::{SimError, Simulation, StepStatus};
 use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// The files of a run directory.
@@ -18,6 +27,8 @@ pub const TRAJECTORY_FILE: &str = "trajectory.csv";
 pub const EVENTS_FILE: &str = "events.jsonl";
 /// Run metrics; written last.
 pub const SUMMARY_FILE: &str = "summary.json";
+/// Present while a run is written, and after one that did not finish.
+pub const INCOMPLETE_FILE: &str = "INCOMPLETE";
 
 /// Why a run directory could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -31,6 +42,12 @@ pub enum OutputError {
     /// The simulation stopped (see [`SimError`]); nothing was written.
     #[error("{0}")]
     Simulation(SimError),
+    /// The run was cancelled (e.g. Ctrl-C) before its end.
+    #[error("interrupted at t = {t} s")]
+    Interrupted {
+        /// Time of the last recorded row (s).
+        t: f64,
+    },
     /// A file operation failed.
     #[error("{}: {error}", path.display())]
     Io {
@@ -103,9 +120,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
 }
 
 /// Checks that `dir` may receive a run: absent, empty, or `overwrite`; then
-/// creates it. With `overwrite`, a previous `summary.json` is removed first
-/// so the directory never looks complete while the new run is written.
-pub fn prepare_run_dir(dir: &Path, overwrite: bool) -> Result<(), OutputError> {
+/// creates it. Returns whether it holds a complete earlier run (a
+/// `summary.json` without `INCOMPLETE`), which is left in place.
+pub fn prepare_run_dir(dir: &Path, overwrite: bool) -> Result<bool, OutputError> {
     match fs::metadata(dir) {
         Ok(meta) if !meta.is_dir() => return Err(OutputError::NotADirectory(dir.to_path_buf())),
         Ok(_) => {
@@ -114,48 +131,99 @@ pub fn prepare_run_dir(dir: &Path, overwrite: bool) -> Result<(), OutputError> {
                 if !overwrite {
                     return Err(OutputError::NotEmpty(dir.to_path_buf()));
                 }
-                let summary = dir.join(SUMMARY_FILE);
-                match fs::remove_file(&summary) {
-                    Err(e) if e.kind() != io::ErrorKind::NotFound => {
-                        return Err(io_at(&summary)(e));
-                    }
-                    _ => {}
-                }
+                return Ok(dir.join(SUMMARY_FILE).is_file() && !dir.join(INCOMPLETE_FILE).exists());
             }
         }
         Err(e) if e.kind() == io::ErrorKind::NotFound => {}
         Err(e) => return Err(io_at(dir)(e)),
     }
-    fs::create_dir_all(dir).map_err(io_at(dir))
+    fs::create_dir_all(dir).map_err(io_at(dir))?;
+    Ok(false)
+}
+
+/// How [`write_run_with`] writes a run.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunOptions<'a> {
+    /// Replace the results in a non-empty directory.
+    pub overwrite: bool,
+    /// Keep every K-th row of `trajectory.csv` (and the last); 0 or 1 keeps
+    /// all. Events and the summary always see every row.
+    pub record_every: usize,
+    /// Checked every step: when it becomes true the run stops with
+    /// [`OutputError::Interrupted`].
+    pub cancel: Option<&'a AtomicBool>,
 }
 
 /// Runs `scenario` and writes its run directory `dir` (see
 /// [`prepare_run_dir`] for `overwrite`). Returns the summary.
 pub fn write_run(scenario: &Scenario, dir: &Path, overwrite: bool) -> Result<Summary, OutputError> {
-    prepare_run_dir(dir, overwrite)?;
+    write_run_with(scenario, dir, &RunOptions { overwrite, ..RunOptions::default() })
+}
+
+/// [`write_run`] with [`RunOptions`]; see the module documentation for what
+/// the directory holds if the run fails or is interrupted.
+pub fn write_run_with(scenario: &Scenario, dir: &Path, options: &RunOptions<'_>) -> Result<Summary, OutputError> {
+    let earlier_complete = prepare_run_dir(dir, options.overwrite)?;
+    let marker = dir.join(INCOMPLETE_FILE);
+    write_atomic(
+        &marker,
+        format!(
+            "This run directory is incomplete: skyrelay run (process {}) is writing it, or was killed.\n",
+            std::process::id()
+        )
+        .as_bytes(),
+    )?;
+    let mut renamed = false;
+    let result = write_files(scenario, dir, options, &mut renamed);
+    match &result {
+        Ok(_) => fs::remove_file(&marker).map_err(io_at(&marker))?,
+        Err(_) if earlier_complete && !renamed => fs::remove_file(&marker).map_err(io_at(&marker))?,
+        Err(e) => {
+            // Best effort: the marker already says the run is incomplete.
+            let _ =
+                write_atomic(&marker, format!("This run directory is incomplete: the run stopped: {e}\n").as_bytes());
+        }
+    }
+    result
+}
+
+fn write_files(
+    scenario: &Scenario,
+    dir: &Path,
+    options: &RunOptions<'_>,
+    renamed: &mut bool,
+) -> Result<Summary, OutputError> {
     let mut trajectory = AtomicFile::create(dir, TRAJECTORY_FILE)?;
     let mut events = AtomicFile::create(dir, EVENTS_FILE)?;
     let method = scenario.integrator.method.name();
     let mut recorders = (
-        CsvRecorder::new(trajectory.writer()),
+        EveryKth::new(CsvRecorder::new(trajectory.writer()), options.record_every.max(1)),
         EventLog::new(events.writer()),
         SummaryRecorder::new(&scenario.name, method, scenario.targets.len(), scenario.dt),
     );
     let started = Instant::now();
-    Simulation::new(scenario).run(&mut recorders).map_err(|e| match e {
+    let mut sim = Simulation::new(scenario);
+    let simulation = |e| match e {
         SimError::Record(error) => OutputError::Io { path: dir.to_path_buf(), error },
         other => OutputError::Simulation(other),
-    })?;
+    };
+    while sim.step(&mut recorders).map_err(simulation)? == StepStatus::Running {
+        if options.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            return Err(OutputError::Interrupted { t: sim.step_index() as f64 * scenario.dt });
+        }
+    }
     let wall_time = started.elapsed().as_secs_f64();
     let (csv, log, summary) = recorders;
-    csv.finish().map_err(io_at(dir))?;
+    csv.inner.finish().map_err(io_at(dir))?;
     log.finish().map_err(io_at(dir))?;
     let summary = summary.finish(wall_time);
-    trajectory.commit()?;
-    events.commit()?;
     let mut file = AtomicFile::create(dir, SUMMARY_FILE)?;
     serde_json::to_writer_pretty(file.writer(), &summary).map_err(|e| io_at(dir)(e.into()))?;
     file.writer().write_all(b"\n").map_err(io_at(dir))?;
+    // Everything is written: now replace the files, the summary last.
+    *renamed = true;
+    trajectory.commit()?;
+    events.commit()?;
     file.commit()?;
     Ok(summary)
 }
