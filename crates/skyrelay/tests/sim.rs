@@ -218,3 +218,94 @@ fn summary_matches_the_rows() {
         assert_eq!(r.connected, covered.iter().all(|c| *c));
     }
 }
+
+/// Every recorded number of a run is finite.
+fn all_finite(mem: &MemoryRecorder) -> bool {
+    let rows = mem.rows.iter().all(|r| {
+        let v = r
+            .router
+            .position
+            .to_array()
+            .into_iter()
+            .chain(r.router.velocity.to_array())
+            .chain(r.router.input.to_array());
+        v.chain([r.t, r.reward]).all(f64::is_finite)
+    });
+    let sensors = mem
+        .sensors
+        .iter()
+        .all(|f| [f.x, f.y, f.theta, f.v, f.a, f.omega, f.eta_t, f.eta_c, f.eta_o].iter().all(|v| v.is_finite()));
+    rows && sensors
+}
+
+const TARGET_FAR: &str = "[[target]]\nshape = \"box\"\ncenter = [1.5, 1.5]\nsize = [0.2, 0.2]\nheight = 0.3\n";
+
+#[test]
+fn one_sensor_no_obstacles_walls_off() {
+    let s = scenario("", false, "", TARGET_FAR, "[[sensor]]\npose = [0.0, 0.0, 0.0]");
+    let (mem, sum) = run(&s);
+    assert!(all_finite(&mem));
+    assert_eq!(sum.min_obstacle_clearance, None);
+    assert_eq!(sum.min_sensor_separation, None);
+    assert_eq!(sum.collisions, 0);
+}
+
+#[test]
+fn first_target_measured_at_t0_second_later() {
+    let targets = "[[target]]\nshape = \"circle\"\ncenter = [0.2, 0.0]\nradius = 0.05\nheight = 0.3\n\
+                   [[target]]\nshape = \"circle\"\ncenter = [1.0, 0.0]\nradius = 0.05\nheight = 0.3\n";
+    let mut s = scenario("", true, "", targets, "[[sensor]]\npose = [0.0, 0.0, 0.0]");
+    s.set_duration(20.0).unwrap();
+    let (_, sum) = run(&s);
+    assert_eq!(sum.target_times[0], Some(0.0));
+    let second = sum.target_times[1].expect("the second target is reached");
+    assert!(second > 0.0 && sum.completion_time == Some(second));
+}
+
+/// Two sensors at exactly one point (a state no file may start in, set
+/// here directly), and two 1 um apart: the pair term is at or near its
+/// singularity. Coincident sensors exert no force on each other (SPEC
+/// section 9); both runs stay finite and log the collision.
+#[test]
+fn sensors_at_one_point_stay_finite() {
+    let sensors = "[[sensor]]\npose = [0.0, 0.0, 0.0]\n[[sensor]]\npose = [0.5, 0.0, 3.14159]";
+    for gap in [0.0, 1e-6] {
+        let mut s = scenario("", true, "", TARGET_FAR, sensors);
+        s.sensor_starts[1].position = glam::DVec2::new(gap, 0.0);
+        let (mem, sum) = run(&s);
+        assert!(all_finite(&mem), "gap {gap}");
+        assert_eq!(sum.min_sensor_separation.map(|d| d <= gap), Some(true));
+        assert!(mem.events.iter().any(|e| matches!(e.kind, EventKind::Collision { with: Contact::Sensor(_), .. })));
+    }
+}
+
+/// A sensor that can neither brake nor turn (a_max = 0.05 m/s^2 at 1 m/s,
+/// omega_max = 0.01 rad/s) is driven into
+/// an obstacle: a collision event, the repulsion clamped at its singularity
+/// (SPEC section 9), and no NaN or infinity. Physically it has crashed: the
+/// model does not stop it at the surface.
+#[test]
+fn a_sensor_driven_into_an_obstacle() {
+    let obstacle = "[[obstacle]]\nshape = \"box\"\ncenter = [0.5, 0.0]\nsize = [0.4, 0.4]\nheight = 0.5\n";
+    let sensors = "v_max = 1.0\na_max = 0.05\nomega_max = 0.01\n[[sensor]]\npose = [-0.5, 0.0, 0.0]\nspeed = 1.0";
+    let s = scenario("", true, obstacle, TARGET_FAR, sensors);
+    let (mem, sum) = run(&s);
+    assert!(all_finite(&mem));
+    assert!(mem.events.iter().any(|e| matches!(e.kind, EventKind::Collision { with: Contact::Obstacle(_), .. })));
+    // Inside the footprint rho_o = 0: clearance is -body_radius.
+    assert_eq!(sum.min_obstacle_clearance, Some(-s.sensors.body_radius));
+}
+
+#[test]
+fn very_small_and_very_large_steps_stay_finite() {
+    let sensors = "[[sensor]]\npose = [0.0, 0.0, 0.0]\n[[sensor]]\npose = [0.3, 0.3, 1.0]";
+    for (dt, duration) in [(1e-5, 0.05), (0.5, 30.0), (1.0, 60.0)] {
+        let s = scenario(&format!("# dt {dt}"), true, "", TARGET_FAR, sensors);
+        let mut s = s;
+        s.dt = dt;
+        s.set_duration(duration).unwrap();
+        let (mem, sum) = run(&s);
+        assert!(all_finite(&mem), "dt = {dt}");
+        assert_eq!(mem.rows.len(), sum.steps + 1);
+    }
+}
