@@ -121,8 +121,13 @@ pub struct Simulation {
     mission_announced: bool,
     /// Coverage at the previous row (held before `t_0`, SPEC section 9).
     covered: Vec<bool>,
-    /// Sensor `i` vs repeller `k` in collision at the previous row, `i * R + k`.
-    repeller_contact: Vec<bool>,
+    /// Sensor-repeller pairs `(i, k)` in collision at the previous row, in
+    /// increasing order (sparse, like `pair_contact`).
+    repeller_contact: Vec<(usize, usize)>,
+    /// The same for this row, found in stage 2.
+    repeller_contact_now: Vec<(usize, usize)>,
+    /// Smallest `rho_o` of this row over sensors and repellers (m).
+    min_repeller_distance: f64,
     /// Sensor pairs `(i, l)`, `i < l`, in collision at the previous row, in
     /// increasing order (sparse: memory grows with contacts, not `L^2`).
     pair_contact: Vec<(usize, usize)>,
@@ -136,7 +141,7 @@ pub struct Simulation {
     router_distances: Vec<f64>,
     /// `(sin, cos)` of each heading at this step, from the controller.
     heading_trig: Vec<(f64, f64)>,
-    /// `rho_o` of sensor `i` to repeller `k` at this step, `i * R + k`.
+    /// Scratch: `rho_o` of one sensor to each repeller (m).
     distances: Vec<f64>,
     frames: Vec<SensorFrame>,
     events: Vec<Event>,
@@ -172,14 +177,16 @@ impl Simulation {
             mission_announced: false,
             pilot,
             covered: vec![true; l],
-            repeller_contact: vec![false; l * r],
+            repeller_contact: Vec::new(),
+            repeller_contact_now: Vec::new(),
+            min_repeller_distance: f64::INFINITY,
             pair_contact: Vec::new(),
             pair_contact_now: Vec::new(),
             gains: Vec::with_capacity(l),
             inputs: vec![SensorInput::default(); l],
             heading_trig: vec![(0.0, 1.0); l],
             router_distances: vec![0.0; l],
-            distances: vec![0.0; l * r],
+            distances: vec![0.0; r],
             frames: vec![SensorFrame::default(); l],
             events: Vec::new(),
             scenario: scenario.clone(),
@@ -377,13 +384,24 @@ impl Simulation {
             repellers: &self.repellers,
             dt: sc.dt,
         };
-        let r = self.repellers.len();
+        let body = sc.sensors.body_radius;
         self.gains.clear();
+        self.repeller_contact_now.clear();
+        self.min_repeller_distance = f64::INFINITY;
         for i in 0..self.sensors.len() {
-            let cmd = sensor_control(i, &self.sensors, &cx, &mut self.distances[i * r..(i + 1) * r]);
+            let cmd = sensor_control(i, &self.sensors, &cx, &mut self.distances);
             self.inputs[i] = cmd.input;
             self.heading_trig[i] = cmd.heading_trig;
             self.gains.push(cmd.gains);
+            // For stage 3: this sensor's contacts and the row's clearance.
+            for (k, &rho_o) in self.distances.iter().enumerate() {
+                if rho_o < self.min_repeller_distance {
+                    self.min_repeller_distance = rho_o;
+                }
+                if rho_o < body {
+                    self.repeller_contact_now.push((i, k));
+                }
+            }
         }
         let router_xy = self.router.position.truncate();
         for (d, s) in self.router_distances.iter_mut().zip(&self.sensors) {
@@ -422,28 +440,24 @@ impl Simulation {
 
         let body = self.scenario.sensors.body_radius;
         let (l, r) = (self.sensors.len(), self.repellers.len());
-        let mut min_distance = f64::INFINITY;
         let mut min_separation = f64::INFINITY;
         self.pair_contact_now.clear();
-        // Walks `pair_contact` (sorted) alongside the pairs in the same order.
+        // Walk the previous rows' sorted contact lists alongside this row's,
+        // which are built in the same order.
         let mut previous = self.pair_contact.iter().copied().peekable();
+        let mut previous_rep = self.repeller_contact.iter().copied().peekable();
+        let mut now_rep = self.repeller_contact_now.iter().copied().peekable();
         for i in 0..l {
             let sensor = SensorId(i);
-            let distances = &self.distances[i * r..(i + 1) * r];
-            let contacts = &mut self.repeller_contact[i * r..(i + 1) * r];
-            for ((rep, &rho_o), contact) in self.repellers.iter().zip(distances).zip(contacts) {
-                if rho_o < min_distance {
-                    min_distance = rho_o;
-                }
-                let touching = rho_o < body;
-                if touching && !*contact {
-                    let with = match rep.id {
+            while let Some((_, k)) = now_rep.next_if(|c| c.0 == i) {
+                while previous_rep.next_if(|c| *c < (i, k)).is_some() {}
+                if previous_rep.next_if_eq(&(i, k)).is_none() {
+                    let with = match self.repellers[k].id {
                         RepellerId::Obstacle(o) => Contact::Obstacle(o),
                         RepellerId::Wall(w) => Contact::Wall(w),
                     };
                     self.events.push(Event { t, kind: EventKind::Collision { sensor, with } });
                 }
-                *contact = touching;
             }
             let p = self.sensors[i].position;
             for (m, other) in self.sensors.iter().enumerate().skip(i + 1) {
@@ -463,9 +477,10 @@ impl Simulation {
                 }
             }
         }
-        drop(previous);
+        drop((previous, previous_rep, now_rep));
         std::mem::swap(&mut self.pair_contact, &mut self.pair_contact_now);
-        let min_clearance = (r > 0).then_some(min_distance - body);
+        std::mem::swap(&mut self.repeller_contact, &mut self.repeller_contact_now);
+        let min_clearance = (r > 0).then_some(self.min_repeller_distance - body);
         let min_separation = (l > 1).then_some(min_separation);
         (connected, min_clearance, min_separation)
     }
