@@ -166,10 +166,12 @@ fuzz_target!(|input: Input| {
     }
     if !memory.rows.is_empty() {
         let sm = summary.finish(0.0);
-        let mut values = vec![sm.connected_fraction, sm.longest_outage, sm.reward_mean, sm.reward_min, sm.router_effort];
-        values.extend(sm.coverage_fraction.iter().copied());
-        values.extend(sm.min_obstacle_clearance);
-        values.extend(sm.min_sensor_separation);
-        assert!(values.iter().all(|v| v.is_finite()), "{sm:?}");
+        // The mean of finite rewards is always finite; a total past double
+        // precision (router_effort) is reported, never written.
+        assert!(sm.reward_mean.is_finite() && sm.connected_fraction.is_finite(), "{sm:?}");
+        assert!(sm.coverage_fraction.iter().all(|c| c.is_finite()));
+        if let Some((what, _)) = sm.first_non_finite() {
+            assert_eq!(what, "router_effort", "{sm:?}");
+        }
     }
 });

@@ -49,6 +49,31 @@ pub struct Summary {
     pub steps_per_second: f64,
 }
 
+/// `2^-64`: rewards are summed scaled by it, so that the sum of up to 2^64
+/// finite rewards cannot overflow, and their mean is always finite. A power
+/// of two scales exactly: the mean is bit for bit the unscaled one (unless
+/// rewards are below 1e-289).
+const SUM_SCALE: f64 = 1.0 / 18_446_744_073_709_551_616.0;
+
+impl Summary {
+    /// The first non-finite value, named: a run whose totals exceed double
+    /// precision (e.g. `router_effort` summed over many huge controls) even
+    /// though each row is finite. Such a summary is never written.
+    pub fn first_non_finite(&self) -> Option<(&'static str, f64)> {
+        let named = [
+            ("sim_time", Some(self.sim_time)),
+            ("longest_outage", Some(self.longest_outage)),
+            ("reward_mean", Some(self.reward_mean)),
+            ("reward_min", Some(self.reward_min)),
+            ("router_effort", Some(self.router_effort)),
+            ("min_obstacle_clearance", self.min_obstacle_clearance),
+            ("min_sensor_separation", self.min_sensor_separation),
+            ("completion_time", self.completion_time),
+        ];
+        named.into_iter().find_map(|(name, v)| v.filter(|x| !x.is_finite()).map(|x| (name, x)))
+    }
+}
+
 /// Accumulates a [`Summary`] from frames and events.
 #[derive(Debug, Clone)]
 pub struct SummaryRecorder {
@@ -64,6 +89,7 @@ pub struct SummaryRecorder {
     min_clearance: Option<f64>,
     min_separation: Option<f64>,
     collisions: usize,
+    /// Sum of `Upsilon` over rows, times [`SUM_SCALE`].
     reward_sum: f64,
     reward_min: f64,
     effort: f64,
@@ -122,7 +148,7 @@ impl SummaryRecorder {
             min_obstacle_clearance: self.min_clearance,
             min_sensor_separation: self.min_separation,
             collisions: self.collisions,
-            reward_mean: self.reward_sum / rows,
+            reward_mean: self.reward_sum / rows / SUM_SCALE,
             reward_min: self.reward_min,
             router_effort: self.effort,
             wall_time,
@@ -152,7 +178,7 @@ impl Recorder for SummaryRecorder {
         }
         self.min_clearance = min_opt(self.min_clearance, f.min_clearance);
         self.min_separation = min_opt(self.min_separation, f.min_separation);
-        self.reward_sum += f.reward;
+        self.reward_sum += f.reward * SUM_SCALE;
         self.reward_min = self.reward_min.min(f.reward);
         self.rows += 1;
         self.last_step = f.step;
@@ -167,5 +193,43 @@ impl Recorder for SummaryRecorder {
             _ => {}
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::RouterFrame;
+
+    fn frame(step: usize, reward: f64, u: f64) -> (RouterFrame, usize, f64) {
+        let router =
+            RouterFrame { position: glam::DVec3::ZERO, velocity: glam::DVec3::ZERO, input: glam::DVec3::X * u };
+        (router, step, reward)
+    }
+
+    /// Found by fuzzing: finite rewards near -f64::MAX summed to -inf. The
+    /// mean stays finite; an effort total past double precision is named.
+    #[test]
+    fn huge_finite_rows_give_a_finite_mean() {
+        let mut rec = SummaryRecorder::new("s", "exact", 0, 0.5);
+        for k in 0..4 {
+            let (router, step, reward) = frame(k, -1.5e308, 1.3e154);
+            let f = Frame {
+                step,
+                t: step as f64 * 0.5,
+                sensors: &[],
+                router,
+                connected: false,
+                reward,
+                target: None,
+                min_clearance: None,
+                min_separation: None,
+                last: k == 3,
+            };
+            rec.frame(&f).unwrap();
+        }
+        let s = rec.finish(0.0);
+        assert_eq!(s.reward_mean, -1.5e308);
+        assert_eq!(s.first_non_finite(), Some(("router_effort", f64::INFINITY)));
     }
 }

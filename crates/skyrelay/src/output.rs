@@ -217,6 +217,10 @@ fn write_files(
     csv.inner.finish().map_err(io_at(dir))?;
     log.finish().map_err(io_at(dir))?;
     let summary = summary.finish(wall_time);
+    if let Some((what, value)) = summary.first_non_finite() {
+        let what = format!("the summary's {what}");
+        return Err(OutputError::Simulation(SimError::NonFinite { t: summary.sim_time, what, value }));
+    }
     let mut file = AtomicFile::create(dir, SUMMARY_FILE)?;
     serde_json::to_writer_pretty(file.writer(), &summary).map_err(|e| io_at(dir)(e.into()))?;
     file.writer().write_all(b"\n").map_err(io_at(dir))?;

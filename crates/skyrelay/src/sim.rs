@@ -330,14 +330,19 @@ impl Simulation {
     }
 
     /// Runs `scenario` to the end with `pilot` flying the router, keeping
-    /// only its summary; returns the pilot too (a learner carries over).
+    /// only its summary; returns the pilot too (a learner carries over). A
+    /// summary with a non-finite total is an error, as in a run directory.
     pub fn run_summary(scenario: &Scenario, pilot: RouterPilot) -> Result<(Summary, RouterPilot), SimError> {
         let method = scenario.integrator.method.name();
         let mut summary = SummaryRecorder::new(&scenario.name, method, scenario.targets.len(), scenario.dt);
         let started = Instant::now();
         let mut sim = Simulation::with_pilot(scenario, pilot);
         sim.run(&mut summary)?;
-        Ok((summary.finish(started.elapsed().as_secs_f64()), sim.into_pilot()))
+        let summary = summary.finish(started.elapsed().as_secs_f64());
+        if let Some((what, value)) = summary.first_non_finite() {
+            return Err(SimError::NonFinite { t: summary.sim_time, what: format!("the summary's {what}"), value });
+        }
+        Ok((summary, sim.into_pilot()))
     }
 
     /// Stage 1: a sensor measures the current target at the first step where
