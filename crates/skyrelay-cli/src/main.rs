@@ -248,6 +248,26 @@ fn check(path: &Path) -> Result<(), Failure> {
     Ok(())
 }
 
+/// Refuses a run whose `trajectory.csv` would exceed [`MAX_TRAJECTORY`]
+/// bytes (estimated at 24 bytes a value), naming the `--record-every` that
+/// brings it under [`SUGGESTED_TRAJECTORY`].
+fn check_trajectory_size(scenario: &Scenario, record_every: u64) -> Result<(), Failure> {
+    const MAX_TRAJECTORY: f64 = 10.0 * (1u64 << 30) as f64;
+    const SUGGESTED_TRAJECTORY: f64 = (1u64 << 30) as f64;
+    let columns = 13.0 + 10.0 * scenario.sensor_starts.len() as f64;
+    let bytes_per_row = 24.0 * columns;
+    let rows = scenario.steps() as f64 / record_every as f64 + 1.0;
+    let bytes = rows * bytes_per_row;
+    if bytes <= MAX_TRAJECTORY {
+        return Ok(());
+    }
+    let k = (scenario.steps() as f64 * bytes_per_row / SUGGESTED_TRAJECTORY).ceil();
+    Err(bad(format!(
+        "this run would write about {:.0} GB of trajectory.csv ({rows:.0} rows); pass --record-every {k} (or more) to keep every {k}-th row",
+        bytes / 1e9
+    )))
+}
+
 /// `runs/<name>`, for a name that is one plain path component.
 fn default_run_dir(name: &str) -> Result<PathBuf, Failure> {
     let mut parts = Path::new(name).components();
@@ -271,6 +291,7 @@ fn run(args: RunArgs) -> Result<(), Failure> {
         Some(dir) => dir,
         None => default_run_dir(&scenario.name)?,
     };
+    check_trajectory_size(&scenario, args.record_every)?;
     // Ctrl-C (SIGINT) and SIGTERM stop the run at the next step; the run
     // directory is then marked incomplete (see output::write_run_with).
     static CANCEL: AtomicBool = AtomicBool::new(false);

@@ -267,6 +267,11 @@ fn record_every_thins_the_trajectory_only() {
     assert_eq!(summary["steps"], 1000);
     let out = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "s", "--record-every", "0"]);
     assert_eq!(out.status.code(), Some(2));
+    // A trajectory that would be too large is refused up front, with advice.
+    let out = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "s", "--duration", "1e6"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("--record-every 97"), "{}", text(&out.stderr));
+    assert!(!tmp.path().join("s").exists());
 }
 
 /// SIGINT stops a run at the next step: exit code 130, no partial files,
@@ -276,7 +281,7 @@ fn an_interrupted_run_is_marked_incomplete() {
     let tmp = tempfile::tempdir().unwrap();
     let scenario = short_paper(tmp.path(), 2.0);
     let child = Command::new(env!("CARGO_BIN_EXE_skyrelay"))
-        .args(["run", scenario.to_str().unwrap(), "--out", "r", "--duration", "1e7", "--record-every", "100000"])
+        .args(["run", scenario.to_str().unwrap(), "--out", "r", "--duration", "1e6", "--record-every", "100000"])
         .current_dir(tmp.path())
         .stderr(std::process::Stdio::piped())
         .spawn()

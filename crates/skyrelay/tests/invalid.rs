@@ -233,8 +233,8 @@ fn time_and_seed() {
     case("dt = 0.01 ", "dt = -0.01 ", "dt (s) must be > 0");
     case("duration = 60.0", "duration = 0.0", "duration (s) must be > 0");
     case("dt = 0.01 ", "dt = 61.0 ", "longer than duration");
-    case("dt = 0.01 ", "dt = 1e-320 ", "more than the 1e9 one run may have");
-    case("dt = 0.01 ", "dt = 1e-8 ", "more than the 1e9 one run may have");
+    case("dt = 0.01 ", "dt = 1e-320 ", "more than the 1e8 one run may have");
+    case("dt = 0.01 ", "dt = 1e-8 ", "more than the 1e8 one run may have");
     case("seed = 1", "seed = -1", "seed must be an integer in [0, 2^63 - 1]");
     case("seed = 1", "seed = 9223372036854775808", "");
     case("name = \"paper\"", "name = \"  \"", "name must not be empty");

@@ -249,10 +249,11 @@ impl IntegratorParams {
     pub const DEFAULT: IntegratorParams = IntegratorParams { method: Method::Exact, rtol: 1e-6, atol: 1e-9 };
 }
 
-/// The most control steps one run may have: 1e9 (about 116 days of
-/// simulated time at the paper's `dt = 0.01` s). Beyond it `dt` is almost
-/// certainly a typo, and the run would fill the disk before it ended.
-pub const MAX_STEPS: f64 = 1e9;
+/// The most control steps one run may have: 1e8 (about 11.6 days of
+/// simulated time at the paper's `dt = 0.01` s, a day at `dt = 0.001` s).
+/// Beyond it `dt` is almost certainly a typo, and the run would take hours
+/// and fill the disk before it ended.
+pub const MAX_STEPS: f64 = 1e8;
 
 /// Checks the time grid of positive `duration` and `dt` (s): `dt <= duration`
 /// (SPEC section 9) and `N = floor(duration / dt + 0.5)` at most
