@@ -406,3 +406,27 @@ fn run_flies_the_shipped_lspi_policy() {
     let check = skyrelay(tmp.path(), &["check", scenario.to_str().unwrap()]);
     assert!(text(&check.stdout).contains("LSPI controller (the shipped policy, frozen"), "{}", text(&check.stdout));
 }
+
+/// Paths that are not regular files, as a scenario or as a policy: refused
+/// at once (never read from, so a FIFO or /dev/zero cannot block the run
+/// or fill memory).
+#[test]
+fn special_files_are_refused_without_reading() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = skyrelay(tmp.path(), &["check", "/dev/zero"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("not a regular file"), "{}", text(&out.stderr));
+    let fifo = tmp.path().join("fifo");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let out = skyrelay(tmp.path(), &["check", fifo.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let scenario = short_paper(tmp.path(), 1.0);
+    let text_s = std::fs::read_to_string(&scenario).unwrap().replace(
+        "controller = \"potential\"",
+        &format!("controller = \"lspi\"\nlspi = {{ policy = \"{}\" }}", fifo.display()),
+    );
+    std::fs::write(&scenario, text_s).unwrap();
+    let out = skyrelay(tmp.path(), &["check", scenario.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("cannot use the policy"), "{}", text(&out.stderr));
+}

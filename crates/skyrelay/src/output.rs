@@ -103,6 +103,27 @@ impl Drop for AtomicFile {
     }
 }
 
+/// Reads a whole input file (a scenario, a policy) of at most `limit`
+/// bytes. Anything but a regular file (a FIFO, `/dev/zero`, a directory) is
+/// refused rather than read, so a hostile path cannot block or exhaust
+/// memory.
+pub fn read_input(path: &Path, limit: u64) -> io::Result<Vec<u8>> {
+    use std::io::Read;
+    // stat before open: opening a FIFO would block until a writer comes.
+    let meta = fs::metadata(path)?;
+    if !meta.is_file() {
+        let kind = if meta.is_dir() { "a directory" } else { "not a regular file" };
+        return Err(io::Error::new(io::ErrorKind::InvalidInput, kind));
+    }
+    let file = File::open(path)?;
+    let mut bytes = Vec::with_capacity(meta.len().min(limit) as usize);
+    file.take(limit + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(io::Error::new(io::ErrorKind::InvalidData, format!("larger than {} MiB", limit >> 20)));
+    }
+    Ok(bytes)
+}
+
 /// Writes `bytes` to the file `path` through a temporary file in the same
 /// directory, renamed into place once complete.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {

@@ -7,7 +7,7 @@
 
 use super::features::{Axis, RbfGrid};
 use super::{RouterMdp, STATE_DIM, VelocityFrame};
-use crate::output::{OutputError, write_atomic};
+use crate::output::{OutputError, read_input, write_atomic};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -118,7 +118,8 @@ impl Policy {
 
     /// Reads and checks a policy file.
     pub fn load(path: &Path) -> Result<Policy, PolicyError> {
-        let text = std::fs::read(path).map_err(|error| PolicyError::Io { path: path.to_path_buf(), error })?;
+        let text =
+            read_input(path, MAX_FILE_BYTES).map_err(|error| PolicyError::Io { path: path.to_path_buf(), error })?;
         let text = String::from_utf8(text)
             .map_err(|_| PolicyError::Invalid { path: path.to_path_buf(), message: "not UTF-8 text".into() })?;
         Policy::from_json(&text, path)
@@ -237,6 +238,10 @@ pub fn check_mdp(mdp: &RouterMdp) -> Result<(), String> {
     }
     Ok(())
 }
+
+/// The largest policy file read (a policy of [`MAX_FEATURES`] is under
+/// 200 KB).
+pub const MAX_FILE_BYTES: u64 = 16 << 20;
 
 /// Most acceleration levels per axis.
 pub const MAX_LEVELS: usize = 9;

@@ -249,6 +249,10 @@ impl IntegratorParams {
     pub const DEFAULT: IntegratorParams = IntegratorParams { method: Method::Exact, rtol: 1e-6, atol: 1e-9 };
 }
 
+/// The largest scenario file read: 256 MiB (a team of 1,000 sensors and
+/// 500 obstacles is about 60 KB).
+pub const MAX_FILE_BYTES: u64 = 256 << 20;
+
 /// The most control steps one run may have: 1e8 (about 11.6 days of
 /// simulated time at the paper's `dt = 0.01` s, a day at `dt = 0.001` s).
 /// Beyond it `dt` is almost certainly a typo, and the run would take hours
@@ -274,7 +278,8 @@ fn check_time_grid(duration: f64, dt: f64) -> Result<(), String> {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        let bytes = std::fs::read(path).map_err(|source| ScenarioError::Io { path: path.to_path_buf(), source })?;
+        let bytes = crate::output::read_input(path, MAX_FILE_BYTES)
+            .map_err(|source| ScenarioError::Io { path: path.to_path_buf(), source })?;
         let text = String::from_utf8(bytes).map_err(|e| {
             // Point at the first byte that is not UTF-8.
             let valid = e.utf8_error().valid_up_to();
@@ -290,7 +295,8 @@ impl Scenario {
     /// always on. `dt` (s) is the control step the decision period must be
     /// a whole multiple of.
     pub fn load_lspi_config(path: &Path, dt: f64) -> Result<LspiSettings, ScenarioError> {
-        let bytes = std::fs::read(path).map_err(|source| ScenarioError::Io { path: path.to_path_buf(), source })?;
+        let bytes = crate::output::read_input(path, MAX_FILE_BYTES)
+            .map_err(|source| ScenarioError::Io { path: path.to_path_buf(), source })?;
         let text = String::from_utf8_lossy(&bytes);
         validate::parse_lspi_config(&text, path, dt)
     }
