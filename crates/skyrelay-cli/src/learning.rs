@@ -8,7 +8,7 @@ use skyrelay::Scenario;
 use skyrelay::generate::{self, Counts};
 use skyrelay::lspi::pilot::{LspiPilot, LspiSettings, PolicySource};
 use skyrelay::lspi::policy::Policy;
-use skyrelay::lspi::{steps_per_decision, train};
+use skyrelay::lspi::train;
 use skyrelay::metrics::Summary;
 use skyrelay::output::{OutputError, prepare_run_dir, write_atomic};
 use skyrelay::sim::{RouterPilot, Simulation};
@@ -295,20 +295,6 @@ pub struct CompareOptions {
 pub fn compare(o: CompareOptions) -> Result<(), Failure> {
     let files = scenario_files(&o.scenarios)?;
     let scenarios = files.iter().map(|f| load(f)).collect::<Result<Vec<Scenario>, _>>()?;
-    for r in &o.routers {
-        if let Choice::Lspi(l) = &r.kind
-            && let Some((f, s)) =
-                files.iter().zip(&scenarios).find(|(_, s)| steps_per_decision(l.mdp.decision_period, s.dt).is_none())
-        {
-            return Err(bad(format!(
-                "{}: dt = {} s does not divide the decision period {} s of router {}",
-                f.display(),
-                s.dt,
-                l.mdp.decision_period,
-                r.label
-            )));
-        }
-    }
     if let Some(out) = &o.out {
         prepare_run_dir(out, o.force).map_err(output_failure)?;
     }

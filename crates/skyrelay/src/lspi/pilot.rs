@@ -153,7 +153,9 @@ impl LspiPilot {
 
     /// Starts an episode with control step `dt` (s): no pending
     /// transition, the hover action held until the first decision. The
-    /// decision period is rounded to a whole number of steps (at least one).
+    /// decision period is rounded to a whole number of steps (at least one):
+    /// a policy trained at 0.1 s decisions flown at `dt = 0.03` s decides
+    /// every 3 steps (0.09 s).
     pub fn begin_episode(&mut self, dt: f64) {
         self.steps_per_decision = ((self.mdp.decision_period / dt).round() as usize).max(1);
         self.pending = None;

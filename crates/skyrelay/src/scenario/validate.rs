@@ -510,10 +510,14 @@ impl Ctx<'_> {
             }
             None => self.lspi_mdp(t)?,
         };
-        if steps_per_decision(mdp.decision_period, dt).is_none() {
-            let span = t.decision_period.as_ref().map_or(table_span.clone(), |d| d.span());
+        // A decision period written in this file must fit the time grid; one
+        // that comes from a policy is rounded to whole steps when flown
+        // (LspiPilot::begin_episode), so a trained policy flies at any dt.
+        if let Some(d) = &t.decision_period
+            && steps_per_decision(mdp.decision_period, dt).is_none()
+        {
             return Err(self.err(
-                span,
+                d.span(),
                 format!(
                     "decision_period = {} s is not a whole number of steps of dt = {dt} s, expected a multiple of dt",
                     mdp.decision_period
