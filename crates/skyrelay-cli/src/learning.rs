@@ -44,6 +44,11 @@ pub fn parse_range(text: &str) -> Result<RangeInclusive<usize>, String> {
     }
 }
 
+/// A CSV field, quoted (RFC 4180) when it holds a comma, quote or newline.
+fn csv_field(text: &str) -> String {
+    if text.contains([',', '"', '\n', '\r']) { format!("\"{}\"", text.replace('"', "\"\"")) } else { text.to_string() }
+}
+
 /// Writes `text` to `dir/name` through a temporary file.
 fn write_file(dir: &Path, name: &str, text: &str) -> Result<(), Failure> {
     write_atomic(&dir.join(name), text.as_bytes()).map_err(output_failure)
@@ -140,7 +145,7 @@ pub fn train(o: TrainOptions) -> Result<(), Failure> {
             curve,
             "{},{},{},{},{},{},{},{},{},{}",
             r.episode,
-            files[r.scenario].display(),
+            csv_field(&files[r.scenario].display().to_string()),
             s.reward_mean,
             s.connected_fraction,
             s.longest_outage,
@@ -339,7 +344,7 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
 
     let mut csv = COLUMNS.join(",") + "\n";
     for r in &rows {
-        csv += &(r.join(",") + "\n");
+        csv += &(r.iter().map(|c| csv_field(c)).collect::<Vec<_>>().join(",") + "\n");
     }
     let mut md = format!("| {} |\n|{}\n", COLUMNS.join(" | "), "---|".repeat(COLUMNS.len()));
     for r in &rows {
@@ -358,9 +363,9 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
                 let _ = writeln!(
                     runs,
                     "{},{},{},{},{},{},{},{},{},{},{},{}",
-                    router.label,
-                    files[s].display(),
-                    summary.scenario,
+                    csv_field(&router.label),
+                    csv_field(&files[s].display().to_string()),
+                    csv_field(&summary.scenario),
                     summary.connected_fraction,
                     summary.longest_outage,
                     summary.reward_mean,
@@ -412,4 +417,24 @@ fn table(rows: &[[String; 11]]) -> String {
         out += &line(r.iter().map(String::as_str).collect());
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_fields_are_quoted_when_needed() {
+        assert_eq!(csv_field("plain"), "plain");
+        assert_eq!(csv_field("lspi:a,b.json"), "\"lspi:a,b.json\"");
+        assert_eq!(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
+    }
+
+    #[test]
+    fn ranges_parse() {
+        assert_eq!(parse_range("2..5"), Ok(2..=5));
+        assert_eq!(parse_range("2..=5"), Ok(2..=5));
+        assert_eq!(parse_range("3"), Ok(3..=3));
+        assert!(parse_range("5..2").is_err() && parse_range("x").is_err());
+    }
 }
