@@ -256,7 +256,7 @@ fn aggregate(label: &str, runs: &[&Summary]) -> Aggregate {
     }
 }
 
-const COLUMNS: [&str; 11] = [
+const COLUMNS: [&str; 12] = [
     "router",
     "scenarios",
     "connected_fraction_mean",
@@ -268,9 +268,10 @@ const COLUMNS: [&str; 11] = [
     "missions_complete",
     "collisions",
     "wins_reward",
+    "failed_runs",
 ];
 
-fn cells(a: &Aggregate, wins: usize) -> [String; 11] {
+fn cells(a: &Aggregate, wins: usize, failed: usize) -> [String; 12] {
     [
         a.label.clone(),
         a.scenarios.to_string(),
@@ -283,6 +284,7 @@ fn cells(a: &Aggregate, wins: usize) -> [String; 11] {
         a.complete.to_string(),
         a.collisions.to_string(),
         wins.to_string(),
+        failed.to_string(),
     ]
 }
 
@@ -328,19 +330,32 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
             .collect()
     });
     bar.finish_and_clear();
-    let results = results.into_iter().collect::<Result<Vec<_>, _>>().map_err(|e| runtime(anyhow::anyhow!(e)))?;
-    let n = scenarios.len();
-    let per_router: Vec<Vec<&Summary>> =
-        (0..o.routers.len()).map(|r| results[r * n..(r + 1) * n].iter().collect()).collect();
+    let (n, routers) = (scenarios.len(), o.routers.len());
+    // A scenario whose run fails with any router (e.g. past double
+    // precision) is reported and left out of every router's aggregate, so
+    // that all routers are compared on the same scenarios.
+    for e in results.iter().filter_map(|r| r.as_ref().err()) {
+        eprintln!("skyrelay: warning: {e}; the scenario is left out of the comparison");
+    }
+    let kept: Vec<usize> = (0..n).filter(|&s| (0..routers).all(|r| results[r * n + s].is_ok())).collect();
+    if kept.is_empty() {
+        let first = results.iter().find_map(|r| r.as_ref().err()).cloned().unwrap_or_default();
+        return Err(runtime(anyhow::anyhow!("no scenario ran with every router (first failure: {first})")));
+    }
+    let ok = |r: usize, s: usize| results[r * n + s].as_ref().expect("kept scenarios ran");
+    let per_router: Vec<Vec<&Summary>> = (0..routers).map(|r| kept.iter().map(|&s| ok(r, s)).collect()).collect();
+    let failed: Vec<usize> = (0..routers).map(|r| (0..n).filter(|&s| results[r * n + s].is_err()).count()).collect();
     let aggregates: Vec<Aggregate> =
         o.routers.iter().zip(&per_router).map(|(r, runs)| aggregate(&r.label, runs)).collect();
     // Scenario by scenario: which router has the highest mean reward.
-    let mut wins = vec![0usize; o.routers.len()];
-    let reward = |r: usize, s: usize| per_router[r][s].reward_mean;
-    for best in (0..n).filter_map(|s| (0..o.routers.len()).max_by(|&a, &b| reward(a, s).total_cmp(&reward(b, s)))) {
-        wins[best] += 1;
+    let mut wins = vec![0usize; routers];
+    let reward = |r: usize, i: usize| per_router[r][i].reward_mean;
+    let best = |i: usize| (0..routers).max_by(|&a, &b| reward(a, i).total_cmp(&reward(b, i)));
+    for b in (0..kept.len()).filter_map(best) {
+        wins[b] += 1;
     }
-    let rows: Vec<[String; 11]> = aggregates.iter().zip(&wins).map(|(a, w)| cells(a, *w)).collect();
+    let rows: Vec<[String; 12]> =
+        aggregates.iter().zip(wins.iter().zip(&failed)).map(|(a, (w, f))| cells(a, *w, *f)).collect();
 
     let mut csv = COLUMNS.join(",") + "\n";
     for r in &rows {
@@ -351,18 +366,26 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
         md += &format!("| {} |\n", r.join(" | "));
     }
     if !o.quiet {
-        println!("{} scenarios x {} routers\n", n, o.routers.len());
+        println!("{} scenarios x {} routers\n", kept.len(), routers);
         print!("{}", table(&rows));
     }
     if let Some(out) = &o.out {
         let mut runs = String::from(
-            "router,scenario,name,connected_fraction,longest_outage,reward_mean,reward_min,router_effort,mission_complete,completion_time,collisions,steps\n",
+            "router,scenario,name,connected_fraction,longest_outage,reward_mean,reward_min,router_effort,mission_complete,completion_time,collisions,steps,error\n",
         );
         for (r, router) in o.routers.iter().enumerate() {
-            for (s, summary) in per_router[r].iter().enumerate() {
+            for (s, result) in results[r * n..(r + 1) * n].iter().enumerate() {
+                let summary = match result {
+                    Ok(summary) => summary,
+                    Err(e) => {
+                        let (label, file) = (csv_field(&router.label), csv_field(&files[s].display().to_string()));
+                        let _ = writeln!(runs, "{label},{file},,,,,,,,,,,{}", csv_field(e));
+                        continue;
+                    }
+                };
                 let _ = writeln!(
                     runs,
-                    "{},{},{},{},{},{},{},{},{},{},{},{}",
+                    "{},{},{},{},{},{},{},{},{},{},{},{},",
                     csv_field(&router.label),
                     csv_field(&files[s].display().to_string()),
                     csv_field(&summary.scenario),
@@ -389,7 +412,7 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
 }
 
 /// A plain-text table with aligned columns, one router per row.
-fn table(rows: &[[String; 11]]) -> String {
+fn table(rows: &[[String; 12]]) -> String {
     let headers = [
         "router",
         "n",
@@ -402,6 +425,7 @@ fn table(rows: &[[String; 11]]) -> String {
         "complete",
         "collisions",
         "wins",
+        "failed",
     ];
     let mut widths: Vec<usize> = headers.iter().map(|h| h.len()).collect();
     for r in rows {

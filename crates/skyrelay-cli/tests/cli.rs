@@ -386,6 +386,30 @@ fn generate_train_compare() {
     assert_eq!(std::fs::read_to_string(dir.join("cmp/runs.csv")).unwrap().lines().count(), 7);
     assert!(std::fs::read_to_string(dir.join("cmp/compare.md")).unwrap().contains("| potential | 3 |"));
 
+    // A scenario that fails (here: it overflows double precision) is
+    // reported and left out for every router; the others are compared.
+    let first = std::fs::read_to_string(&files[0]).unwrap();
+    let mut lines: Vec<&str> = first.lines().collect();
+    let pose = lines.iter().position(|l| l.starts_with("pose = ")).unwrap();
+    lines.insert(pose + 1, "speed = 1e308");
+    std::fs::write(dir.join("gen/zz-overflow.toml"), lines.join("\n")).unwrap();
+    let out = skyrelay(dir, &["compare", "gen", "--router", "potential", "--router", "lspi:p.json", "--out", "cmp2"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("zz-overflow.toml") && text(&out.stderr).contains("left out"),
+        "{}",
+        text(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.join("cmp2/compare.csv")).unwrap();
+    assert!(
+        csv.lines().nth(1).unwrap().starts_with("potential,3,") && csv.lines().nth(1).unwrap().ends_with(",1"),
+        "{csv}"
+    );
+    let runs = std::fs::read_to_string(dir.join("cmp2/runs.csv")).unwrap();
+    // The potential router's run overflows; the scenario is out for both.
+    assert!(runs.lines().any(|l| l.starts_with("potential,gen/zz-overflow.toml,,") && l.contains("double precision")));
+    assert_eq!(runs.lines().count(), 9, "{runs}");
+
     // A corrupt policy is refused before anything runs.
     let text_policy = std::fs::read_to_string(dir.join("p.json")).unwrap();
     std::fs::write(dir.join("bad.json"), &text_policy[..text_policy.len() / 2]).unwrap();
