@@ -91,6 +91,14 @@ fn scenario_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
     Ok(files)
 }
 
+/// The scenario files named on the command line (see [`scenario_files`]),
+/// each loaded and validated.
+fn load_scenarios(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, Vec<Scenario>), Failure> {
+    let files = scenario_files(paths)?;
+    let scenarios = files.iter().map(|f| load(f)).collect::<Result<Vec<Scenario>, _>>()?;
+    Ok((files, scenarios))
+}
+
 fn progress(total: u64, quiet: bool) -> ProgressBar {
     if quiet {
         return ProgressBar::hidden();
@@ -118,8 +126,7 @@ pub struct TrainOptions {
 
 /// `skyrelay train`.
 pub fn train(o: TrainOptions) -> Result<(), Failure> {
-    let files = scenario_files(&o.scenarios)?;
-    let scenarios = files.iter().map(|f| load(f)).collect::<Result<Vec<Scenario>, _>>()?;
+    let (files, scenarios) = load_scenarios(&o.scenarios)?;
     let curve_path = o.curve.clone().unwrap_or_else(|| o.out.with_extension("curve.csv"));
     for path in [&o.out, &curve_path] {
         if path.exists() && !o.force {
@@ -300,8 +307,7 @@ pub struct CompareOptions {
 
 /// `skyrelay compare`.
 pub fn compare(o: CompareOptions) -> Result<(), Failure> {
-    let files = scenario_files(&o.scenarios)?;
-    let scenarios = files.iter().map(|f| load(f)).collect::<Result<Vec<Scenario>, _>>()?;
+    let (files, scenarios) = load_scenarios(&o.scenarios)?;
     if let Some(out) = &o.out {
         prepare_run_dir(out, o.force).map_err(output_failure)?;
     }
