@@ -106,6 +106,11 @@ fn min_opt(a: Option<f64>, b: Option<f64>) -> Option<f64> {
 }
 
 impl SummaryRecorder {
+    /// A recorder for a run of `scenario`.
+    pub fn for_scenario(scenario: &crate::scenario::Scenario) -> Self {
+        Self::new(&scenario.name, scenario.integrator.method.name(), scenario.targets.len(), scenario.dt)
+    }
+
     /// A recorder for a scenario with `targets` targets and step `dt` (s).
     pub fn new(scenario: &str, integrator: &str, targets: usize, dt: f64) -> Self {
         Self {

@@ -14,7 +14,7 @@
 use crate::metrics::{Summary, SummaryRecorder};
 use crate::record::{CsvRecorder, EventLog, EveryKth};
 use crate::scenario::Scenario;
-use crate::sim::{SimError, Simulation, StepStatus};
+use crate::sim::{SimError, Simulation, StepStatus, finite_summary};
 use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -216,11 +216,10 @@ fn write_files(
 ) -> Result<Summary, OutputError> {
     let mut trajectory = AtomicFile::create(dir, TRAJECTORY_FILE)?;
     let mut events = AtomicFile::create(dir, EVENTS_FILE)?;
-    let method = scenario.integrator.method.name();
     let mut recorders = (
         EveryKth::new(CsvRecorder::new(trajectory.writer()), options.record_every.max(1)),
         EventLog::new(events.writer()),
-        SummaryRecorder::new(&scenario.name, method, scenario.targets.len(), scenario.dt),
+        SummaryRecorder::for_scenario(scenario),
     );
     let started = Instant::now();
     let mut sim = Simulation::new(scenario);
@@ -237,11 +236,7 @@ fn write_files(
     let (csv, log, summary) = recorders;
     csv.inner.finish().map_err(io_at(dir))?;
     log.finish().map_err(io_at(dir))?;
-    let summary = summary.finish(wall_time);
-    if let Some((what, value)) = summary.first_non_finite() {
-        let what = format!("the summary's {what}");
-        return Err(OutputError::Simulation(SimError::NonFinite { t: summary.sim_time, what, value }));
-    }
+    let summary = finite_summary(summary.finish(wall_time)).map_err(OutputError::Simulation)?;
     let mut file = AtomicFile::create(dir, SUMMARY_FILE)?;
     serde_json::to_writer_pretty(file.writer(), &summary).map_err(|e| io_at(dir)(e.into()))?;
     file.writer().write_all(b"\n").map_err(io_at(dir))?;

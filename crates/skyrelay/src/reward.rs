@@ -35,9 +35,15 @@ pub fn effort_cost(u: DVec3, p: &RewardParams) -> f64 {
 /// Eq. (18): `Upsilon(q_r, u_r) = rho_c(q_r) - rho_r(u_r)`, from each
 /// sensor's xy distance to the router (m) and the router's control.
 pub fn reward(distances: impl IntoIterator<Item = f64>, u: DVec3, delta_r: f64, p: &RewardParams) -> Reward {
-    let connectivity = connectivity_reward(distances, delta_r, p);
-    let effort = effort_cost(u, p);
-    Reward { connectivity, effort, total: connectivity - effort }
+    Reward::new(connectivity_reward(distances, delta_r, p), u, p)
+}
+
+impl Reward {
+    /// Eq. (18) from `rho_c` (eq. 15, already computed) and the control.
+    pub fn new(connectivity: f64, u: DVec3, p: &RewardParams) -> Reward {
+        let effort = effort_cost(u, p);
+        Reward { connectivity, effort, total: connectivity - effort }
+    }
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@ use crate::integrate::{HeldControls, Integrator};
 use crate::lspi::pilot::LspiPilot;
 use crate::metrics::{Summary, SummaryRecorder};
 use crate::record::{Contact, Event, EventKind, Frame, MemoryRecorder, Recorder, RouterFrame, SensorFrame};
-use crate::reward::{connectivity_reward, effort_cost};
+use crate::reward::{Reward, connectivity_reward};
 use crate::scenario::{AdvanceRule, PotentialGains, RouterController, Scenario};
 use crate::world::{self, MobileRouter, MobileSensor, Repeller, RepellerId, SensorId, SensorInput, TargetId};
 use glam::DVec3;
@@ -63,6 +63,17 @@ fn first_non_finite(sensors: &[SensorFrame], router: &RouterFrame, reward: f64) 
         }
     }
     (!reward.is_finite()).then(|| ("reward".to_string(), reward))
+}
+
+/// `summary`, or the error of a run whose totals left double precision
+/// although every row was finite (see [`Summary::first_non_finite`]).
+pub fn finite_summary(summary: Summary) -> Result<Summary, SimError> {
+    match summary.first_non_finite() {
+        None => Ok(summary),
+        Some((what, value)) => {
+            Err(SimError::NonFinite { t: summary.sim_time, what: format!("the summary's {what}"), value })
+        }
+    }
 }
 
 /// Whether the run goes on after a step.
@@ -263,7 +274,7 @@ impl Simulation {
         let (u_r, rho_c) = self.compute_controls(k);
         let (connected, min_clearance, min_separation) = self.connectivity_and_contacts(t);
         // Eq. (18): Upsilon_k = rho_c(t_k) - u_r,k^T R u_r,k.
-        let upsilon = rho_c - effort_cost(u_r, &self.scenario.reward);
+        let upsilon = Reward::new(rho_c, u_r, &self.scenario.reward).total;
 
         for (((frame, s), u), g) in self.frames.iter_mut().zip(&self.sensors).zip(&self.inputs).zip(&self.gains) {
             *frame = SensorFrame {
@@ -333,15 +344,11 @@ impl Simulation {
     /// only its summary; returns the pilot too (a learner carries over). A
     /// summary with a non-finite total is an error, as in a run directory.
     pub fn run_summary(scenario: &Scenario, pilot: RouterPilot) -> Result<(Summary, RouterPilot), SimError> {
-        let method = scenario.integrator.method.name();
-        let mut summary = SummaryRecorder::new(&scenario.name, method, scenario.targets.len(), scenario.dt);
+        let mut summary = SummaryRecorder::for_scenario(scenario);
         let started = Instant::now();
         let mut sim = Simulation::with_pilot(scenario, pilot);
         sim.run(&mut summary)?;
-        let summary = summary.finish(started.elapsed().as_secs_f64());
-        if let Some((what, value)) = summary.first_non_finite() {
-            return Err(SimError::NonFinite { t: summary.sim_time, what: format!("the summary's {what}"), value });
-        }
+        let summary = finite_summary(summary.finish(started.elapsed().as_secs_f64()))?;
         Ok((summary, sim.into_pilot()))
     }
 

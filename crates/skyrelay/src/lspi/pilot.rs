@@ -16,7 +16,7 @@
 use super::RouterMdp;
 use super::learner::{Epsilon, LspiConfig, OnlineLspi, greedy};
 use super::policy::Policy;
-use crate::reward::effort_cost;
+use crate::reward::Reward;
 use crate::scenario::RewardParams;
 use crate::world::{MobileRouter, MobileSensor};
 use glam::DVec3;
@@ -188,7 +188,7 @@ impl LspiPilot {
                 if let Some(prev) = self.pending {
                     // `prev` is canonical in the previous state's frame, like
                     // `psi_prev`; the reward takes the action as applied.
-                    let upsilon = rho_c - effort_cost(self.mdp.action(self.action).extend(0.0), reward);
+                    let upsilon = Reward::new(rho_c, self.mdp.action(self.action).extend(0.0), reward).total;
                     learner.learn(&self.psi_prev, prev, upsilon, &self.psi);
                     self.episode.transitions += 1;
                     self.episode.reward_sum += upsilon;
