@@ -52,6 +52,15 @@ pub struct LspiSettings {
     pub learner: LspiConfig,
 }
 
+impl Epsilon {
+    /// Exploration for learning on from `policy`: held at the rate its
+    /// training ended with (its epsilon floor; 0.05 when unknown).
+    pub fn continuing(policy: &Policy) -> Epsilon {
+        let rate = policy.training.as_ref().map_or(0.05, |t| t.epsilon[1]);
+        Epsilon { start: rate, min: rate, decay: 1.0 }
+    }
+}
+
 impl LspiSettings {
     /// A learner from scratch with the documented defaults
     /// ([`RouterMdp::defaults`], [`LspiConfig::defaults`]).
@@ -66,11 +75,7 @@ impl LspiSettings {
     /// rate the policy's training ended with (its epsilon floor; 0.05 when
     /// unknown) instead of starting over.
     pub fn from_policy(policy: &Policy, source: PolicySource, learn: bool) -> Self {
-        let rate = policy.training.as_ref().map_or(0.05, |t| t.epsilon[1]);
-        let learner = LspiConfig {
-            epsilon: Epsilon { start: rate, min: rate, decay: 1.0 },
-            ..LspiConfig::defaults(policy.mdp.gamma)
-        };
+        let learner = LspiConfig { epsilon: Epsilon::continuing(policy), ..LspiConfig::defaults(policy.mdp.gamma) };
         LspiSettings { mdp: policy.mdp.clone(), theta: Some(policy.theta.clone().into()), source, learn, learner }
     }
 }

@@ -144,7 +144,7 @@ pub struct RouterTable {
 }
 
 /// `lspi = { ... }` or `[router.lspi]`: the learning router (docs/lspi.md).
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LspiTable {
     pub policy: Option<S<String>>,

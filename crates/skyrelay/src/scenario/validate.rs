@@ -458,22 +458,7 @@ impl Ctx<'_> {
     /// learner. `training`: for `skyrelay train --config`, where `policy`
     /// defaults to `"none"` and learning is always on.
     fn lspi(&self, table: Option<&S<file::LspiTable>>, dt: f64, training: bool) -> Result<LspiSettings> {
-        let empty = file::LspiTable {
-            policy: None,
-            learn: None,
-            decision_period: None,
-            accel: None,
-            levels: None,
-            velocity: None,
-            mirror: None,
-            centres: None,
-            widths: None,
-            gamma: None,
-            k_theta: None,
-            beta_gamma: None,
-            epsilon: None,
-            solver: None,
-        };
+        let empty = file::LspiTable::default();
         let table_span = table.map(|t| t.span()).unwrap_or_default();
         let t = table.map_or(&empty, |t| t.get_ref());
 
@@ -534,7 +519,7 @@ impl Ctx<'_> {
         // Learning on from a trained policy explores at the rate its
         // training ended with, unless told otherwise.
         let epsilon = match (&t.epsilon, &policy) {
-            (None, Some(p)) => LspiSettings::from_policy(p, source.clone(), learn).learner.epsilon,
+            (None, Some(p)) => Epsilon::continuing(p),
             _ => self.epsilon(t.epsilon.as_ref())?,
         };
         let solver = match t.solver.as_ref().map(|s| *s.get_ref()) {
