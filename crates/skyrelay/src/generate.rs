@@ -183,6 +183,26 @@ fn target(rng: &mut Xoshiro256PlusPlus, c: DVec2) -> Footprint {
     }
 }
 
+/// `n` things from `draw` (given the generator and those placed so far;
+/// `None` rejects a candidate), within [`TRIES`] candidates; `None` if they
+/// did not all fit.
+fn place<T>(
+    rng: &mut Xoshiro256PlusPlus,
+    n: usize,
+    mut draw: impl FnMut(&mut Xoshiro256PlusPlus, &[T]) -> Option<T>,
+) -> Option<Vec<T>> {
+    let mut placed = Vec::with_capacity(n);
+    for _ in 0..TRIES {
+        if placed.len() == n {
+            break;
+        }
+        if let Some(x) = draw(rng, &placed) {
+            placed.push(x);
+        }
+    }
+    (placed.len() == n).then_some(placed)
+}
+
 /// One draw; `None` when something could not be placed.
 fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) -> Option<String> {
     let (hx, hy) = (r4(uniform(rng, 1.5, 2.5)), r4(uniform(rng, 1.5, 2.5)));
@@ -192,54 +212,25 @@ fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) ->
 
     let start = point(rng, hx, hy, 0.5);
     let spread = 0.25 + 0.1 * n_sensors as f64;
-    let mut sensors: Vec<(DVec2, f64)> = Vec::new();
-    for _ in 0..TRIES {
-        if sensors.len() == n_sensors {
-            break;
-        }
+    let sensors = place(rng, n_sensors, |rng, placed: &[(DVec2, f64)]| {
         let p = start + DVec2::new(uniform(rng, -spread, spread), uniform(rng, -spread, spread));
         let p = DVec2::new(r4(p.x), r4(p.y));
         let inside = p.x.abs() < hx - 0.2 && p.y.abs() < hy - 0.2;
-        if inside && sensors.iter().all(|(q, _)| q.distance(p) >= 0.25) {
-            sensors.push((p, r4(uniform(rng, -PI, PI))));
-        }
-    }
-    if sensors.len() < n_sensors {
-        return None;
-    }
-
-    let mut obstacles: Vec<Footprint> = Vec::new();
-    for _ in 0..TRIES {
-        if obstacles.len() == n_obstacles {
-            break;
-        }
+        (inside && placed.iter().all(|(q, _)| q.distance(p) >= 0.25)).then(|| (p, r4(uniform(rng, -PI, PI))))
+    })?;
+    let obstacles = place(rng, n_obstacles, |rng, placed: &[Footprint]| {
         let at = point(rng, hx, hy, 0.3);
         let o = obstacle(rng, at);
         let clear = sensors.iter().all(|(p, _)| o.shape.proximity(*p).distance >= 0.3);
-        if clear && obstacles.iter().all(|q| !q.shape.overlaps(&o.shape)) {
-            obstacles.push(o);
-        }
-    }
-    if obstacles.len() < n_obstacles {
-        return None;
-    }
-
-    let mut targets: Vec<Footprint> = Vec::new();
-    for _ in 0..TRIES {
-        if targets.len() == n_targets {
-            break;
-        }
+        (clear && placed.iter().all(|q| !q.shape.overlaps(&o.shape))).then_some(o)
+    })?;
+    let targets = place(rng, n_targets, |rng, _: &[Footprint]| {
         let c = point(rng, hx, hy, 0.4);
         let t = target(rng, c);
         let far = c.distance(start) >= 0.8;
         let clear = obstacles.iter().all(|o| o.shape.proximity(c).distance >= 0.45);
-        if far && clear {
-            targets.push(t);
-        }
-    }
-    if targets.len() < n_targets {
-        return None;
-    }
+        (far && clear).then_some(t)
+    })?;
 
     let centroid = sensors.iter().map(|(p, _)| *p).sum::<DVec2>() / n_sensors as f64;
     let router = centroid + DVec2::new(uniform(rng, -1.0, 1.0), uniform(rng, -1.0, 1.0));
