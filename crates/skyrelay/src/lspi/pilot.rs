@@ -96,7 +96,7 @@ pub struct EpisodeStats {
 pub struct LspiPilot {
     mdp: RouterMdp,
     preference: Vec<usize>,
-    /// The frozen policy's `theta` when not learning.
+    /// The frozen policy's `theta` (empty when learning: the learner has it).
     theta: Vec<f64>,
     learner: Option<OnlineLspi>,
     rng: Xoshiro256PlusPlus,
@@ -116,10 +116,14 @@ impl LspiPilot {
         let preference = mdp.preference();
         let m = mdp.n_features();
         let theta = settings.theta.as_deref().map_or_else(|| vec![0.0; m], <[f64]>::to_vec);
-        let learner = settings.learn.then(|| {
+        // A learner owns theta; a frozen pilot keeps it here.
+        let (theta, learner) = if settings.learn {
             let config = LspiConfig { gamma: mdp.gamma, ..settings.learner };
-            OnlineLspi::new(mdp.grid.len(), mdp.n_actions(), config, Some(theta.clone()), preference.clone())
-        });
+            let learner = OnlineLspi::new(mdp.grid.len(), mdp.n_actions(), config, Some(theta), preference.clone());
+            (Vec::new(), Some(learner))
+        } else {
+            (theta, None)
+        };
         let n = mdp.grid.len();
         LspiPilot {
             action: preference[0],
