@@ -184,7 +184,11 @@ pub fn run_report(s: &Scenario, sum: &Summary, out_dir: &Path) -> String {
         "  reward:      mean {:.4}, min {:.4}; router effort {:.4}",
         sum.reward_mean, sum.reward_min, sum.router_effort
     );
-    let _ = writeln!(out, "  wrote:       {}/{{trajectory.csv, events.jsonl, summary.json}}", out_dir.display());
+    let _ = writeln!(
+        out,
+        "  wrote:       {}/{{trajectory.csv, events.jsonl, scene.json, summary.json}}",
+        out_dir.display()
+    );
     out
 }
 

@@ -33,7 +33,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run a scenario and write its run directory (trajectory.csv,
-    /// events.jsonl, summary.json).
+    /// events.jsonl, scene.json, summary.json).
     #[command(after_help = "Example:  skyrelay run scenarios/paper.toml --out runs/paper-rk4 --integrator rk4")]
     Run(RunArgs),
     /// Validate a scenario file and print what it describes.

@@ -236,7 +236,7 @@ fn a_failed_forced_rerun_keeps_the_earlier_results() {
     let tmp = tempfile::tempdir().unwrap();
     let good = short_paper(tmp.path(), 2.0);
     assert_eq!(skyrelay(tmp.path(), &["run", good.to_str().unwrap(), "--out", "r", "-q"]).status.code(), Some(0));
-    let before: Vec<Vec<u8>> = ["trajectory.csv", "events.jsonl", "summary.json"]
+    let before: Vec<Vec<u8>> = ["trajectory.csv", "events.jsonl", "scene.json", "summary.json"]
         .map(|f| std::fs::read(tmp.path().join("r").join(f)).unwrap())
         .to_vec();
     let text_good = std::fs::read_to_string(&good).unwrap();
@@ -244,8 +244,8 @@ fn a_failed_forced_rerun_keeps_the_earlier_results() {
     std::fs::write(&bad, text_good.replacen("speed = 0.0", "speed = 1e308", 1)).unwrap();
     let out = skyrelay(tmp.path(), &["run", bad.to_str().unwrap(), "--out", "r", "--force"]);
     assert_eq!(out.status.code(), Some(1));
-    assert_eq!(names(&tmp.path().join("r")), ["events.jsonl", "summary.json", "trajectory.csv"]);
-    let after: Vec<Vec<u8>> = ["trajectory.csv", "events.jsonl", "summary.json"]
+    assert_eq!(names(&tmp.path().join("r")), ["events.jsonl", "scene.json", "summary.json", "trajectory.csv"]);
+    let after: Vec<Vec<u8>> = ["trajectory.csv", "events.jsonl", "scene.json", "summary.json"]
         .map(|f| std::fs::read(tmp.path().join("r").join(f)).unwrap())
         .to_vec();
     assert!(before == after, "the earlier run changed");

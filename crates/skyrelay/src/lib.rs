@@ -26,6 +26,8 @@
 //! - [`integrate`]: `exact`, `rk4`, `dopri5`.
 //! - [`sim`]: the step pipeline ([`Simulation`]).
 //! - [`record`], [`metrics`], [`output`]: what a run writes.
+//! - [`scene`], [`rundir`]: the static world written beside the trajectory,
+//!   and reading a run directory back (for plots and viewers).
 //!
 //! ## Quick start
 //!
@@ -53,7 +55,9 @@ pub mod metrics;
 pub mod output;
 pub mod record;
 pub mod reward;
+pub mod rundir;
 pub mod scenario;
+pub mod scene;
 pub mod sim;
 pub mod world;
 

@@ -2,11 +2,11 @@
 //! [`Recorder`] while the run goes.
 
 use crate::record::{Event, EventKind, Frame, Recorder};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::io;
 
 /// What `summary.json` holds.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Scenario name.
     pub scenario: String,

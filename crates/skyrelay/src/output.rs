@@ -1,4 +1,5 @@
-//! The run directory (SPEC section 8): `trajectory.csv`, `events.jsonl` and
+//! The run directory (SPEC section 8): `trajectory.csv`, `events.jsonl`,
+//! `scene.json` (ours: the static world, see [`crate::scene`]) and
 //! `summary.json`, each written to a hidden `.NAME.partial` file and renamed
 //! into place only when complete.
 //!
@@ -14,6 +15,7 @@
 use crate::metrics::{Summary, SummaryRecorder};
 use crate::record::{CsvRecorder, EventLog, EveryKth};
 use crate::scenario::Scenario;
+use crate::scene::Scene;
 use crate::sim::{SimError, Simulation, StepStatus, finite_summary};
 use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
@@ -25,6 +27,8 @@ use std::time::Instant;
 pub const TRAJECTORY_FILE: &str = "trajectory.csv";
 /// Events, one JSON object per line.
 pub const EVENTS_FILE: &str = "events.jsonl";
+/// The static world of the run, for plots and viewers ([`crate::scene`]).
+pub const SCENE_FILE: &str = "scene.json";
 /// Run metrics; written last.
 pub const SUMMARY_FILE: &str = "summary.json";
 /// Present while a run is written, and after one that did not finish.
@@ -237,6 +241,9 @@ fn write_files(
     csv.inner.finish().map_err(io_at(dir))?;
     log.finish().map_err(io_at(dir))?;
     let summary = finite_summary(summary.finish(wall_time)).map_err(OutputError::Simulation)?;
+    let mut scene = AtomicFile::create(dir, SCENE_FILE)?;
+    serde_json::to_writer_pretty(scene.writer(), &Scene::of(scenario)).map_err(|e| io_at(dir)(e.into()))?;
+    scene.writer().write_all(b"\n").map_err(io_at(dir))?;
     let mut file = AtomicFile::create(dir, SUMMARY_FILE)?;
     serde_json::to_writer_pretty(file.writer(), &summary).map_err(|e| io_at(dir)(e.into()))?;
     file.writer().write_all(b"\n").map_err(io_at(dir))?;
@@ -244,6 +251,7 @@ fn write_files(
     *renamed = true;
     trajectory.commit()?;
     events.commit()?;
+    scene.commit()?;
     file.commit()?;
     Ok(summary)
 }

@@ -1,0 +1,303 @@
+//! Reading a run directory back (SPEC section 8, plus `scene.json`), for
+//! plots and viewers: [`RunData::read`].
+//!
+//! Every file is checked as it is read; a missing, incomplete or corrupt
+//! directory gives a [`RunDirError`] naming the file, and for a bad value
+//! its line and column.
+
+use crate::metrics::Summary;
+use crate::output::{EVENTS_FILE, INCOMPLETE_FILE, SCENE_FILE, SUMMARY_FILE, TRAJECTORY_FILE};
+use crate::record::csv_header;
+use crate::scene::Scene;
+use std::fs::{self, File};
+use std::io::{self, BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+
+/// At most this many bytes of `scene.json`, `summary.json` or one line.
+const MAX_SMALL_FILE: u64 = 64 << 20;
+
+/// Why a run directory could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    /// The path is not a directory.
+    #[error("{}: not a run directory ({error})", .path.display())]
+    NotADirectory {
+        /// The path given.
+        path: PathBuf,
+        /// What the system said.
+        error: String,
+    },
+    /// The run never finished (an `INCOMPLETE` marker is present).
+    #[error("{}: the run is incomplete: {reason}", .path.display())]
+    Incomplete {
+        /// The marker.
+        path: PathBuf,
+        /// The marker's first line.
+        reason: String,
+    },
+    /// A file could not be read.
+    #[error("{}: {error}", .path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        error: io::Error,
+    },
+    /// A file holds something other than expected.
+    #[error("{}:{line}:{column}: {message}", .path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column (characters).
+        column: usize,
+        /// What was found and what was expected.
+        message: String,
+    },
+}
+
+/// A sensor's recorded track.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SensorTrack {
+    /// Position x (m), one per row.
+    pub x: Vec<f64>,
+    /// Position y (m).
+    pub y: Vec<f64>,
+    /// Heading (rad).
+    pub theta: Vec<f64>,
+    /// Covered by the router (Def. 3.1).
+    pub covered: Vec<bool>,
+}
+
+/// The columns of `trajectory.csv` that plots and viewers use, one entry per
+/// row.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trajectory {
+    /// Time (s), strictly increasing.
+    pub t: Vec<f64>,
+    /// One track per sensor.
+    pub sensors: Vec<SensorTrack>,
+    /// Router position (m): `r_x`, `r_y`, `r_z`.
+    pub router: [Vec<f64>; 3],
+    /// Network connected (Def. 3.3).
+    pub connected: Vec<bool>,
+    /// Router reward `Upsilon` (eq. 18).
+    pub reward: Vec<f64>,
+    /// Current target, 1-based; 0 once the mission is complete.
+    pub target: Vec<u32>,
+}
+
+impl Trajectory {
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// The distance in the xy plane from the router to sensor `i` (0-based)
+    /// at row `k` (m): `rho_r` of Def. 3.1.
+    pub fn router_distance(&self, i: usize, k: usize) -> f64 {
+        let s = &self.sensors[i];
+        (s.x[k] - self.router[0][k]).hypot(s.y[k] - self.router[1][k])
+    }
+
+    /// The row at or just before time `t` (s); the first row before it.
+    pub fn row_at(&self, t: f64) -> usize {
+        self.t.partition_point(|&x| x <= t).saturating_sub(1)
+    }
+}
+
+/// One line of `events.jsonl`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EventLine {
+    /// Time (s).
+    pub t: f64,
+    /// `kind`, e.g. `target_measured`.
+    pub kind: String,
+    /// The whole object, for its other fields.
+    pub fields: serde_json::Map<String, serde_json::Value>,
+}
+
+/// A whole run directory, read and checked.
+#[derive(Debug, Clone)]
+pub struct RunData {
+    /// The directory.
+    pub dir: PathBuf,
+    /// `scene.json`.
+    pub scene: Scene,
+    /// `trajectory.csv`.
+    pub trajectory: Trajectory,
+    /// `events.jsonl`.
+    pub events: Vec<EventLine>,
+    /// `summary.json`.
+    pub summary: Summary,
+}
+
+impl RunData {
+    /// Reads the run directory `dir`.
+    pub fn read(dir: &Path) -> Result<RunData, RunDirError> {
+        match fs::metadata(dir) {
+            Ok(m) if m.is_dir() => {}
+            Ok(_) => return Err(RunDirError::NotADirectory { path: dir.into(), error: "not a directory".into() }),
+            Err(e) => return Err(RunDirError::NotADirectory { path: dir.into(), error: e.to_string() }),
+        }
+        let marker = dir.join(INCOMPLETE_FILE);
+        if marker.exists() {
+            let text = fs::read_to_string(&marker).unwrap_or_default();
+            let reason = text.lines().next().unwrap_or("marked INCOMPLETE").to_string();
+            return Err(RunDirError::Incomplete { path: marker, reason });
+        }
+        let scene_path = dir.join(SCENE_FILE);
+        let scene: Scene = read_json(&scene_path)?;
+        if let Some(problem) = scene.problem() {
+            return Err(RunDirError::Invalid { path: scene_path, line: 1, column: 1, message: problem });
+        }
+        let summary: Summary = read_json(&dir.join(SUMMARY_FILE))?;
+        let trajectory = read_trajectory(&dir.join(TRAJECTORY_FILE), &scene)?;
+        let events = read_events(&dir.join(EVENTS_FILE))?;
+        Ok(RunData { dir: dir.to_path_buf(), scene, trajectory, events, summary })
+    }
+}
+
+fn open(path: &Path) -> Result<File, RunDirError> {
+    let io = |error| RunDirError::Io { path: path.to_path_buf(), error };
+    let meta = fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        return Err(io(io::Error::new(io::ErrorKind::InvalidInput, "not a regular file")));
+    }
+    File::open(path).map_err(io)
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, RunDirError> {
+    let bytes = crate::output::read_input(path, MAX_SMALL_FILE)
+        .map_err(|error| RunDirError::Io { path: path.to_path_buf(), error })?;
+    serde_json::from_slice(&bytes).map_err(|e| RunDirError::Invalid {
+        path: path.to_path_buf(),
+        line: e.line().max(1),
+        column: e.column().max(1),
+        message: format!("{e}").split(" at line ").next().unwrap_or_default().to_string(),
+    })
+}
+
+/// Reads one line into `buf` (without its newline); `false` at the end.
+fn next_line(reader: &mut impl BufRead, buf: &mut String, path: &Path, line: usize) -> Result<bool, RunDirError> {
+    buf.clear();
+    let n = reader.by_ref().take(MAX_SMALL_FILE).read_line(buf).map_err(|error| RunDirError::Io {
+        path: path.to_path_buf(),
+        error: io::Error::new(error.kind(), format!("line {line}: {error}")),
+    })?;
+    if buf.ends_with('\n') {
+        buf.pop();
+        if buf.ends_with('\r') {
+            buf.pop();
+        }
+    }
+    Ok(n > 0)
+}
+
+/// Reads `trajectory.csv`: the header must be SPEC section 8's for the
+/// scene's sensor count, every row complete, numbers finite, flags 0 or 1,
+/// time strictly increasing and the target index within the scene's.
+fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError> {
+    let mut reader = BufReader::with_capacity(1 << 20, open(path)?);
+    let invalid =
+        |line, column, message: String| RunDirError::Invalid { path: path.to_path_buf(), line, column, message };
+    let sensors = scene.sensors;
+    let mut buf = String::new();
+    if !next_line(&mut reader, &mut buf, path, 1)? {
+        return Err(invalid(1, 1, "the file is empty, expected the header row".into()));
+    }
+    let header = csv_header(sensors);
+    if buf != header {
+        let column = buf.chars().zip(header.chars()).take_while(|(a, b)| a == b).count() + 1;
+        return Err(invalid(
+            1,
+            column,
+            format!("unexpected header, expected SPEC section 8's for {sensors} sensors: {header}"),
+        ));
+    }
+    let columns = 13 + 10 * sensors;
+    let mut tr = Trajectory { sensors: vec![SensorTrack::default(); sensors], ..Trajectory::default() };
+    let mut values = Vec::with_capacity(columns);
+    let mut line = 1;
+    while next_line(&mut reader, &mut buf, path, line + 1)? {
+        line += 1;
+        values.clear();
+        let mut column = 1;
+        for field in buf.split(',') {
+            let value = field.parse::<f64>().ok().filter(|v| v.is_finite());
+            let Some(value) = value else {
+                return Err(invalid(line, column, format!("expected a finite number, found {field:?}")));
+            };
+            values.push((value, column));
+            column += field.chars().count() + 1;
+        }
+        if values.len() != columns {
+            return Err(invalid(line, column - 1, format!("{} fields, expected {columns}", values.len())));
+        }
+        let flag = |c: usize| match values[c] {
+            (0.0, _) => Ok(false),
+            (1.0, _) => Ok(true),
+            (v, col) => Err(invalid(line, col, format!("expected a flag 0 or 1, found {v}"))),
+        };
+        let (t, _) = values[0];
+        if tr.t.last().is_some_and(|&prev| t <= prev) {
+            return Err(invalid(line, 1, format!("time {t} s does not come after the previous row's")));
+        }
+        tr.t.push(t);
+        for (i, s) in tr.sensors.iter_mut().enumerate() {
+            let base = 1 + 10 * i;
+            s.x.push(values[base].0);
+            s.y.push(values[base + 1].0);
+            s.theta.push(values[base + 2].0);
+            s.covered.push(flag(base + 9)?);
+        }
+        let r = 1 + 10 * sensors;
+        for (k, axis) in tr.router.iter_mut().enumerate() {
+            axis.push(values[r + k].0);
+        }
+        tr.connected.push(flag(r + 9)?);
+        tr.reward.push(values[r + 10].0);
+        let (target, col) = values[r + 11];
+        if target.fract() != 0.0 || target < 0.0 || target > scene.targets.len() as f64 {
+            return Err(invalid(line, col, format!("target {target}, expected 0 to {}", scene.targets.len())));
+        }
+        tr.target.push(target as u32);
+    }
+    if tr.is_empty() {
+        return Err(invalid(line + 1, 1, "no rows after the header, expected at least one".into()));
+    }
+    Ok(tr)
+}
+
+/// Reads `events.jsonl`: one JSON object per line with a number `t` and a
+/// string `kind`.
+fn read_events(path: &Path) -> Result<Vec<EventLine>, RunDirError> {
+    let mut reader = BufReader::new(open(path)?);
+    let mut buf = String::new();
+    let mut events = Vec::new();
+    let mut line = 0;
+    while next_line(&mut reader, &mut buf, path, line + 1)? {
+        line += 1;
+        let invalid =
+            |column, message: String| RunDirError::Invalid { path: path.to_path_buf(), line, column, message };
+        let value: serde_json::Value = serde_json::from_str(&buf).map_err(|e| {
+            invalid(e.column().max(1), format!("{e}").split(" at line ").next().unwrap_or_default().to_string())
+        })?;
+        let serde_json::Value::Object(fields) = value else {
+            return Err(invalid(1, "expected a JSON object".into()));
+        };
+        let t = fields.get("t").and_then(|t| t.as_f64());
+        let kind = fields.get("kind").and_then(|k| k.as_str()).map(str::to_string);
+        let (Some(t), Some(kind)) = (t, kind) else {
+            return Err(invalid(1, "expected an object with a number \"t\" and a string \"kind\"".into()));
+        };
+        events.push(EventLine { t, kind, fields });
+    }
+    Ok(events)
+}

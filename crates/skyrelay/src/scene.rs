@@ -1,0 +1,241 @@
+//! `scene.json`: the static world of a run (workspace, base station,
+//! obstacles, targets, the sizes that plots and viewers draw), written into
+//! every run directory beside the trajectory, so that a run can be drawn
+//! without its scenario file (which may have moved, or point at a policy by
+//! a relative path).
+//!
+//! Footprints keep their exact shape (box, circle, polygon); viewers
+//! tessellate them with [`Footprint::outline`].
+
+use crate::geometry::Shape;
+use crate::scenario::{RouterController, Scenario};
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+
+/// The `format` tag of a scene file.
+pub const FORMAT: &str = "skyrelay-scene";
+/// The version this build writes and reads.
+pub const VERSION: u32 = 1;
+
+/// What `scene.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// Always [`VERSION`].
+    pub version: u32,
+    /// Scenario name.
+    pub scenario: String,
+    /// Control step (s).
+    pub dt: f64,
+    /// Workspace lower corner `(x, y, z)` (m).
+    pub workspace_min: [f64; 3],
+    /// Workspace upper corner (m).
+    pub workspace_max: [f64; 3],
+    /// Base station position (m).
+    pub base_station: [f64; 3],
+    /// Static obstacles, in file order.
+    pub obstacles: Vec<ScenePrism>,
+    /// Targets, in visiting order (target `j` is `targets[j - 1]`).
+    pub targets: Vec<ScenePrism>,
+    /// Number of mobile sensors L.
+    pub sensors: usize,
+    /// Sensor body radius (m).
+    pub body_radius: f64,
+    /// Field-of-view range (m).
+    pub fov_range: f64,
+    /// Field-of-view half opening angle (rad).
+    pub fov_half_angle: f64,
+    /// `d_sens` (m): measuring distance.
+    pub sensing_distance: f64,
+    /// `delta_r` (m): the router's coverage radius.
+    pub coverage_radius: f64,
+    /// Router controller: `"potential"` or `"lspi"`.
+    pub router_controller: String,
+}
+
+/// A vertical prism: footprint and height (m).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenePrism {
+    /// The footprint in the xy plane.
+    pub footprint: Footprint,
+    /// Height above the ground (m).
+    pub height: f64,
+}
+
+/// A footprint, as in the scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "shape", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Footprint {
+    /// A box: centre, full size, yaw (rad).
+    Box {
+        /// Centre (m).
+        center: [f64; 2],
+        /// Full size along its own axes (m).
+        size: [f64; 2],
+        /// Rotation from the x axis (rad).
+        yaw: f64,
+    },
+    /// A disc.
+    Circle {
+        /// Centre (m).
+        center: [f64; 2],
+        /// Radius (m).
+        radius: f64,
+    },
+    /// A convex polygon, counter-clockwise.
+    Polygon {
+        /// Vertices (m).
+        vertices: Vec<[f64; 2]>,
+    },
+}
+
+impl Footprint {
+    fn of(shape: &Shape) -> Footprint {
+        match shape {
+            Shape::Box(b) => Footprint::Box { center: b.center.into(), size: (2.0 * b.half).into(), yaw: b.yaw },
+            Shape::Circle { center, radius } => Footprint::Circle { center: (*center).into(), radius: *radius },
+            Shape::Polygon(p) => Footprint::Polygon { vertices: p.vertices().iter().map(|&v| v.into()).collect() },
+            Shape::HalfPlane { .. } => unreachable!("scenario obstacles and targets are bounded"),
+        }
+    }
+
+    /// The outline as a closed polygon (the first vertex is not repeated),
+    /// counter-clockwise; a circle becomes a regular `circle_segments`-gon.
+    pub fn outline(&self, circle_segments: usize) -> Vec<DVec2> {
+        match self {
+            Footprint::Box { center, size, yaw } => {
+                let (s, c) = yaw.sin_cos();
+                let (hx, hy) = (0.5 * size[0], 0.5 * size[1]);
+                [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
+                    .iter()
+                    .map(|&(x, y)| DVec2::new(center[0] + c * x - s * y, center[1] + s * x + c * y))
+                    .collect()
+            }
+            Footprint::Circle { center, radius } => {
+                let n = circle_segments.max(3);
+                (0..n)
+                    .map(|k| {
+                        let a = std::f64::consts::TAU * k as f64 / n as f64;
+                        DVec2::new(center[0] + radius * a.cos(), center[1] + radius * a.sin())
+                    })
+                    .collect()
+            }
+            Footprint::Polygon { vertices } => vertices.iter().map(|&v| DVec2::from(v)).collect(),
+        }
+    }
+
+    /// Whether every number is finite and the sizes are positive (a hand-
+    /// edited scene is refused rather than drawn wrongly).
+    fn is_valid(&self) -> bool {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        match self {
+            Footprint::Box { center, size, yaw } => {
+                finite(center) && finite(size) && yaw.is_finite() && size.iter().all(|&s| s > 0.0)
+            }
+            Footprint::Circle { center, radius } => finite(center) && radius.is_finite() && *radius > 0.0,
+            Footprint::Polygon { vertices } => vertices.len() >= 3 && vertices.iter().all(|v| finite(v)),
+        }
+    }
+}
+
+impl Scene {
+    /// The scene of a validated scenario.
+    pub fn of(scenario: &Scenario) -> Scene {
+        let prism =
+            |p: &crate::scenario::Prism| ScenePrism { footprint: Footprint::of(&p.footprint), height: p.height };
+        Scene {
+            format: FORMAT.to_string(),
+            version: VERSION,
+            scenario: scenario.name.clone(),
+            dt: scenario.dt,
+            workspace_min: scenario.workspace.min.into(),
+            workspace_max: scenario.workspace.max.into(),
+            base_station: scenario.base_station.into(),
+            obstacles: scenario.obstacles.iter().map(prism).collect(),
+            targets: scenario.targets.iter().map(|t| prism(&t.prism)).collect(),
+            sensors: scenario.sensor_starts.len(),
+            body_radius: scenario.sensors.body_radius,
+            fov_range: scenario.sensors.fov.range,
+            fov_half_angle: scenario.sensors.fov.half_angle,
+            sensing_distance: scenario.sensors.sensing_distance,
+            coverage_radius: scenario.router.coverage_radius,
+            router_controller: match scenario.router.controller {
+                RouterController::Potential(_) => "potential",
+                RouterController::Lspi(_) => "lspi",
+            }
+            .to_string(),
+        }
+    }
+
+    /// What is wrong with a scene read from a file, if anything: another
+    /// format or version, non-finite numbers, an empty workspace, no
+    /// sensors.
+    pub fn problem(&self) -> Option<String> {
+        if self.format != FORMAT {
+            return Some(format!("format is {:?}, expected {FORMAT:?}", self.format));
+        }
+        if self.version != VERSION {
+            return Some(format!("version {} is not supported, expected {VERSION}", self.version));
+        }
+        let numbers = [self.dt, self.body_radius, self.fov_range, self.fov_half_angle, self.coverage_radius]
+            .into_iter()
+            .chain(self.workspace_min)
+            .chain(self.workspace_max)
+            .chain(self.base_station)
+            .chain([self.sensing_distance]);
+        if numbers.clone().any(|x| !x.is_finite()) {
+            return Some("a number is not finite".into());
+        }
+        if (0..3).any(|k| self.workspace_min[k] >= self.workspace_max[k]) {
+            return Some("the workspace is empty (min >= max)".into());
+        }
+        if self.dt <= 0.0 || self.coverage_radius <= 0.0 {
+            return Some("dt and coverage_radius must be positive".into());
+        }
+        if self.sensors == 0 || self.sensors > 1_000_000 {
+            return Some(format!("{} sensors, expected 1 to 1000000", self.sensors));
+        }
+        let prisms = self.obstacles.iter().chain(&self.targets);
+        if prisms.clone().any(|p| !p.footprint.is_valid() || !p.height.is_finite() || p.height < 0.0) {
+            return Some("an obstacle or target has a non-finite or empty footprint or height".into());
+        }
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_outline_is_rotated_about_its_centre() {
+        let f = Footprint::Box { center: [1.0, 2.0], size: [2.0, 1.0], yaw: std::f64::consts::FRAC_PI_2 };
+        let o = f.outline(0);
+        // Local (-1, -0.5) rotated by 90 degrees is (0.5, -1).
+        assert!((o[0] - DVec2::new(1.5, 1.0)).length() < 1e-12);
+        assert!((o[2] - DVec2::new(0.5, 3.0)).length() < 1e-12);
+    }
+
+    #[test]
+    fn circle_outline_has_its_radius() {
+        let o = Footprint::Circle { center: [0.5, 0.0], radius: 2.0 }.outline(16);
+        assert_eq!(o.len(), 16);
+        assert!(o.iter().all(|p| ((*p - DVec2::new(0.5, 0.0)).length() - 2.0).abs() < 1e-12));
+    }
+
+    #[test]
+    fn paper_scene_round_trips_and_is_valid() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper.toml");
+        let scene = Scene::of(&Scenario::load(&path).unwrap());
+        assert_eq!(scene.problem(), None);
+        assert_eq!((scene.sensors, scene.obstacles.len(), scene.targets.len()), (3, 4, 2));
+        let text = serde_json::to_string(&scene).unwrap();
+        assert_eq!(serde_json::from_str::<Scene>(&text).unwrap(), scene);
+        let mut bad = scene.clone();
+        bad.version = 2;
+        assert!(bad.problem().unwrap().contains("version 2"));
+    }
+}
