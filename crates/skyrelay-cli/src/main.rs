@@ -1,11 +1,12 @@
-//! `skyrelay`: check and run scenario files; generate scenarios, train the
-//! LSPI router and compare routers.
+//! `skyrelay`: check and run scenario files; plot and replay runs; generate
+//! scenarios, train the LSPI router and compare routers.
 //!
 //! Exit codes: 0 success, 1 runtime failure (I/O, or a run that overflows
 //! double precision), 2 bad input or usage.
 
 mod describe;
 mod learning;
+mod pictures;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use skyrelay::generate::Counts;
@@ -36,6 +37,43 @@ enum Command {
     /// events.jsonl, scene.json, summary.json).
     #[command(after_help = "Example:  skyrelay run scenarios/paper.toml --out runs/paper-rk4 --integrator rk4")]
     Run(RunArgs),
+    /// Draw a run's figures into its directory: top.png (top view),
+    /// view3d.png (3-D view), reward.png and distances.png.
+    #[command(after_help = "Example:  skyrelay plot runs/paper --at 18.5,40
+The top and 3-D views get one panel per instant; by default the time the team
+advanced past its first target and the end of the run.")]
+    Plot {
+        /// The run directory (written by `skyrelay run`).
+        run_dir: PathBuf,
+        /// Instants (s) of the top and 3-D views, comma-separated (at most 6).
+        #[arg(long, value_name = "T1,T2,...", value_parser = pictures::parse_instants, allow_hyphen_values = true)]
+        at: Option<pictures::Instants>,
+        /// Image format.
+        #[arg(long, value_enum, default_value_t = FormatArg::Png)]
+        format: FormatArg,
+        /// Replace figures that already exist.
+        #[arg(long)]
+        force: bool,
+        /// Print nothing on success.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Write replay.html: an interactive 3-D replay of a run, one
+    /// self-contained file that works offline.
+    #[command(after_help = "Example:  skyrelay view runs/paper && xdg-open runs/paper/replay.html")]
+    View {
+        /// The run directory (written by `skyrelay run`).
+        run_dir: PathBuf,
+        /// Where to write the page [default: RUN_DIR/replay.html].
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        /// Replace the page if it exists.
+        #[arg(long)]
+        force: bool,
+        /// Print nothing on success.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// Validate a scenario file and print what it describes.
     #[command(after_help = "Example:  skyrelay check scenarios/paper.toml\n\
 Invalid files get one message FILE:LINE:COL: what is wrong, and exit code 2.")]
@@ -155,9 +193,29 @@ struct RunArgs {
     /// events and the summary still see every step.
     #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     record_every: u64,
+    /// Draw the run's figures too (as `skyrelay plot` with its defaults).
+    #[arg(long)]
+    plot: bool,
     /// Print nothing on success.
     #[arg(long, short)]
     quiet: bool,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum FormatArg {
+    /// PNG images.
+    Png,
+    /// SVG images.
+    Svg,
+}
+
+impl From<FormatArg> for skyrelay_plot::Format {
+    fn from(f: FormatArg) -> Self {
+        match f {
+            FormatArg::Png => skyrelay_plot::Format::Png,
+            FormatArg::Svg => skyrelay_plot::Format::Svg,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -193,6 +251,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => run(args),
         Command::Check { scenario } => check(&scenario),
+        Command::Plot { run_dir, at, format, force, quiet } => {
+            pictures::plot(&run_dir, at, format.into(), force, quiet)
+        }
+        Command::View { run_dir, out, force, quiet } => pictures::view(&run_dir, out, force, quiet),
         Command::Generate { count, seed, out, sensors, obstacles, targets, force, quiet } => {
             learning::generate(count, seed, Counts { sensors, obstacles, targets }, &out, force, quiet)
         }
@@ -311,6 +373,13 @@ fn run(args: RunArgs) -> Result<(), Failure> {
     })?;
     if !args.quiet {
         print!("{}", describe::run_report(&scenario, &summary, &out));
+    }
+    if args.force {
+        // Figures of the run this one replaced would describe another run.
+        pictures::remove_stale_figures(&out, args.quiet).map_err(|e| Failure::Runtime(e.into()))?;
+    }
+    if args.plot {
+        pictures::plot(&out, None, skyrelay_plot::Format::Png, false, args.quiet)?;
     }
     Ok(())
 }

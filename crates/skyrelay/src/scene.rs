@@ -85,9 +85,9 @@ pub enum Footprint {
         /// Radius (m).
         radius: f64,
     },
-    /// A convex polygon, counter-clockwise.
+    /// A convex polygon.
     Polygon {
-        /// Vertices (m).
+        /// Vertices (m), in file order (either orientation).
         vertices: Vec<[f64; 2]>,
     },
 }
@@ -123,7 +123,14 @@ impl Footprint {
                     })
                     .collect()
             }
-            Footprint::Polygon { vertices } => vertices.iter().map(|&v| DVec2::from(v)).collect(),
+            Footprint::Polygon { vertices } => {
+                let mut v: Vec<DVec2> = vertices.iter().map(|&v| DVec2::from(v)).collect();
+                let twice_area: f64 = (0..v.len()).map(|i| v[i].perp_dot(v[(i + 1) % v.len()])).sum();
+                if twice_area < 0.0 {
+                    v.reverse();
+                }
+                v
+            }
         }
     }
 

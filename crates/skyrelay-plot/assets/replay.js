@@ -1,0 +1,353 @@
+// skyrelay replay: a 3-D scene of one run, driven by a timeline.
+// The page embeds the run as JSON (<script id="run-data">) and three.js as
+// the global SKY3 (assets/three-bundle.min.js); it needs no network.
+// World frame: x east, y north, z up, metres, as in the simulator.
+(function () {
+  "use strict";
+  const T = SKY3;
+  const run = JSON.parse(document.getElementById("run-data").textContent);
+  const scene = run.scene;
+  const f = run.frames;
+  const frameCount = f.t.length;
+  const L = scene.sensors;
+
+  const COLORS = {
+    sensors: [0x1f77b4, 0x943ebd, 0x2ca02c, 0xff7f0e, 0x17aabe, 0x8c564b, 0xbcbd22, 0xe377c2, 0x5a5ac8, 0x7f7f7f],
+    router: 0x141414,
+    link: 0xe600c8,
+    covered: 0x2ca02c,
+    uncovered: 0xdc1414,
+    obstacle: 0x7d7d7d,
+    measured: 0x6ebe6e,
+    current: 0xfab400,
+    pending: 0xa5b9d7,
+  };
+  const sensorColor = (i) => COLORS.sensors[i % COLORS.sensors.length];
+
+  // ---- the page ----
+  const $ = (id) => document.getElementById(id);
+  const slider = $("timeline");
+  slider.max = String(frameCount - 1);
+  const speedSelect = $("speed");
+  const playButton = $("play");
+  $("title").textContent = `${scene.scenario}: ${L} sensor${L === 1 ? "" : "s"}, ${scene.router_controller} router`;
+  $("decimation").textContent = run.decimation.every > 1
+    ? `showing every ${run.decimation.every}th of ${run.decimation.rows} recorded rows`
+    : `${run.decimation.rows} recorded rows`;
+
+  // ---- three.js scene ----
+  const lo = scene.workspace_min, hi = scene.workspace_max;
+  const mid = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2];
+  const span = Math.max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
+  const view = $("view");
+  let renderer;
+  try {
+    renderer = new T.WebGLRenderer({ antialias: true });
+  } catch (e) {
+    $("nogl").hidden = false;
+    $("nogl").textContent = "This browser could not start WebGL, so the 3-D view is unavailable: " + e.message;
+    renderer = null;
+  }
+  const world = new T.Scene();
+  world.background = new T.Color(0xf4f5f7);
+  const camera = new T.PerspectiveCamera(40, 1, span / 200, span * 50);
+  camera.up.set(0, 0, 1);
+  camera.position.set(mid[0] + 0.75 * span, mid[1] - 1.15 * span, lo[2] + 1.05 * span);
+  world.add(new T.AmbientLight(0xffffff, 1.6));
+  const sun = new T.DirectionalLight(0xffffff, 1.8);
+  sun.position.set(mid[0] + span, mid[1] - 2 * span, lo[2] + 3 * span);
+  world.add(sun);
+
+  const ground = lo[2];
+  const lift = span * 1e-3; // keeps ground drawings above the floor
+
+  // Floor, grid and the workspace box.
+  const floor = new T.Mesh(new T.BoxGeometry(hi[0] - lo[0], hi[1] - lo[1], lift), new T.MeshLambertMaterial({ color: 0xffffff }));
+  floor.position.set(mid[0], mid[1], ground - lift / 2);
+  world.add(floor);
+  const gridStep = niceStep(Math.max(hi[0] - lo[0], hi[1] - lo[1]) / 8);
+  const gridSize = Math.ceil(Math.max(hi[0] - lo[0], hi[1] - lo[1]) / gridStep) * gridStep;
+  const grid = new T.GridHelper(gridSize, Math.round(gridSize / gridStep), 0xc8c8c8, 0xe2e2e2);
+  grid.rotation.x = Math.PI / 2;
+  grid.position.set(mid[0], mid[1], ground + lift / 2);
+  world.add(grid);
+  const box = new T.LineSegments(
+    new T.EdgesGeometry(new T.BoxGeometry(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2])),
+    new T.LineBasicMaterial({ color: 0x9aa0a6 }));
+  box.position.set(mid[0], mid[1], mid[2]);
+  world.add(box);
+
+  function niceStep(raw) {
+    const p = Math.pow(10, Math.floor(Math.log10(raw)));
+    for (const m of [1, 2, 5, 10]) if (m * p >= raw) return m * p;
+    return 10 * p;
+  }
+
+  function outline(fp, segments) {
+    if (fp.shape === "box") {
+      const c = Math.cos(fp.yaw), s = Math.sin(fp.yaw), hx = fp.size[0] / 2, hy = fp.size[1] / 2;
+      return [[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]].map(([x, y]) => [fp.center[0] + c * x - s * y, fp.center[1] + s * x + c * y]);
+    }
+    if (fp.shape === "circle") {
+      const pts = [];
+      for (let k = 0; k < segments; k++) {
+        const a = (2 * Math.PI * k) / segments;
+        pts.push([fp.center[0] + fp.radius * Math.cos(a), fp.center[1] + fp.radius * Math.sin(a)]);
+      }
+      return pts;
+    }
+    return fp.vertices;
+  }
+
+  function prism(p, color) {
+    const shape = new T.Shape(outline(p.footprint, 48).map(([x, y]) => new T.Vector2(x, y)));
+    const geometry = new T.ExtrudeGeometry(shape, { depth: Math.max(p.height, lift), bevelEnabled: false });
+    const material = new T.MeshLambertMaterial({ color });
+    const mesh = new T.Mesh(geometry, material);
+    mesh.position.z = ground;
+    mesh.add(new T.LineSegments(new T.EdgesGeometry(geometry, 30), new T.LineBasicMaterial({ color: 0x3c3c3c })));
+    world.add(mesh);
+    return material;
+  }
+  scene.obstacles.forEach((o) => prism(o, COLORS.obstacle));
+  const targetMaterials = scene.targets.map((t) => prism(t, COLORS.pending));
+
+  // The base station: a mast with a box on top.
+  const base = new T.Group();
+  const mastHeight = 0.15 * (hi[2] - lo[2]);
+  const mast = new T.Mesh(new T.CylinderGeometry(span * 0.004, span * 0.004, mastHeight, 8), new T.MeshLambertMaterial({ color: 0x000000 }));
+  mast.rotation.x = Math.PI / 2;
+  mast.position.z = mastHeight / 2;
+  base.add(mast);
+  const head = new T.Mesh(new T.BoxGeometry(span * 0.02, span * 0.02, span * 0.02), new T.MeshLambertMaterial({ color: 0x000000 }));
+  head.position.z = mastHeight;
+  base.add(head);
+  base.position.set(scene.base_station[0], scene.base_station[1], scene.base_station[2]);
+  world.add(base);
+  const baseTop = new T.Vector3(scene.base_station[0], scene.base_station[1], scene.base_station[2] + mastHeight);
+
+  // Sensors: body, heading cone, field-of-view sector, a ring when not
+  // covered, and a line to the router coloured by coverage.
+  const body = Math.max(scene.body_radius, span * 0.004);
+  const sensors = [];
+  for (let i = 0; i < L; i++) {
+    const g = new T.Group();
+    const color = sensorColor(i);
+    const cyl = new T.Mesh(new T.CylinderGeometry(body, body, body * 1.2, 20), new T.MeshLambertMaterial({ color }));
+    cyl.rotation.x = Math.PI / 2;
+    cyl.position.z = body * 0.6;
+    g.add(cyl);
+    const nose = new T.Mesh(new T.ConeGeometry(body * 0.45, body * 1.6, 12), new T.MeshLambertMaterial({ color: 0x202020 }));
+    nose.rotation.z = -Math.PI / 2;
+    nose.position.set(body * 1.5, 0, body * 0.6);
+    g.add(nose);
+    const fov = new T.Mesh(
+      new T.CircleGeometry(scene.fov_range, 24, -scene.fov_half_angle, 2 * scene.fov_half_angle),
+      new T.MeshBasicMaterial({ color, transparent: true, opacity: 0.22, side: T.DoubleSide, depthWrite: false }));
+    fov.position.z = 2 * lift;
+    g.add(fov);
+    const ring = new T.Mesh(new T.RingGeometry(body * 1.5, body * 2.0, 32),
+      new T.MeshBasicMaterial({ color: COLORS.uncovered, side: T.DoubleSide }));
+    ring.position.z = 3 * lift;
+    g.add(ring);
+    world.add(g);
+    const linkGeometry = new T.BufferGeometry();
+    linkGeometry.setAttribute("position", new T.BufferAttribute(new Float32Array(6), 3));
+    const linkMaterial = new T.LineBasicMaterial({ color: COLORS.covered, transparent: true, opacity: 0.55 });
+    const link = new T.Line(linkGeometry, linkMaterial);
+    world.add(link);
+    sensors.push({ group: g, ring, link, linkMaterial });
+  }
+  if (L > 50) sensors.forEach((s) => (s.link.visible = false)); // too many lines to read
+
+  // Trails: every frame's position, drawn up to the current frame.
+  function trail(xs, ys, zs, color, opacity) {
+    const positions = new Float32Array(3 * frameCount);
+    for (let k = 0; k < frameCount; k++) {
+      positions[3 * k] = xs[k];
+      positions[3 * k + 1] = ys[k];
+      positions[3 * k + 2] = zs === null ? ground + 2 * lift : zs[k];
+    }
+    const geometry = new T.BufferGeometry();
+    geometry.setAttribute("position", new T.BufferAttribute(positions, 3));
+    const line = new T.Line(geometry, new T.LineBasicMaterial({ color, transparent: opacity < 1, opacity }));
+    world.add(line);
+    return geometry;
+  }
+  const trails = [];
+  for (let i = 0; i < L; i++) trails.push(trail(f.sensors[i].x, f.sensors[i].y, null, sensorColor(i), 0.9));
+  trails.push(trail(f.router[0], f.router[1], f.router[2], COLORS.router, 0.6));
+
+  // The router: a cross with four rotors, its coverage disk on the ground,
+  // a drop line to it, and the link to the base.
+  const router = new T.Group();
+  const arm = Math.max(0.12, span * 0.03);
+  const dark = new T.MeshLambertMaterial({ color: COLORS.router });
+  for (const a of [Math.PI / 4, -Math.PI / 4]) {
+    const bar = new T.Mesh(new T.BoxGeometry(2.2 * arm, arm * 0.12, arm * 0.08), dark);
+    bar.rotation.z = a;
+    router.add(bar);
+  }
+  for (const [sx, sy] of [[1, 1], [1, -1], [-1, 1], [-1, -1]]) {
+    const rotor = new T.Mesh(new T.RingGeometry(arm * 0.28, arm * 0.38, 24), new T.MeshBasicMaterial({ color: COLORS.router, side: T.DoubleSide }));
+    rotor.position.set(sx * arm * 0.78, sy * arm * 0.78, arm * 0.05);
+    router.add(rotor);
+  }
+  world.add(router);
+  const disk = new T.Mesh(new T.CircleGeometry(scene.coverage_radius, 96),
+    new T.MeshBasicMaterial({ color: 0x141414, transparent: true, opacity: 0.08, side: T.DoubleSide, depthWrite: false }));
+  disk.position.z = ground + lift;
+  world.add(disk);
+  const diskEdge = new T.Mesh(new T.RingGeometry(scene.coverage_radius * 0.995, scene.coverage_radius, 96),
+    new T.MeshBasicMaterial({ color: 0x555555, side: T.DoubleSide }));
+  diskEdge.position.z = ground + 1.5 * lift;
+  world.add(diskEdge);
+  function segment(color, dashed) {
+    const geometry = new T.BufferGeometry();
+    geometry.setAttribute("position", new T.BufferAttribute(new Float32Array(6), 3));
+    const material = dashed
+      ? new T.LineDashedMaterial({ color, dashSize: span * 0.01, gapSize: span * 0.01 })
+      : new T.LineBasicMaterial({ color });
+    const line = new T.Line(geometry, material);
+    world.add(line);
+    return line;
+  }
+  const baseLink = segment(COLORS.link, false);
+  const drop = segment(0x707070, true);
+  function setSegment(line, a, b) {
+    const p = line.geometry.attributes.position;
+    p.setXYZ(0, a.x, a.y, a.z);
+    p.setXYZ(1, b.x, b.y, b.z);
+    p.needsUpdate = true;
+    line.geometry.computeBoundingSphere();
+    if (line.material.isLineDashedMaterial) line.computeLineDistances();
+  }
+
+  // ---- state at a frame ----
+  let current = -1;
+  function setFrame(k) {
+    k = Math.max(0, Math.min(frameCount - 1, k | 0));
+    current = k;
+    slider.value = String(k);
+    const r = new T.Vector3(f.router[0][k], f.router[1][k], f.router[2][k]);
+    router.position.copy(r);
+    disk.position.x = diskEdge.position.x = r.x;
+    disk.position.y = diskEdge.position.y = r.y;
+    setSegment(baseLink, r, baseTop);
+    setSegment(drop, r, new T.Vector3(r.x, r.y, ground));
+    const uncovered = [];
+    for (let i = 0; i < L; i++) {
+      const s = sensors[i], d = f.sensors[i];
+      s.group.position.set(d.x[k], d.y[k], ground);
+      s.group.rotation.z = d.theta[k];
+      const covered = d.covered[k] === 1;
+      s.ring.visible = !covered;
+      s.linkMaterial.color.setHex(covered ? COLORS.covered : COLORS.uncovered);
+      setSegment(s.link, new T.Vector3(d.x[k], d.y[k], ground + body), r);
+      if (!covered) uncovered.push(i + 1);
+    }
+    for (const g of trails) g.setDrawRange(0, k + 1);
+    const target = f.target[k];
+    targetMaterials.forEach((m, j) => {
+      const n = j + 1;
+      m.color.setHex(target === 0 || n < target ? COLORS.measured : n === target ? COLORS.current : COLORS.pending);
+    });
+    const t = f.t[k];
+    $("time").textContent = `t = ${t.toFixed(2)} s / ${f.t[frameCount - 1].toFixed(2)} s`;
+    $("target").textContent = target === 0 ? "all targets measured" : `target ${target} of ${scene.targets.length}`;
+    const connected = f.connected[k] === 1;
+    const state = $("connected");
+    state.textContent = connected ? "connected"
+      : uncovered.length ? `NOT connected: sensor${uncovered.length > 1 ? "s" : ""} ${uncovered.join(", ")} not covered` : "NOT connected";
+    state.className = connected ? "ok" : "bad";
+    $("reward").textContent = `reward \u03d2 = ${f.reward[k].toFixed(3)}`;
+    let last = null;
+    for (const e of run.events) {
+      if (e.t <= t) last = e;
+      else break;
+    }
+    $("event").textContent = last ? `last event: ${last.text} (t = ${last.t.toFixed(2)} s)` : "no event yet";
+    render();
+  }
+
+  // ---- camera, rendering, playback ----
+  let controls = null;
+  if (renderer) {
+    renderer.setPixelRatio(window.devicePixelRatio || 1);
+    view.appendChild(renderer.domElement);
+    controls = new T.OrbitControls(camera, renderer.domElement);
+    controls.target.set(mid[0], mid[1], ground + 0.2 * (hi[2] - lo[2]));
+    controls.update();
+    controls.addEventListener("change", render);
+  }
+  function resize() {
+    const w = view.clientWidth, h = view.clientHeight;
+    camera.aspect = w / Math.max(h, 1);
+    camera.updateProjectionMatrix();
+    if (renderer) renderer.setSize(w, h);
+    render();
+  }
+  function render() {
+    if (renderer) renderer.render(world, camera);
+  }
+  window.addEventListener("resize", resize);
+
+  let playing = false;
+  let simTime = 0;
+  let lastWall = null;
+  function frameAt(t) {
+    let a = 0, b = frameCount - 1;
+    if (t >= f.t[b]) return b;
+    while (a < b) {
+      const m = (a + b + 1) >> 1;
+      if (f.t[m] <= t) a = m;
+      else b = m - 1;
+    }
+    return a;
+  }
+  function tick(now) {
+    if (!playing) return;
+    if (lastWall !== null) simTime += ((now - lastWall) / 1000) * Number(speedSelect.value);
+    lastWall = now;
+    if (simTime >= f.t[frameCount - 1]) {
+      simTime = f.t[frameCount - 1];
+      setPlaying(false);
+    }
+    const k = frameAt(simTime);
+    if (k !== current) setFrame(k);
+    if (playing) requestAnimationFrame(tick);
+  }
+  function setPlaying(on) {
+    playing = on;
+    playButton.textContent = on ? "\u275a\u275a pause" : "\u25b6 play";
+    if (on) {
+      if (current >= frameCount - 1) setFrame(0);
+      simTime = f.t[current];
+      lastWall = null;
+      requestAnimationFrame(tick);
+    }
+  }
+  playButton.addEventListener("click", () => setPlaying(!playing));
+  slider.addEventListener("input", () => {
+    setFrame(Number(slider.value));
+    simTime = f.t[current];
+  });
+  document.addEventListener("keydown", (e) => {
+    if (e.target === speedSelect) return;
+    if (e.key === " ") {
+      e.preventDefault();
+      setPlaying(!playing);
+    } else if (e.key === "ArrowRight" || e.key === "ArrowLeft") {
+      if (e.target !== slider) setFrame(current + (e.key === "ArrowRight" ? 1 : -1));
+    }
+  });
+
+  // Start at #t=SECONDS if given, else at the first frame.
+  const start = /(?:^|[#&])t=([0-9.eE+-]+)/.exec(location.hash);
+  resize();
+  setFrame(start ? frameAt(Number(start[1])) : 0);
+
+  // For scripts and tests: the state, and a way to move the timeline.
+  window.skyrelayReplay = { frames: frameCount, setFrame, frame: () => current, webgl: renderer !== null };
+  document.body.dataset.ready = "1";
+})();

@@ -1,0 +1,225 @@
+//! `reward.png` (the paper's Figure 5 a: the router reward `Upsilon`,
+//! eq. 18, over time) and `distances.png` (Figure 5 b: the distance from
+//! the router to each sensor, with the coverage radius). Both mark the
+//! times the team advanced past a target and shade the time spans in which
+//! some sensor was not covered.
+
+use crate::style::{self, Swatch, sensor, text};
+use crate::{Drawn, OrText};
+use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::*;
+use skyrelay::rundir::{RunData, Trajectory};
+
+/// Pixel size of both plots.
+pub const SIZE: (u32, u32) = (1300, 650);
+/// The legend column on the right (px).
+const LEGEND_W: u32 = 280;
+/// A line keeps its minimum and maximum within each of this many time
+/// buckets (so short spikes stay visible); below twice as many rows every
+/// row is drawn.
+const BUCKETS: usize = 1500;
+
+/// The points drawn of the series `y(row)`: every row, or the first-seen of
+/// each bucket's minimum and maximum, in time order.
+pub(crate) fn envelope(t: &[f64], y: impl Fn(usize) -> f64) -> Vec<(f64, f64)> {
+    let n = t.len();
+    if n <= 2 * BUCKETS {
+        return (0..n).map(|k| (t[k], y(k))).collect();
+    }
+    let mut out = Vec::with_capacity(2 * BUCKETS + 1);
+    for b in 0..BUCKETS {
+        let (lo, hi) = (b * n / BUCKETS, (b + 1) * n / BUCKETS);
+        let (mut kmin, mut kmax) = (lo, lo);
+        for k in lo..hi {
+            let v = y(k);
+            if v < y(kmin) {
+                kmin = k;
+            }
+            if v > y(kmax) {
+                kmax = k;
+            }
+        }
+        let (a, c) = (kmin.min(kmax), kmin.max(kmax));
+        out.push((t[a], y(a)));
+        if c != a {
+            out.push((t[c], y(c)));
+        }
+    }
+    out.push((t[n - 1], y(n - 1)));
+    out
+}
+
+/// The time spans (s) in which some sensor is not covered: runs of such
+/// rows, each lasting until the next row.
+pub(crate) fn uncovered_spans(tr: &Trajectory) -> Vec<(f64, f64)> {
+    let n = tr.len();
+    let dt = if n > 1 { tr.t[1] - tr.t[0] } else { 0.0 };
+    let uncovered = |k: usize| tr.sensors.iter().any(|s| !s.covered[k]);
+    let mut spans = Vec::new();
+    let mut start = None;
+    for k in 0..n {
+        match (uncovered(k), start) {
+            (true, None) => start = Some(tr.t[k]),
+            (false, Some(s)) => {
+                spans.push((s, tr.t[k]));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s) = start {
+        spans.push((s, tr.t[n - 1] + dt));
+    }
+    spans
+}
+
+type Area<DB> = DrawingArea<DB, Shift>;
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A time-series chart of `y_range` in `area`, with the run's outage
+/// shading and target-advance markers drawn under the data; their legend
+/// entries are added to `legend`.
+fn time_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    run: &RunData,
+    (title, y_desc): (&str, &str),
+    y_range: std::ops::Range<f64>,
+    legend: &mut Vec<(Swatch, String)>,
+) -> Result<Chart<'a, DB>, String> {
+    let tr = &run.trajectory;
+    let (t0, t1) = (tr.t[0], tr.t[tr.len() - 1].max(tr.t[0] + 1e-9));
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, text(24, style::INK))
+        .margin(20)
+        .x_label_area_size(55)
+        .y_label_area_size(80)
+        .build_cartesian_2d(t0..t1, y_range.clone())
+        .or_text()?;
+    chart
+        .configure_mesh()
+        .x_desc("time t (s)")
+        .y_desc(y_desc)
+        .label_style(text(15, style::INK))
+        .axis_desc_style(text(17, style::INK))
+        .max_light_lines(2)
+        .light_line_style(RGBColor(240, 240, 240))
+        .bold_line_style(RGBColor(220, 220, 220))
+        .draw()
+        .or_text()?;
+    let spans = uncovered_spans(tr);
+    let shade = style::OUTAGE.filled();
+    chart
+        .draw_series(spans.iter().map(|&(a, b)| Rectangle::new([(a, y_range.start), (b, y_range.end)], shade)))
+        .or_text()?;
+    let plural = if spans.len() == 1 { "" } else { "s" };
+    legend.push((Swatch::Fill(style::OUTAGE), format!("a sensor not covered ({} span{plural})", spans.len())));
+    let times: Vec<_> =
+        run.summary.target_times.iter().enumerate().filter_map(|(j, t)| t.map(|t| (j + 1, t))).collect();
+    let marker = style::TARGET_CURRENT.stroke_width(2);
+    chart
+        .draw_series(times.iter().map(|&(_, t)| PathElement::new(vec![(t, y_range.start), (t, y_range.end)], marker)))
+        .or_text()?;
+    chart
+        .draw_series(times.iter().map(|&(j, t)| {
+            EmptyElement::at((t, y_range.end)) + Text::new(format!("T{j} {t:.2} s"), (5, 6), text(14, style::INK))
+        }))
+        .or_text()?;
+    if !times.is_empty() {
+        legend.push((Swatch::Line(style::TARGET_CURRENT, 2), "team advanced past target Tj".into()));
+    }
+    Ok(chart)
+}
+
+/// Splits a figure into its plot and its legend column.
+fn layout<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>) -> Result<(Area<DB>, Area<DB>), String> {
+    root.fill(&WHITE).or_text()?;
+    let (w, _) = root.dim_in_pixel();
+    let (plot, legend) = root.split_horizontally(w - LEGEND_W);
+    Ok((plot, legend.margin(60, 0, 0, 0)))
+}
+
+/// A value range with 5 % room above and below.
+fn padded(lo: f64, hi: f64) -> std::ops::Range<f64> {
+    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 * lo.abs().max(1.0) };
+    lo - pad..hi + pad
+}
+
+/// Draws `reward`: `Upsilon(q_r, u_r)` (eq. 18) against time.
+pub fn draw_reward<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData) -> Drawn {
+    let tr = &run.trajectory;
+    let lo = tr.reward.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = tr.reward.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let title = format!("Router reward \u{3d2}(q_r, u_r), eq. (18) \u{2014} run \"{}\"", run.scene.scenario);
+    let (plot, legend_area) = layout(root)?;
+    let mut legend = Vec::new();
+    let mut chart = time_chart(&plot, run, (&title, "reward \u{3d2}"), padded(lo.min(0.0), hi), &mut legend)?;
+    chart.draw_series(LineSeries::new(envelope(&tr.t, |k| tr.reward[k]), style::ROUTER.stroke_width(2))).or_text()?;
+    legend.insert(0, (Swatch::Line(style::ROUTER, 2), "\u{3d2}, eq. (18)".into()));
+    legend.push((
+        Swatch::Line(WHITE, 1),
+        format!("mean {:.3}, min {:.3}", run.summary.reward_mean, run.summary.reward_min),
+    ));
+    style::legend(&legend_area, "Legend", &legend)
+}
+
+/// Draws `distances`: the distance in the plane from the router to each
+/// sensor (`rho_r`, Def. 3.1) against time, with the coverage radius.
+pub fn draw_distances<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData) -> Drawn {
+    let tr = &run.trajectory;
+    let radius = run.scene.coverage_radius;
+    let hi = (0..tr.sensors.len())
+        .flat_map(|i| (0..tr.len()).map(move |k| (i, k)))
+        .map(|(i, k)| tr.router_distance(i, k))
+        .fold(radius, f64::max);
+    let title = format!("Distance from the router to each sensor \u{2014} run \"{}\"", run.scene.scenario);
+    let (plot, legend_area) = layout(root)?;
+    let mut legend = style::sensor_entries(tr.sensors.len(), 12, "");
+    let axes = (title.as_str(), "router-sensor distance \u{3c1}_r (m)");
+    let mut chart = time_chart(&plot, run, axes, 0.0..1.08 * hi, &mut legend)?;
+    for i in 0..tr.sensors.len() {
+        let line = sensor(i).stroke_width(2);
+        chart.draw_series(LineSeries::new(envelope(&tr.t, |k| tr.router_distance(i, k)), line)).or_text()?;
+    }
+    let (t0, t1) = (tr.t[0], tr.t[tr.len() - 1]);
+    let dashes = (0..80).map(|n| {
+        let (a, b) = (t0 + (t1 - t0) * n as f64 / 80.0, t0 + (t1 - t0) * (n as f64 + 0.55) / 80.0);
+        PathElement::new(vec![(a, radius), (b, radius)], style::INK.stroke_width(2))
+    });
+    chart.draw_series(dashes).or_text()?;
+    legend.push((Swatch::Line(style::INK, 2), format!("coverage radius \u{3b4}_r = {radius} m")));
+    style::legend(&legend_area, "Legend", &legend)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use skyrelay::rundir::SensorTrack;
+
+    #[test]
+    fn envelope_keeps_every_row_of_a_short_series() {
+        let t: Vec<f64> = (0..10).map(f64::from).collect();
+        assert_eq!(envelope(&t, |k| 2.0 * k as f64).len(), 10);
+    }
+
+    #[test]
+    fn envelope_keeps_a_one_row_spike() {
+        let n = 100_000;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.01).collect();
+        let pts = envelope(&t, |k| if k == 54_321 { 7.0 } else { 1.0 });
+        assert!(pts.len() <= 2 * BUCKETS + 1);
+        assert!(pts.contains(&(t[54_321], 7.0)));
+        assert!(pts.windows(2).all(|w| w[0].0 < w[1].0), "in time order");
+    }
+
+    #[test]
+    fn uncovered_spans_last_until_the_next_row() {
+        let covered = vec![true, false, false, true, false];
+        let tr = Trajectory {
+            t: vec![0.0, 0.5, 1.0, 1.5, 2.0],
+            sensors: vec![SensorTrack { covered, ..SensorTrack::default() }],
+            ..Trajectory::default()
+        };
+        assert_eq!(uncovered_spans(&tr), [(0.5, 1.5), (2.0, 2.5)]);
+    }
+}

@@ -1,0 +1,132 @@
+//! Colours, fonts and the shared legend of every figure.
+
+use crate::{Drawn, OrText};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::{FontStyle, register_font as plotters_register_font};
+use std::sync::Once;
+
+/// DejaVu Sans (Bitstream Vera licence, `assets/DejaVuSans-LICENSE.txt`),
+/// so text renders without system fonts.
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+/// The font family every figure uses.
+pub const FAMILY: &str = "sans-serif";
+
+/// Registers the embedded font under [`FAMILY`] (once per process).
+pub fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        plotters_register_font(FAMILY, FontStyle::Normal, FONT)
+            .unwrap_or_else(|_| unreachable!("the embedded font is a valid TrueType file"));
+    });
+}
+
+/// Text of `size` pixels in `color`.
+pub fn text(size: u32, color: RGBColor) -> TextStyle<'static> {
+    (FAMILY, size).into_font().color(&color)
+}
+
+/// Sensor colours, by sensor index: the paper's Figure 5 uses blue,
+/// magenta and green for sensors 1-3; magenta is kept for the router-base
+/// link here, so sensor 2 is purple. Then a qualitative palette, repeated.
+const SENSORS: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(148, 62, 189),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 170, 190),
+    RGBColor(140, 86, 75),
+    RGBColor(188, 189, 34),
+    RGBColor(227, 119, 194),
+    RGBColor(90, 90, 200),
+    RGBColor(127, 127, 127),
+];
+
+/// The colour of sensor `i` (0-based).
+pub fn sensor(i: usize) -> RGBColor {
+    SENSORS[i % SENSORS.len()]
+}
+
+/// The router, its trajectory and its coverage disk.
+pub const ROUTER: RGBColor = RGBColor(20, 20, 20);
+/// The router-to-base link (magenta, as the issue asks for the 3-D view).
+pub const LINK: RGBColor = RGBColor(230, 0, 200);
+/// A sensor outside the coverage disk.
+pub const UNCOVERED: RGBColor = RGBColor(220, 20, 20);
+/// Obstacles.
+pub const OBSTACLE: RGBColor = RGBColor(125, 125, 125);
+/// A target the team has advanced past.
+pub const TARGET_MEASURED: RGBColor = RGBColor(110, 190, 110);
+/// The current target.
+pub const TARGET_CURRENT: RGBColor = RGBColor(250, 180, 0);
+/// A target still to come.
+pub const TARGET_PENDING: RGBColor = RGBColor(165, 185, 215);
+/// The base station.
+pub const BASE: RGBColor = RGBColor(0, 0, 0);
+/// White, for filled shapes drawn over others.
+pub const WHITE_FILL: RGBColor = RGBColor(255, 255, 255);
+/// Text and axes.
+pub const INK: RGBColor = RGBColor(30, 30, 30);
+/// Shading of time spans with a sensor uncovered.
+pub const OUTAGE: RGBColor = RGBColor(255, 200, 200);
+
+/// Where target `j` (1-based) stands when the current target is `current`
+/// (1-based, 0 once complete).
+pub fn target_color(j: usize, current: u32) -> RGBColor {
+    let current = current as usize;
+    if current == 0 || j < current {
+        TARGET_MEASURED
+    } else if j == current {
+        TARGET_CURRENT
+    } else {
+        TARGET_PENDING
+    }
+}
+
+/// How a legend entry is drawn.
+#[derive(Debug, Clone, Copy)]
+pub enum Swatch {
+    /// A line of the colour and width.
+    Line(RGBColor, u32),
+    /// A filled box.
+    Fill(RGBColor),
+    /// A ring.
+    Ring(RGBColor),
+    /// A filled square.
+    Square(RGBColor),
+}
+
+/// Draws a legend: one swatch and label a row, from the top of `area`.
+pub fn legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str, entries: &[(Swatch, String)]) -> Drawn {
+    let row = 26;
+    area.draw(&Text::new(title.to_string(), (10, 12), text(18, INK))).or_text()?;
+    for (k, (swatch, label)) in entries.iter().enumerate() {
+        let y = 48 + row * k as i32;
+        match *swatch {
+            Swatch::Line(c, w) => {
+                area.draw(&PathElement::new(vec![(12, y), (42, y)], c.stroke_width(w))).or_text()?;
+            }
+            Swatch::Fill(c) => {
+                area.draw(&Rectangle::new([(12, y - 8), (42, y + 8)], c.filled())).or_text()?;
+                area.draw(&Rectangle::new([(12, y - 8), (42, y + 8)], INK.stroke_width(1))).or_text()?;
+            }
+            Swatch::Ring(c) => area.draw(&Circle::new((27, y), 8, c.stroke_width(3))).or_text()?,
+            Swatch::Square(c) => area.draw(&Rectangle::new([(21, y - 6), (33, y + 6)], c.filled())).or_text()?,
+        }
+        area.draw(&Text::new(label.clone(), (52, y - 9), text(15, INK))).or_text()?;
+    }
+    Ok(())
+}
+
+/// Legend entries for each sensor, at most `max` named and the rest
+/// summarised.
+pub fn sensor_entries(sensors: usize, max: usize, what: &str) -> Vec<(Swatch, String)> {
+    let mut entries: Vec<_> = (0..sensors.min(max))
+        .map(|i| (Swatch::Line(sensor(i), 3), format!("sensor {} {what}", i + 1).trim_end().to_string()))
+        .collect();
+    if sensors > max {
+        entries.push((Swatch::Line(sensor(max), 3), format!("sensors {}-{sensors} (palette repeats)", max + 1)));
+    }
+    entries
+}

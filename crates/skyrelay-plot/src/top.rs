@@ -1,0 +1,297 @@
+//! `top.png`: the 2-D top view of the paper's Figure 4 (b, d), one panel
+//! per instant: workspace bounds, obstacles and targets (coloured by
+//! measured / current / pending at that instant), the base station, each
+//! sensor's trajectory so far and its pose with its field of view, the
+//! router's trajectory, its coverage disk of radius `delta_r` and its link
+//! to the base. Axes in metres, equal aspect.
+
+use crate::style::{self, Swatch, sensor, text};
+use crate::{Drawn, OrText};
+use glam::DVec2;
+use plotters::coord::{CoordTranslate, Shift};
+use plotters::prelude::*;
+use skyrelay::rundir::RunData;
+use skyrelay::scene::Scene;
+
+/// Width of the legend column (px).
+const LEGEND_W: u32 = 300;
+/// Height of the figure's title band (px).
+const HEADER_H: u32 = 50;
+/// A panel's title band, axis label areas and margin (px).
+const PANEL_TITLE_H: u32 = 40;
+const X_LABELS_H: u32 = 50;
+const Y_LABELS_W: u32 = 70;
+const MARGIN: u32 = 15;
+/// The longer side of a panel's plotting area (px).
+const PLOT_SIDE: f64 = 600.0;
+/// At most this many points of a trajectory are drawn (decimated by stride;
+/// the data is not).
+pub(crate) const MAX_TRACK_POINTS: usize = 4000;
+/// Panels per row.
+const COLUMNS: usize = 3;
+/// Legend rows shown for individual sensors.
+const LEGEND_SENSORS: usize = 8;
+
+/// The x-y range drawn: the workspace plus 3 % on each side, so its bounds
+/// show as their own frame.
+fn ranges(scene: &Scene) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
+    let (lo, hi) = (scene.workspace_min, scene.workspace_max);
+    let pad = 0.03 * (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    (lo[0] - pad..hi[0] + pad, lo[1] - pad..hi[1] + pad)
+}
+
+/// The plotting area of one panel (px), with the workspace's aspect ratio.
+fn plot_area(scene: &Scene) -> (u32, u32) {
+    let (x, y) = ranges(scene);
+    let (dx, dy) = (x.end - x.start, y.end - y.start);
+    let (w, h) = if dx >= dy { (PLOT_SIDE, PLOT_SIDE * dy / dx) } else { (PLOT_SIDE * dx / dy, PLOT_SIDE) };
+    (w.round().max(60.0) as u32, h.round().max(60.0) as u32)
+}
+
+fn panel_size(scene: &Scene) -> (u32, u32) {
+    let (w, h) = plot_area(scene);
+    (w + Y_LABELS_W + 2 * MARGIN, h + X_LABELS_H + 2 * MARGIN + PANEL_TITLE_H)
+}
+
+fn grid(instants: usize) -> (usize, usize) {
+    let cols = instants.clamp(1, COLUMNS);
+    (instants.div_ceil(cols).max(1), cols)
+}
+
+/// The legend's entries.
+fn legend_entries(run: &RunData) -> Vec<(Swatch, String)> {
+    let scene = &run.scene;
+    let mut e = vec![
+        (Swatch::Line(style::INK, 3), "workspace bounds".to_string()),
+        (Swatch::Fill(style::OBSTACLE), "obstacle".into()),
+        (Swatch::Fill(style::TARGET_MEASURED), "target measured".into()),
+        (Swatch::Fill(style::TARGET_CURRENT), "target current".into()),
+        (Swatch::Fill(style::TARGET_PENDING), "target pending".into()),
+        (Swatch::Square(style::BASE), "base station".into()),
+    ];
+    e.extend(style::sensor_entries(scene.sensors, LEGEND_SENSORS, "trajectory, pose, FOV"));
+    e.extend([
+        (Swatch::Ring(style::UNCOVERED), "sensor not covered".to_string()),
+        (Swatch::Line(style::ROUTER, 1), "router trajectory".into()),
+        (Swatch::Ring(style::ROUTER), format!("router, coverage disk ({} m)", scene.coverage_radius)),
+        (Swatch::Line(style::LINK, 2), "router-base link".into()),
+    ]);
+    e
+}
+
+/// The pixel size of `top` with `instants` panels.
+pub fn size(run: &RunData, instants: usize) -> (u32, u32) {
+    let (pw, ph) = panel_size(&run.scene);
+    let (rows, cols) = grid(instants);
+    let legend_h = 60 + 26 * legend_entries(run).len() as u32;
+    (cols as u32 * pw + LEGEND_W, (HEADER_H + rows as u32 * ph).max(legend_h))
+}
+
+/// The rows drawn of a track that ends at row `last`: every `stride`-th and
+/// the last, at most about [`MAX_TRACK_POINTS`].
+pub(crate) fn track_rows(last: usize) -> impl Iterator<Item = usize> {
+    let stride = (last + 1).div_ceil(MAX_TRACK_POINTS).max(1);
+    (0..=last).step_by(stride).chain((last % stride != 0).then_some(last))
+}
+
+/// A one-line state of the run at row `k`: target, connectivity, who is
+/// uncovered.
+pub(crate) fn state_line(run: &RunData, k: usize) -> String {
+    let tr = &run.trajectory;
+    let targets = run.scene.targets.len();
+    let target = match tr.target[k] {
+        0 => "all targets measured".to_string(),
+        j => format!("target {j} of {targets}"),
+    };
+    let uncovered: Vec<String> =
+        tr.sensors.iter().enumerate().filter(|(_, s)| !s.covered[k]).map(|(i, _)| (i + 1).to_string()).collect();
+    let link = match (tr.connected[k], uncovered.len()) {
+        (true, _) => "connected".to_string(),
+        (false, 0) => "not connected".to_string(),
+        (false, 1) => format!("sensor {} not covered", uncovered[0]),
+        (false, _) => format!("sensors {} not covered", uncovered.join(", ")),
+    };
+    format!("t = {:.2} s  ·  {target}  ·  {link}", tr.t[k])
+}
+
+/// Draws `top` with one panel per instant of `at` (s).
+pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, at: &[f64]) -> Drawn {
+    root.fill(&WHITE).or_text()?;
+    let (w, _) = root.dim_in_pixel();
+    let (body, legend) = root.split_horizontally(w - LEGEND_W);
+    let (header, panels) = body.split_vertically(HEADER_H);
+    let title = format!(
+        "Top view of run \"{}\" ({} router, {} sensors)",
+        run.scene.scenario, run.scene.router_controller, run.scene.sensors
+    );
+    header.draw(&Text::new(title, (20, 14), text(24, style::INK))).or_text()?;
+    let (pw, ph) = panel_size(&run.scene);
+    let (_, cols) = grid(at.len());
+    for (n, &t) in at.iter().enumerate() {
+        let (r, c) = ((n / cols) as u32, (n % cols) as u32);
+        let area = panels.clone().shrink((c * pw, r * ph), (pw, ph));
+        panel(&area, run, run.trajectory.row_at(t))?;
+    }
+    style::legend(&legend.margin(HEADER_H, 0, 0, 0), "Legend", &legend_entries(run))
+}
+
+/// A closed polygon's points, for plotters.
+fn points(outline: &[DVec2]) -> Vec<(f64, f64)> {
+    outline.iter().map(|p| (p.x, p.y)).collect()
+}
+
+/// A disc of `radius` about `c` as a polygon.
+fn disc(c: DVec2, radius: f64) -> Vec<(f64, f64)> {
+    (0..96)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 96.0;
+            (c.x + radius * a.cos(), c.y + radius * a.sin())
+        })
+        .collect()
+}
+
+/// The field-of-view sector of a sensor at `p` heading `theta`.
+pub(crate) fn fov_sector(p: DVec2, theta: f64, range: f64, half: f64) -> Vec<DVec2> {
+    let n = 24;
+    let mut pts = vec![p];
+    pts.extend((0..=n).map(|k| {
+        let a = theta - half + 2.0 * half * k as f64 / n as f64;
+        p + range * DVec2::new(a.cos(), a.sin())
+    }));
+    pts
+}
+
+fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: usize) -> Drawn {
+    let scene = &run.scene;
+    let tr = &run.trajectory;
+    let (title, plot) = area.split_vertically(PANEL_TITLE_H);
+    title.draw(&Text::new(state_line(run, k), (Y_LABELS_W as i32, 12), text(18, style::INK))).or_text()?;
+    let (xr, yr) = ranges(scene);
+    let scale = f64::from(plot_area(scene).0) / (xr.end - xr.start); // px per m
+    let mut chart = ChartBuilder::on(&plot)
+        .margin(MARGIN)
+        .x_label_area_size(X_LABELS_H)
+        .y_label_area_size(Y_LABELS_W)
+        .build_cartesian_2d(xr, yr)
+        .or_text()?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style(text(14, style::INK))
+        .axis_desc_style(text(16, style::INK))
+        .max_light_lines(1)
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .draw()
+        .or_text()?;
+    let (lo, hi) = (scene.workspace_min, scene.workspace_max);
+    chart.draw_series([Rectangle::new([(lo[0], lo[1]), (hi[0], hi[1])], style::INK.stroke_width(3))]).or_text()?;
+
+    for o in &scene.obstacles {
+        let pts = points(&o.footprint.outline(64));
+        chart.draw_series([Polygon::new(pts.clone(), style::OBSTACLE.filled())]).or_text()?;
+        chart.draw_series([PathElement::new(closed(pts), style::INK.stroke_width(1))]).or_text()?;
+    }
+    for (j, t) in scene.targets.iter().enumerate() {
+        let outline = t.footprint.outline(64);
+        let pts = points(&outline);
+        let color = style::target_color(j + 1, tr.target[k]);
+        chart.draw_series([Polygon::new(pts.clone(), color.filled())]).or_text()?;
+        chart.draw_series([PathElement::new(closed(pts), style::INK.stroke_width(1))]).or_text()?;
+        let c = outline.iter().copied().sum::<DVec2>() / outline.len() as f64;
+        chart
+            .draw_series([Text::new(format!("T{}", j + 1), (c.x, c.y), text(14, style::INK).pos(centered()))])
+            .or_text()?;
+    }
+
+    // The router's coverage disk and link at the instant, under the team.
+    let router = DVec2::new(tr.router[0][k], tr.router[1][k]);
+    chart
+        .draw_series([Polygon::new(disc(router, scene.coverage_radius), style::ROUTER.mix(0.06).filled())])
+        .or_text()?;
+    chart
+        .draw_series([PathElement::new(
+            closed(disc(router, scene.coverage_radius)),
+            style::ROUTER.mix(0.6).stroke_width(1),
+        )])
+        .or_text()?;
+    let base = (scene.base_station[0], scene.base_station[1]);
+    chart.draw_series([PathElement::new(vec![(router.x, router.y), base], style::LINK.stroke_width(2))]).or_text()?;
+
+    // Trajectories up to the instant.
+    chart
+        .draw_series([PathElement::new(
+            track_rows(k).map(|r| (tr.router[0][r], tr.router[1][r])).collect::<Vec<_>>(),
+            style::ROUTER.mix(0.75).stroke_width(1),
+        )])
+        .or_text()?;
+    for (i, s) in tr.sensors.iter().enumerate() {
+        let path: Vec<_> = track_rows(k).map(|r| (s.x[r], s.y[r])).collect();
+        chart.draw_series([PathElement::new(path, sensor(i).stroke_width(2))]).or_text()?;
+    }
+
+    // Poses and fields of view at the instant.
+    let body_px = (scene.body_radius * scale).max(4.0);
+    for (i, s) in tr.sensors.iter().enumerate() {
+        let p = DVec2::new(s.x[k], s.y[k]);
+        let sector = points(&fov_sector(p, s.theta[k], scene.fov_range, scene.fov_half_angle));
+        chart.draw_series([Polygon::new(sector.clone(), sensor(i).mix(0.15).filled())]).or_text()?;
+        chart.draw_series([PathElement::new(closed(sector), sensor(i).mix(0.6).stroke_width(1))]).or_text()?;
+    }
+    for (i, s) in tr.sensors.iter().enumerate() {
+        let p = DVec2::new(s.x[k], s.y[k]);
+        let nose = p + (2.2 * body_px / scale) * DVec2::new(s.theta[k].cos(), s.theta[k].sin());
+        chart
+            .draw_series([PathElement::new(vec![(p.x, p.y), (nose.x, nose.y)], style::INK.stroke_width(2))])
+            .or_text()?;
+        chart.draw_series([Circle::new((p.x, p.y), body_px as i32, sensor(i).filled())]).or_text()?;
+        chart.draw_series([Circle::new((p.x, p.y), body_px as i32, style::INK.stroke_width(1))]).or_text()?;
+        if !s.covered[k] {
+            chart
+                .draw_series([Circle::new((p.x, p.y), body_px as i32 + 6, style::UNCOVERED.stroke_width(3))])
+                .or_text()?;
+        }
+        let label = (p.x + 1.4 * body_px / scale, p.y + 1.4 * body_px / scale);
+        chart.draw_series([Text::new((i + 1).to_string(), label, text(14, style::INK))]).or_text()?;
+    }
+
+    // The base station and the router (a cross with four rotors, as the
+    // paper draws it), in pixels about their points.
+    chart
+        .draw_series([EmptyElement::at(base)
+            + Rectangle::new([(-7, -7), (7, 7)], style::BASE.filled())
+            + Text::new("base", (10, -20), text(14, style::INK))])
+        .or_text()?;
+    router_marker(chart.plotting_area(), (router.x, router.y))?;
+    Ok(())
+}
+
+/// The router as the paper draws it: a cross with a rotor circle at the end
+/// of each arm, centred on `at`, drawn in pixels about it.
+pub(crate) fn router_marker<DB: DrawingBackend, CT: CoordTranslate>(area: &DrawingArea<DB, CT>, at: CT::From) -> Drawn
+where
+    CT::From: Clone,
+{
+    let arm = 11;
+    for (dx, dy) in [(arm, arm), (-arm, arm), (arm, -arm), (-arm, -arm)] {
+        let rotor = EmptyElement::at(at.clone())
+            + PathElement::new(vec![(0, 0), (dx, dy)], style::ROUTER.stroke_width(3))
+            + Circle::new((dx, dy), 5, style::WHITE_FILL.filled())
+            + Circle::new((dx, dy), 5, style::ROUTER.stroke_width(2));
+        area.draw(&rotor).or_text()?;
+    }
+    area.draw(&(EmptyElement::at(at) + Circle::new((0, 0), 4, style::ROUTER.filled()))).or_text()
+}
+
+fn closed(mut pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    if let Some(&first) = pts.first() {
+        pts.push(first);
+    }
+    pts
+}
+
+fn centered() -> plotters::style::text_anchor::Pos {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    Pos::new(HPos::Center, VPos::Center)
+}
