@@ -69,7 +69,8 @@ pub fn plot(dir: &Path, at: Option<Instants>, format: Format, force: bool, quiet
         let names: Vec<String> =
             written.iter().map(|p| p.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
         let at: Vec<String> = at.iter().map(|t| format!("{t} s")).collect();
-        println!("plots at {}: {}/{{{}}}", at.join(", "), dir.display(), names.join(", "));
+        let shown: PathBuf = dir.components().collect();
+        println!("plots at {}: {}/{{{}}}", at.join(", "), shown.display(), names.join(", "));
     }
     Ok(())
 }

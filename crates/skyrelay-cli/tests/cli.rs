@@ -454,3 +454,88 @@ fn special_files_are_refused_without_reading() {
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("cannot use the policy"), "{}", text(&out.stderr));
 }
+
+/// `run --plot`, `plot` and `view` write their files into the run
+/// directory, refuse to replace them without --force, and a forced rerun
+/// removes the figures of the run it replaced.
+#[test]
+fn plot_and_view_write_figures_and_the_replay() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 6.0);
+    let out = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "r", "--plot"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("top.png, view3d.png, reward.png, distances.png"), "{}", text(&out.stdout));
+    let dir = tmp.path().join("r");
+    for f in ["top.png", "view3d.png", "reward.png", "distances.png"] {
+        assert!(std::fs::read(dir.join(f)).unwrap().starts_with(b"\x89PNG\r\n\x1a\n"), "{f}");
+    }
+    let before = std::fs::read(dir.join("top.png")).unwrap();
+    let again = skyrelay(tmp.path(), &["plot", "r", "--at", "1,2,3"]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(
+        text(&again.stderr).contains("already exist") && text(&again.stderr).contains("--force"),
+        "{}",
+        text(&again.stderr)
+    );
+    assert_eq!(std::fs::read(dir.join("top.png")).unwrap(), before, "refused means untouched");
+    let forced = skyrelay(tmp.path(), &["plot", "r", "--at", "1,2,3", "--force", "--format", "svg"]);
+    assert_eq!(forced.status.code(), Some(0), "{}", text(&forced.stderr));
+    assert!(std::fs::read_to_string(dir.join("top.svg")).unwrap().contains("<svg"));
+    let outside = skyrelay(tmp.path(), &["plot", "r", "--at", "7", "--force"]);
+    assert_eq!(outside.status.code(), Some(2));
+    assert!(text(&outside.stderr).contains("outside the run"), "{}", text(&outside.stderr));
+
+    let view = skyrelay(tmp.path(), &["view", "r"]);
+    assert_eq!(view.status.code(), Some(0), "{}", text(&view.stderr));
+    let html = std::fs::read_to_string(dir.join("replay.html")).unwrap();
+    assert!(html.starts_with("<!doctype html>") && html.contains("id=\"run-data\""));
+    assert_eq!(skyrelay(tmp.path(), &["view", "r"]).status.code(), Some(2), "no silent overwrite");
+    let elsewhere = skyrelay(tmp.path(), &["view", "r", "--out", "elsewhere.html", "-q"]);
+    assert_eq!(elsewhere.status.code(), Some(0));
+    assert!(text(&elsewhere.stdout).is_empty());
+    assert!(tmp.path().join("elsewhere.html").is_file());
+
+    // A forced rerun: the earlier run's figures go with its data.
+    let rerun = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "r", "--force"]);
+    assert_eq!(rerun.status.code(), Some(0), "{}", text(&rerun.stderr));
+    assert!(text(&rerun.stdout).contains("removed"), "{}", text(&rerun.stdout));
+    assert_eq!(names(&dir), ["events.jsonl", "scene.json", "summary.json", "trajectory.csv"]);
+}
+
+/// Plotting a missing, incomplete or damaged run directory is bad input:
+/// exit 2 and a message naming the file (and line and column).
+#[test]
+fn plotting_a_broken_run_directory_is_bad_input() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 1.0);
+    assert_eq!(skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "r", "-q"]).status.code(), Some(0));
+    let dir = tmp.path().join("r");
+    let expect_bad = |args: &[&str], needle: &str| {
+        let out = skyrelay(tmp.path(), args);
+        let stderr = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(needle), "{args:?}: expected {needle:?} in {stderr}");
+        assert!(!stderr.contains("panicked") && !stderr.contains("backtrace"), "{stderr}");
+    };
+    expect_bad(&["plot", "missing"], "missing: not a run directory");
+    expect_bad(&["view", "missing"], "missing: not a run directory");
+    expect_bad(&["plot", "short.toml"], "not a run directory");
+
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let mut lines: Vec<String> = csv.lines().map(str::to_string).collect();
+    lines[2] = lines[2].replacen(',', ",x", 1);
+    std::fs::write(dir.join("trajectory.csv"), lines.join("\n")).unwrap();
+    expect_bad(&["plot", "r"], "trajectory.csv:3:");
+    expect_bad(&["view", "r"], "trajectory.csv:3:");
+    std::fs::write(dir.join("trajectory.csv"), &csv[..csv.len() / 2]).unwrap();
+    expect_bad(&["plot", "r"], "trajectory.csv:");
+    std::fs::write(dir.join("trajectory.csv"), &csv).unwrap();
+
+    std::fs::write(dir.join("summary.json"), "not json").unwrap();
+    expect_bad(&["plot", "r"], "summary.json:1:");
+    std::fs::remove_file(dir.join("scene.json")).unwrap();
+    expect_bad(&["plot", "r"], "scene.json");
+    std::fs::write(dir.join("INCOMPLETE"), "This run directory is incomplete: the run stopped: interrupted\n").unwrap();
+    expect_bad(&["plot", "r"], "the run is incomplete");
+    assert!(!dir.join("top.png").exists(), "nothing is drawn from a broken directory");
+}

@@ -223,6 +223,9 @@
     if (line.material.isLineDashedMaterial) line.computeLineDistances();
   }
 
+  // Three decimals, or four significant digits for huge values.
+  const number = (x) => (Math.abs(x) < 1e6 ? x.toFixed(3) : x.toPrecision(4));
+
   // ---- state at a frame ----
   let current = -1;
   function setFrame(k) {
@@ -257,10 +260,11 @@
     $("target").textContent = target === 0 ? "all targets measured" : `target ${target} of ${scene.targets.length}`;
     const connected = f.connected[k] === 1;
     const state = $("connected");
+    const listed = uncovered.length > 8 ? `${uncovered.slice(0, 8).join(", ")} and ${uncovered.length - 8} more` : uncovered.join(", ");
     state.textContent = connected ? "connected"
-      : uncovered.length ? `NOT connected: sensor${uncovered.length > 1 ? "s" : ""} ${uncovered.join(", ")} not covered` : "NOT connected";
+      : uncovered.length ? `NOT connected: sensor${uncovered.length > 1 ? "s" : ""} ${listed} not covered` : "NOT connected";
     state.className = connected ? "ok" : "bad";
-    $("reward").textContent = `reward \u03d2 = ${f.reward[k].toFixed(3)}`;
+    $("reward").textContent = `reward \u03d2 = ${number(f.reward[k])}`;
     let last = null;
     for (const e of run.events) {
       if (e.t <= t) last = e;

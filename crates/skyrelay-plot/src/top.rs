@@ -295,3 +295,30 @@ fn centered() -> plotters::style::text_anchor::Pos {
     use plotters::style::text_anchor::{HPos, Pos, VPos};
     Pos::new(HPos::Center, VPos::Center)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn track_rows_are_bounded_and_end_at_the_last() {
+        assert_eq!(track_rows(3).collect::<Vec<_>>(), [0, 1, 2, 3]);
+        let rows: Vec<_> = track_rows(100_000).collect();
+        assert!(rows.len() <= MAX_TRACK_POINTS + 1);
+        assert_eq!((rows[0], *rows.last().unwrap()), (0, 100_000));
+    }
+
+    #[test]
+    fn panels_keep_the_workspace_aspect() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper.toml");
+        let mut scene = Scene::of(&skyrelay::Scenario::load(&path).unwrap());
+        for (lo, hi) in [([-2.0, -2.0], [2.0, 2.0]), ([0.0, 0.0], [10.0, 4.0]), ([0.0, -3.0], [2.0, 3.0])] {
+            scene.workspace_min[..2].copy_from_slice(&lo);
+            scene.workspace_max[..2].copy_from_slice(&hi);
+            let (w, h) = plot_area(&scene);
+            let (x, y) = ranges(&scene);
+            let (sx, sy) = (f64::from(w) / (x.end - x.start), f64::from(h) / (y.end - y.start));
+            assert!((sx / sy - 1.0).abs() < 0.01, "{lo:?}..{hi:?}: {sx} vs {sy} px/m");
+        }
+    }
+}

@@ -180,8 +180,19 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, RunDirErr
         path: path.to_path_buf(),
         line: e.line().max(1),
         column: e.column().max(1),
-        message: format!("{e}").split(" at line ").next().unwrap_or_default().to_string(),
+        message: format!(
+            "{}; expected the {} that skyrelay run writes",
+            json_message(&e),
+            path.file_name().unwrap_or_default().to_string_lossy()
+        ),
     })
+}
+
+/// serde_json's message without its " at line L column C" (the error
+/// carries the position already).
+fn json_message(e: &serde_json::Error) -> String {
+    let text = e.to_string();
+    text.split(" at line ").next().unwrap_or_default().to_string()
 }
 
 /// Reads one line into `buf` (without its newline); `false` at the end.
@@ -287,7 +298,7 @@ fn read_events(path: &Path) -> Result<Vec<EventLine>, RunDirError> {
         let invalid =
             |column, message: String| RunDirError::Invalid { path: path.to_path_buf(), line, column, message };
         let value: serde_json::Value = serde_json::from_str(&buf).map_err(|e| {
-            invalid(e.column().max(1), format!("{e}").split(" at line ").next().unwrap_or_default().to_string())
+            invalid(e.column().max(1), format!("{}; expected one JSON object a line", json_message(&e)))
         })?;
         let serde_json::Value::Object(fields) = value else {
             return Err(invalid(1, "expected a JSON object".into()));

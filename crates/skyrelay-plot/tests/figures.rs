@@ -1,0 +1,161 @@
+//! The figures and the replay page of real runs: valid PNG / SVG files of
+//! the stated size, not blank, different for different runs; a replay page
+//! that holds the run and needs no network.
+
+use skyrelay::Scenario;
+use skyrelay::output::write_run;
+use skyrelay::rundir::RunData;
+use skyrelay_plot::{Format, PLOTS, plot_run};
+use std::path::Path;
+
+fn run(name: &str, seconds: f64, dir: &Path) -> RunData {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name);
+    let mut scenario = Scenario::load(&path).unwrap();
+    scenario.set_duration(seconds).unwrap();
+    write_run(&scenario, dir, false).unwrap();
+    RunData::read(dir).unwrap()
+}
+
+struct Image {
+    width: u32,
+    height: u32,
+    rgb: Vec<u8>,
+}
+
+fn decode(path: &Path) -> Image {
+    let decoder = png::Decoder::new(std::fs::File::open(path).unwrap());
+    let mut reader = decoder.read_info().unwrap_or_else(|e| panic!("{}: not a PNG: {e}", path.display()));
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb, "{}", path.display());
+    buf.truncate(info.buffer_size());
+    Image { width: info.width, height: info.height, rgb: buf }
+}
+
+/// Distinct colours (quantised to 5 bits a channel) and the fraction of
+/// pixels that are not white.
+fn content(image: &Image) -> (usize, f64) {
+    let mut colours = std::collections::HashSet::new();
+    let mut inked = 0;
+    for p in image.rgb.chunks(3) {
+        colours.insert((p[0] >> 3, p[1] >> 3, p[2] >> 3));
+        if p.iter().any(|&c| c < 240) {
+            inked += 1;
+        }
+    }
+    (colours.len(), inked as f64 / (image.rgb.len() / 3) as f64)
+}
+
+fn pixel_difference(a: &Image, b: &Image) -> f64 {
+    if (a.width, a.height) != (b.width, b.height) {
+        return 1.0;
+    }
+    let changed = a.rgb.chunks(3).zip(b.rgb.chunks(3)).filter(|(p, q)| p != q).count();
+    changed as f64 / (a.rgb.len() / 3) as f64
+}
+
+#[test]
+fn png_figures_have_their_size_content_and_differ_between_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = run("paper.toml", 30.0, &tmp.path().join("paper"));
+    let large = run("large-team.toml", 20.0, &tmp.path().join("large"));
+    let written = plot_run(&paper, &[10.0, 25.0], Format::Png).unwrap();
+    assert_eq!(written.len(), 4);
+    plot_run(&large, &[10.0, 20.0], Format::Png).unwrap();
+    let expected = |run: &RunData, name: &str| match name {
+        "top" => skyrelay_plot::top::size(run, 2),
+        "view3d" => skyrelay_plot::view3d::size(2),
+        _ => skyrelay_plot::series::SIZE,
+    };
+    for name in PLOTS {
+        let file = format!("{name}.png");
+        let a = decode(&paper.dir.join(&file));
+        let b = decode(&large.dir.join(&file));
+        assert_eq!((a.width, a.height), expected(&paper, name), "{file}");
+        assert_eq!((b.width, b.height), expected(&large, name), "{file}");
+        assert!(a.width >= 1000 && a.height >= 600, "{file}: {}x{}", a.width, a.height);
+        let (colours, inked) = content(&a);
+        assert!(colours >= 20 && inked > 0.03, "{file}: {colours} colours, {inked:.3} inked");
+        let diff = pixel_difference(&a, &b);
+        assert!(diff > 0.01, "{file}: the paper and large-team figures differ in only {diff:.4} of pixels");
+    }
+    // No temporary file is left beside them.
+    let leftovers: Vec<_> = std::fs::read_dir(&paper.dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[test]
+fn the_instants_change_the_views() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = run("paper.toml", 30.0, &tmp.path().join("paper"));
+    plot_run(&paper, &[5.0], Format::Png).unwrap();
+    let early = decode(&paper.dir.join("top.png"));
+    plot_run(&paper, &[28.0], Format::Png).unwrap();
+    let late = decode(&paper.dir.join("top.png"));
+    assert!(pixel_difference(&early, &late) > 0.01);
+    assert!(plot_run(&paper, &[31.0], Format::Png).unwrap_err().to_string().contains("outside the run"));
+}
+
+/// The `width` and `height` attributes of an SVG's root element.
+fn svg_size(text: &str) -> (u32, u32) {
+    let root = &text[text.find("<svg").expect("an <svg> element")..];
+    let root = &root[..root.find('>').unwrap()];
+    let attr = |name: &str| -> u32 {
+        let start = root.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
+        root[start..start + root[start..].find('"').unwrap()].parse().unwrap()
+    };
+    (attr("width"), attr("height"))
+}
+
+#[test]
+fn svg_figures_have_their_size_text_and_shapes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = run("paper.toml", 30.0, &tmp.path().join("paper"));
+    let single = run("single-sensor.toml", 30.0, &tmp.path().join("single"));
+    plot_run(&paper, &[12.0], Format::Svg).unwrap();
+    plot_run(&single, &[12.0], Format::Svg).unwrap();
+    for name in PLOTS {
+        let file = format!("{name}.svg");
+        let a = std::fs::read_to_string(paper.dir.join(&file)).unwrap();
+        let b = std::fs::read_to_string(single.dir.join(&file)).unwrap();
+        let expected = match name {
+            "top" => skyrelay_plot::top::size(&paper, 1),
+            "view3d" => skyrelay_plot::view3d::size(1),
+            _ => skyrelay_plot::series::SIZE,
+        };
+        assert_eq!(svg_size(&a), expected, "{file}");
+        assert!(a.trim_end().ends_with("</svg>"), "{file}");
+        assert!(a.matches("<text").count() >= 10, "{file}: titles, labels and legend");
+        let shapes = a.matches("<polygon").count() + a.matches("<polyline").count() + a.matches("<path").count();
+        assert!(shapes >= 5, "{file}: {shapes} shapes");
+        assert_ne!(a, b, "{file}");
+    }
+    let top = std::fs::read_to_string(paper.dir.join("top.svg")).unwrap();
+    assert!(top.contains("x (m)") && top.contains("Legend"));
+}
+
+#[test]
+fn the_replay_page_is_self_contained_and_holds_the_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = run("paper.toml", 30.0, &tmp.path().join("paper"));
+    let path = paper.dir.join("replay.html");
+    skyrelay_plot::replay::write(&paper, &path).unwrap();
+    let html = std::fs::read_to_string(&path).unwrap();
+    // Nothing is fetched: no external script, style, image or font.
+    for pattern in ["src=\"http", "href=\"http", "src='http", "@import", "url(http", "<link", "type=\"module\""] {
+        assert!(!html.contains(pattern), "the page holds {pattern:?}");
+    }
+    assert!(html.contains("var SKY3="), "three.js is inlined");
+    let start = html.find("<script id=\"run-data\" type=\"application/json\">").unwrap();
+    let body = &html[start..];
+    let data = &body[body.find('>').unwrap() + 1..body.find("</script>").unwrap()];
+    let value: serde_json::Value = serde_json::from_str(data).unwrap();
+    assert_eq!(value["frames"]["t"].as_array().unwrap().len(), paper.trajectory.len());
+    assert_eq!(value["frames"]["sensors"].as_array().unwrap().len(), 3);
+    assert_eq!(value["scene"]["coverage_radius"], 1.0);
+    assert_eq!(value["events"][0]["text"], "sensor 2 left the coverage disk");
+}
