@@ -4,7 +4,7 @@
 //! times the team advanced past a target and shade the time spans in which
 //! some sensor was not covered.
 
-use crate::style::{self, Swatch, sensor, text};
+use crate::style::{self, Area, Swatch, sensor, text};
 use crate::{Drawn, OrText};
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
@@ -74,7 +74,6 @@ pub(crate) fn uncovered_spans(tr: &Trajectory) -> Vec<(f64, f64)> {
     spans
 }
 
-type Area<DB> = DrawingArea<DB, Shift>;
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// A time-series chart of `y_range` in `area`, with the run's outage

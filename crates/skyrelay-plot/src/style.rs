@@ -4,6 +4,7 @@ use crate::{Drawn, OrText};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font as plotters_register_font};
+use skyrelay::rundir::RunData;
 use std::sync::Once;
 
 /// DejaVu Sans (Bitstream Vera licence, `assets/DejaVuSans-LICENSE.txt`),
@@ -129,4 +130,31 @@ pub fn sensor_entries(sensors: usize, max: usize, what: &str) -> Vec<(Swatch, St
         entries.push((Swatch::Line(sensor(max), 3), format!("sensors {}-{sensors} (palette repeats)", max + 1)));
     }
     entries
+}
+
+/// A drawing area in pixels.
+pub type Area<DB> = DrawingArea<DB, Shift>;
+
+/// Width of the legend column of the panel figures (px).
+pub const LEGEND_W: u32 = 300;
+/// Height of a panel figure's title band (px).
+pub const HEADER_H: u32 = 50;
+
+/// The layout of `top` and `view3d`: a white figure titled "`what` of run
+/// ..." over its panels, with a legend column on the right. Returns the
+/// panels' area and the legend's.
+pub fn panel_figure<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    what: &str,
+    run: &RunData,
+) -> Result<(Area<DB>, Area<DB>), String> {
+    root.fill(&WHITE).or_text()?;
+    let (w, _) = root.dim_in_pixel();
+    let (body, legend) = root.split_horizontally(w - LEGEND_W);
+    let (header, panels) = body.split_vertically(HEADER_H);
+    let scene = &run.scene;
+    let title =
+        format!("{what} of run \"{}\" ({} router, {} sensors)", scene.scenario, scene.router_controller, scene.sensors);
+    header.draw(&Text::new(title, (20, 14), text(24, INK))).or_text()?;
+    Ok((panels, legend.margin(HEADER_H, 0, 0, 0)))
 }

@@ -5,7 +5,7 @@
 //! router's trajectory, its coverage disk of radius `delta_r` and its link
 //! to the base. Axes in metres, equal aspect.
 
-use crate::style::{self, Swatch, sensor, text};
+use crate::style::{self, HEADER_H, LEGEND_W, Swatch, sensor, text};
 use crate::{Drawn, OrText};
 use glam::DVec2;
 use plotters::coord::{CoordTranslate, Shift};
@@ -13,10 +13,6 @@ use plotters::prelude::*;
 use skyrelay::rundir::RunData;
 use skyrelay::scene::Scene;
 
-/// Width of the legend column (px).
-const LEGEND_W: u32 = 300;
-/// Height of the figure's title band (px).
-const HEADER_H: u32 = 50;
 /// A panel's title band, axis label areas and margin (px).
 const PANEL_TITLE_H: u32 = 40;
 const X_LABELS_H: u32 = 50;
@@ -116,15 +112,7 @@ pub(crate) fn state_line(run: &RunData, k: usize) -> String {
 
 /// Draws `top` with one panel per instant of `at` (s).
 pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, at: &[f64]) -> Drawn {
-    root.fill(&WHITE).or_text()?;
-    let (w, _) = root.dim_in_pixel();
-    let (body, legend) = root.split_horizontally(w - LEGEND_W);
-    let (header, panels) = body.split_vertically(HEADER_H);
-    let title = format!(
-        "Top view of run \"{}\" ({} router, {} sensors)",
-        run.scene.scenario, run.scene.router_controller, run.scene.sensors
-    );
-    header.draw(&Text::new(title, (20, 14), text(24, style::INK))).or_text()?;
+    let (panels, legend) = style::panel_figure(root, "Top view", run)?;
     let (pw, ph) = panel_size(&run.scene);
     let (_, cols) = grid(at.len());
     for (n, &t) in at.iter().enumerate() {
@@ -132,7 +120,7 @@ pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, at
         let area = panels.clone().shrink((c * pw, r * ph), (pw, ph));
         panel(&area, run, run.trajectory.row_at(t))?;
     }
-    style::legend(&legend.margin(HEADER_H, 0, 0, 0), "Legend", &legend_entries(run))
+    style::legend(&legend, "Legend", &legend_entries(run))
 }
 
 /// A closed polygon's points, for plotters.

@@ -8,7 +8,7 @@
 //! back to front with back faces culled (painter's algorithm), which is
 //! exact for the convex, disjoint prisms a scenario holds.
 
-use crate::style::{self, Swatch, sensor, text};
+use crate::style::{self, HEADER_H, LEGEND_W, Swatch, sensor, text};
 use crate::top::{fov_sector, router_marker, state_line, track_rows};
 use crate::{Drawn, OrText};
 use glam::{DVec2, DVec3};
@@ -20,11 +20,8 @@ use skyrelay::scene::{Scene, ScenePrism};
 
 /// One panel (px).
 const PANEL: (u32, u32) = (760, 640);
-/// Title band of the figure and of a panel (px).
-const HEADER_H: u32 = 50;
+/// Title band of a panel (px).
 const PANEL_TITLE_H: u32 = 36;
-/// Legend column (px).
-const LEGEND_W: u32 = 300;
 /// Panels per row.
 const COLUMNS: usize = 3;
 /// Direction from the scene to the camera: from the south-east and above,
@@ -118,15 +115,7 @@ fn legend_entries(run: &RunData) -> Vec<(Swatch, String)> {
 
 /// Draws `view3d` with one panel per instant of `at` (s).
 pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, at: &[f64]) -> Drawn {
-    root.fill(&WHITE).or_text()?;
-    let (w, _) = root.dim_in_pixel();
-    let (body, legend) = root.split_horizontally(w - LEGEND_W);
-    let (header, panels) = body.split_vertically(HEADER_H);
-    let title = format!(
-        "3-D view of run \"{}\" ({} router, {} sensors)",
-        run.scene.scenario, run.scene.router_controller, run.scene.sensors
-    );
-    header.draw(&Text::new(title, (20, 14), text(24, style::INK))).or_text()?;
+    let (panels, legend) = style::panel_figure(root, "3-D view", run)?;
     let cols = at.len().clamp(1, COLUMNS);
     let ph = PANEL.1 + PANEL_TITLE_H;
     for (n, &t) in at.iter().enumerate() {
@@ -137,7 +126,7 @@ pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, at
         title.draw(&Text::new(state_line(run, k), (20, 8), text(18, style::INK))).or_text()?;
         panel(&scene_area, run, k)?;
     }
-    style::legend(&legend.margin(HEADER_H, 0, 0, 0), "Legend", &legend_entries(run))
+    style::legend(&legend, "Legend", &legend_entries(run))
 }
 
 /// A "nice" grid step (1, 2 or 5 times a power of ten) for a span (m).
