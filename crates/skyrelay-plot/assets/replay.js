@@ -71,6 +71,7 @@
   grid.rotation.x = Math.PI / 2;
   grid.position.set(mid[0], mid[1], ground + lift / 2);
   world.add(grid);
+  $("grid-note").textContent = `grid squares ${gridStep} m`;
   const box = new T.LineSegments(
     new T.EdgesGeometry(new T.BoxGeometry(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2])),
     new T.LineBasicMaterial({ color: 0x9aa0a6 }));
