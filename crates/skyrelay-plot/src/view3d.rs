@@ -203,8 +203,12 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
     for z in ticks(lo.z, hi.z, zstep) {
         let (px, py) = at(far_x, near_y, z);
         area.draw(&PathElement::new(vec![(px - 5, py), (px, py)], style::INK.stroke_width(1))).or_text()?;
-        area.draw(&Text::new(tick_label(z, zstep), (px - 8, py), label.pos(Pos::new(HPos::Right, VPos::Center))))
-            .or_text()?;
+        // The floor's height goes unlabelled: its label would sit on the
+        // x tick label of that corner.
+        if z > ground {
+            let pos = label.pos(Pos::new(HPos::Right, VPos::Center));
+            area.draw(&Text::new(tick_label(z, zstep), (px - 8, py), pos)).or_text()?;
+        }
     }
     let (zx, zy) = at(far_x, near_y, hi.z);
     area.draw(&Text::new("z (m)", (zx, zy - 16), desc.clone())).or_text()?;
@@ -279,6 +283,11 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
                 area.draw(&Text::new("base", (head.0 + 10, head.1 - 8), text(14, style::INK))).or_text()?;
             }
         }
+    }
+
+    // Sensors hidden behind a prism still show as an outline, seen through.
+    for (i, s) in tr.sensors.iter().enumerate() {
+        area.draw(&Circle::new(at(s.x[k], s.y[k], ground), body_px, sensor(i).mix(0.8).stroke_width(2))).or_text()?;
     }
 
     // Above everything: the router's trajectory, its drop line to the disk
