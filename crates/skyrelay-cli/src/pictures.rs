@@ -31,7 +31,7 @@ fn read(dir: &Path) -> Result<RunData, Failure> {
 
 fn plot_failure(e: PlotError) -> Failure {
     match e {
-        PlotError::TimeOutside { .. } => Failure::BadInput(e.into()),
+        PlotError::TimeOutside { .. } | PlotError::InstantCount(_) => Failure::BadInput(e.into()),
         other => Failure::Runtime(other.into()),
     }
 }

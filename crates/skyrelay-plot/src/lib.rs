@@ -68,6 +68,9 @@ pub enum PlotError {
         /// Last recorded time (s).
         last: f64,
     },
+    /// No instant, or more than [`MAX_INSTANTS`].
+    #[error("{0} instants given, expected 1 to {MAX_INSTANTS}")]
+    InstantCount(usize),
     /// Drawing failed (the backend's message).
     #[error("{}: drawing failed: {message}", .path.display())]
     Draw {
@@ -105,8 +108,12 @@ pub fn default_instants(run: &RunData) -> Vec<f64> {
     at
 }
 
-/// Checks instants against the recorded time span.
+/// Checks instants: 1 to [`MAX_INSTANTS`] of them, within the recorded
+/// time span.
 pub fn check_instants(run: &RunData, at: &[f64]) -> Result<(), PlotError> {
+    if at.is_empty() || at.len() > MAX_INSTANTS {
+        return Err(PlotError::InstantCount(at.len()));
+    }
     let t = &run.trajectory.t;
     let (first, last) = (t[0], t[t.len() - 1]);
     match at.iter().find(|&&x| !(first..=last).contains(&x)) {

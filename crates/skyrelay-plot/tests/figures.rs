@@ -98,6 +98,8 @@ fn the_instants_change_the_views() {
     let late = decode(&paper.dir.join("top.png"));
     assert!(pixel_difference(&early, &late) > 0.01);
     assert!(plot_run(&paper, &[31.0], Format::Png).unwrap_err().to_string().contains("outside the run"));
+    assert!(plot_run(&paper, &[], Format::Png).unwrap_err().to_string().contains("0 instants"));
+    assert!(plot_run(&paper, &[1.0; 7], Format::Png).unwrap_err().to_string().contains("7 instants"));
 }
 
 /// The `width` and `height` attributes of an SVG's root element.
