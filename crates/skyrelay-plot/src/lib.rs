@@ -89,6 +89,17 @@ pub enum PlotError {
     },
 }
 
+impl PlotError {
+    /// A failed atomic write of `path`, from the library's writer.
+    fn written(path: &Path, e: skyrelay::output::OutputError) -> PlotError {
+        let error = match e {
+            skyrelay::output::OutputError::Io { error, .. } => error,
+            other => std::io::Error::other(other.to_string()),
+        };
+        PlotError::Io { path: path.to_path_buf(), error }
+    }
+}
+
 /// The file names [`plot_run`] writes, without extension.
 pub const PLOTS: [&str; 4] = ["top", "view3d", "reward", "distances"];
 
@@ -171,31 +182,35 @@ impl<T, E: std::fmt::Display> OrText<T> for Result<T, E> {
 }
 
 /// Draws plot `name` and writes it to `path` atomically: to a temporary
-/// file in the same directory, renamed into place once complete.
+/// file in the same directory, renamed into place once complete. (A PNG is
+/// encoded by plotters straight to a file, so it is drawn to the temporary
+/// path itself, which keeps its extension for the encoder.)
 fn render(path: &Path, format: Format, name: &str, run: &RunData, at: &[f64]) -> Result<(), PlotError> {
     style::register_font();
     let size = size_of(name, run, at);
-    let ext = format.extension();
-    let partial = path.with_file_name(format!(".{name}.partial.{ext}"));
-    let result = match format {
+    let failed = |message| PlotError::Draw { path: path.to_path_buf(), message };
+    match format {
         Format::Png => {
-            let root = BitMapBackend::new(&partial, size).into_drawing_area();
-            draw(&root, name, run, at).and_then(|()| root.present().or_text())
+            let partial = path.with_file_name(format!(".{name}.partial.png"));
+            let drawn = {
+                let root = BitMapBackend::new(&partial, size).into_drawing_area();
+                draw(&root, name, run, at).and_then(|()| root.present().or_text())
+            };
+            let result = drawn.map_err(failed).and_then(|()| {
+                std::fs::rename(&partial, path).map_err(|error| PlotError::Io { path: path.to_path_buf(), error })
+            });
+            if result.is_err() {
+                let _ = std::fs::remove_file(&partial);
+            }
+            result
         }
         Format::Svg => {
             let mut text = String::new();
-            let drawn = {
+            {
                 let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
-                draw(&root, name, run, at).and_then(|()| root.present().or_text())
-            };
-            drawn.and_then(|()| std::fs::write(&partial, text).or_text())
+                draw(&root, name, run, at).and_then(|()| root.present().or_text()).map_err(failed)?;
+            }
+            skyrelay::output::write_atomic(path, text.as_bytes()).map_err(|e| PlotError::written(path, e))
         }
-    };
-    let result = result.map_err(|message| PlotError::Draw { path: path.to_path_buf(), message }).and_then(|()| {
-        std::fs::rename(&partial, path).map_err(|error| PlotError::Io { path: path.to_path_buf(), error })
-    });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&partial);
     }
-    result
 }

@@ -55,14 +55,7 @@ pub fn html(run: &RunData) -> String {
 /// Writes `html(run)` to `path` atomically (a temporary file beside it,
 /// renamed into place).
 pub fn write(run: &RunData, path: &Path) -> Result<(), PlotError> {
-    let io = |error| PlotError::Io { path: path.to_path_buf(), error };
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("replay.html");
-    let partial = path.with_file_name(format!(".{name}.partial"));
-    let result = std::fs::write(&partial, html(run)).and_then(|()| std::fs::rename(&partial, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&partial);
-    }
-    result.map_err(io)
+    skyrelay::output::write_atomic(path, html(run).as_bytes()).map_err(|e| PlotError::written(path, e))
 }
 
 fn escape_html(s: &str) -> String {

@@ -107,20 +107,27 @@ impl Drop for AtomicFile {
     }
 }
 
-/// Reads a whole input file (a scenario, a policy) of at most `limit`
-/// bytes. Anything but a regular file (a FIFO, `/dev/zero`, a directory) is
-/// refused rather than read, so a hostile path cannot block or exhaust
-/// memory.
-pub fn read_input(path: &Path, limit: u64) -> io::Result<Vec<u8>> {
-    use std::io::Read;
+/// Opens an input file for reading, with its length (bytes). Anything but
+/// a regular file (a FIFO, `/dev/zero`, a directory) is refused rather than
+/// opened, so a hostile path cannot block.
+pub fn open_input(path: &Path) -> io::Result<(File, u64)> {
     // stat before open: opening a FIFO would block until a writer comes.
     let meta = fs::metadata(path)?;
     if !meta.is_file() {
         let kind = if meta.is_dir() { "a directory" } else { "not a regular file" };
         return Err(io::Error::new(io::ErrorKind::InvalidInput, kind));
     }
-    let file = File::open(path)?;
-    let mut bytes = Vec::with_capacity(meta.len().min(limit) as usize);
+    Ok((File::open(path)?, meta.len()))
+}
+
+/// Reads a whole input file (a scenario, a policy) of at most `limit`
+/// bytes. Anything but a regular file (a FIFO, `/dev/zero`, a directory) is
+/// refused rather than read, so a hostile path cannot block or exhaust
+/// memory.
+pub fn read_input(path: &Path, limit: u64) -> io::Result<Vec<u8>> {
+    use std::io::Read;
+    let (file, len) = open_input(path)?;
+    let mut bytes = Vec::with_capacity(len.min(limit) as usize);
     file.take(limit + 1).read_to_end(&mut bytes)?;
     if bytes.len() as u64 > limit {
         return Err(io::Error::new(io::ErrorKind::InvalidData, format!("larger than {} MiB", limit >> 20)));

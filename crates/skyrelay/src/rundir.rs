@@ -165,12 +165,9 @@ impl RunData {
 }
 
 fn open(path: &Path) -> Result<File, RunDirError> {
-    let io = |error| RunDirError::Io { path: path.to_path_buf(), error };
-    let meta = fs::metadata(path).map_err(io)?;
-    if !meta.is_file() {
-        return Err(io(io::Error::new(io::ErrorKind::InvalidInput, "not a regular file")));
-    }
-    File::open(path).map_err(io)
+    crate::output::open_input(path)
+        .map(|(file, _)| file)
+        .map_err(|error| RunDirError::Io { path: path.to_path_buf(), error })
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, RunDirError> {

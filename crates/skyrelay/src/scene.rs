@@ -7,7 +7,7 @@
 //! Footprints keep their exact shape (box, circle, polygon); viewers
 //! tessellate them with [`Footprint::outline`].
 
-use crate::geometry::Shape;
+use crate::geometry::{OrientedBox, Shape};
 use crate::scenario::{RouterController, Scenario};
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
@@ -107,12 +107,7 @@ impl Footprint {
     pub fn outline(&self, circle_segments: usize) -> Vec<DVec2> {
         match self {
             Footprint::Box { center, size, yaw } => {
-                let (s, c) = yaw.sin_cos();
-                let (hx, hy) = (0.5 * size[0], 0.5 * size[1]);
-                [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
-                    .iter()
-                    .map(|&(x, y)| DVec2::new(center[0] + c * x - s * y, center[1] + s * x + c * y))
-                    .collect()
+                OrientedBox::new(DVec2::from(*center), DVec2::from(*size), *yaw).corners().to_vec()
             }
             Footprint::Circle { center, radius } => {
                 let n = circle_segments.max(3);
