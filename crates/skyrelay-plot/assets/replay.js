@@ -84,24 +84,9 @@
     return 10 * p;
   }
 
-  function outline(fp, segments) {
-    if (fp.shape === "box") {
-      const c = Math.cos(fp.yaw), s = Math.sin(fp.yaw), hx = fp.size[0] / 2, hy = fp.size[1] / 2;
-      return [[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]].map(([x, y]) => [fp.center[0] + c * x - s * y, fp.center[1] + s * x + c * y]);
-    }
-    if (fp.shape === "circle") {
-      const pts = [];
-      for (let k = 0; k < segments; k++) {
-        const a = (2 * Math.PI * k) / segments;
-        pts.push([fp.center[0] + fp.radius * Math.cos(a), fp.center[1] + fp.radius * Math.sin(a)]);
-      }
-      return pts;
-    }
-    return fp.vertices;
-  }
-
-  function prism(p, color) {
-    const shape = new T.Shape(outline(p.footprint, 48).map(([x, y]) => new T.Vector2(x, y)));
+  // A prism over its footprint's outline (computed by skyrelay: run.outlines).
+  function prism(p, outline, color) {
+    const shape = new T.Shape(outline.map(([x, y]) => new T.Vector2(x, y)));
     const geometry = new T.ExtrudeGeometry(shape, { depth: Math.max(p.height, lift), bevelEnabled: false });
     const material = new T.MeshLambertMaterial({ color });
     const mesh = new T.Mesh(geometry, material);
@@ -110,8 +95,8 @@
     world.add(mesh);
     return material;
   }
-  scene.obstacles.forEach((o) => prism(o, COLORS.obstacle));
-  const targetMaterials = scene.targets.map((t) => prism(t, COLORS.pending));
+  scene.obstacles.forEach((o, j) => prism(o, run.outlines.obstacles[j], COLORS.obstacle));
+  const targetMaterials = scene.targets.map((t, j) => prism(t, run.outlines.targets[j], COLORS.pending));
 
   // The base station: a mast with a box on top.
   const base = new T.Group();

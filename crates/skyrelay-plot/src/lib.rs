@@ -167,6 +167,13 @@ fn draw<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, name: &str, run: &Run
     }
 }
 
+/// Rows `0, k, 2k, ...` up to `last`, and `last` itself: what is drawn of a
+/// long run (the data is not thinned).
+pub(crate) fn every_kth_and_last(last: usize, k: usize) -> impl Iterator<Item = usize> {
+    let k = k.max(1);
+    (0..=last).step_by(k).chain((last % k != 0).then_some(last))
+}
+
 /// The result of drawing: any backend error, as text.
 pub(crate) type Drawn = Result<(), String>;
 

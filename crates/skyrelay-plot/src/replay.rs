@@ -85,18 +85,27 @@ fn push_array(out: &mut String, rows: &[usize], decimals: usize, value: impl Fn(
     out.push(']');
 }
 
-/// The run as the page's JSON: the scene, the summary, the kept frames and
-/// the events with a sentence each.
+/// The run as the page's JSON: the scene, the summary, the footprints as
+/// polygons, the kept frames and the events with a sentence each.
 fn data_json(run: &RunData) -> String {
     let tr = &run.trajectory;
     let stride = frame_stride(tr.len(), tr.sensors.len());
     let last = tr.len() - 1;
-    let rows: Vec<usize> = (0..=last).step_by(stride).chain((last % stride != 0).then_some(last)).collect();
+    let rows: Vec<usize> = crate::every_kth_and_last(last, stride).collect();
     let mut out = String::new();
     out.push_str("{\"scene\":");
     out.push_str(&serde_json::to_string(&run.scene).expect("a scene serialises"));
     out.push_str(",\"summary\":");
     out.push_str(&serde_json::to_string(&run.summary).expect("a summary serialises"));
+    // Footprints as polygons, tessellated here once (circles as 48-gons) so
+    // the page draws exactly what the figures draw.
+    let outlines = |prisms: &[skyrelay::scene::ScenePrism]| -> Vec<Vec<[f64; 2]>> {
+        prisms.iter().map(|p| p.footprint.outline(48).into_iter().map(<[f64; 2]>::from).collect()).collect()
+    };
+    let outlines =
+        serde_json::json!({ "obstacles": outlines(&run.scene.obstacles), "targets": outlines(&run.scene.targets) });
+    out.push_str(",\"outlines\":");
+    out.push_str(&outlines.to_string());
     let _ = write!(out, ",\"decimation\":{{\"rows\":{},\"every\":{stride}}}", tr.len());
     out.push_str(",\"frames\":{\"t\":");
     push_array(&mut out, &rows, 6, |k| tr.t[k]);

@@ -11,7 +11,7 @@ use glam::DVec2;
 use plotters::coord::{CoordTranslate, Shift};
 use plotters::prelude::*;
 use skyrelay::rundir::RunData;
-use skyrelay::scene::Scene;
+use skyrelay::scene::{Footprint, Scene};
 
 /// A panel's title band, axis label areas and margin (px).
 const PANEL_TITLE_H: u32 = 40;
@@ -86,8 +86,7 @@ pub fn size(run: &RunData, instants: usize) -> (u32, u32) {
 /// The rows drawn of a track that ends at row `last`: every `stride`-th and
 /// the last, at most about [`MAX_TRACK_POINTS`].
 pub(crate) fn track_rows(last: usize) -> impl Iterator<Item = usize> {
-    let stride = (last + 1).div_ceil(MAX_TRACK_POINTS).max(1);
-    (0..=last).step_by(stride).chain((last % stride != 0).then_some(last))
+    crate::every_kth_and_last(last, (last + 1).div_ceil(MAX_TRACK_POINTS))
 }
 
 /// A one-line state of the run at row `k`: target, connectivity, who is
@@ -128,14 +127,9 @@ fn points(outline: &[DVec2]) -> Vec<(f64, f64)> {
     outline.iter().map(|p| (p.x, p.y)).collect()
 }
 
-/// A disc of `radius` about `c` as a polygon.
-fn disc(c: DVec2, radius: f64) -> Vec<(f64, f64)> {
-    (0..96)
-        .map(|k| {
-            let a = std::f64::consts::TAU * k as f64 / 96.0;
-            (c.x + radius * a.cos(), c.y + radius * a.sin())
-        })
-        .collect()
+/// A disc of `radius` about `c` as a 96-gon (the coverage disk).
+pub(crate) fn disc(c: DVec2, radius: f64) -> Vec<DVec2> {
+    Footprint::Circle { center: c.into(), radius }.outline(96)
 }
 
 /// The field-of-view sector of a sensor at `p` heading `theta`.
@@ -196,11 +190,11 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
     // The router's coverage disk and link at the instant, under the team.
     let router = DVec2::new(tr.router[0][k], tr.router[1][k]);
     chart
-        .draw_series([Polygon::new(disc(router, scene.coverage_radius), style::ROUTER.mix(0.06).filled())])
+        .draw_series([Polygon::new(points(&disc(router, scene.coverage_radius)), style::ROUTER.mix(0.06).filled())])
         .or_text()?;
     chart
         .draw_series([PathElement::new(
-            closed(disc(router, scene.coverage_radius)),
+            closed(points(&disc(router, scene.coverage_radius))),
             style::ROUTER.mix(0.6).stroke_width(1),
         )])
         .or_text()?;

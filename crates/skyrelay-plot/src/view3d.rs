@@ -9,7 +9,7 @@
 //! exact for the convex, disjoint prisms a scenario holds.
 
 use crate::style::{self, HEADER_H, LEGEND_W, Swatch, sensor, text};
-use crate::top::{fov_sector, router_marker, state_line, track_rows};
+use crate::top::{disc, fov_sector, router_marker, state_line, track_rows};
 use crate::{Drawn, OrText};
 use glam::{DVec2, DVec3};
 use plotters::coord::Shift;
@@ -216,12 +216,8 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
     // On the ground: the coverage disk under the router, the sensors'
     // trajectories and fields of view.
     let router = DVec3::new(tr.router[0][k], tr.router[1][k], tr.router[2][k]);
-    let disk: Vec<(i32, i32)> = (0..96)
-        .map(|n| {
-            let a = std::f64::consts::TAU * n as f64 / 96.0;
-            at(router.x + scene.coverage_radius * a.cos(), router.y + scene.coverage_radius * a.sin(), ground)
-        })
-        .collect();
+    let disk: Vec<(i32, i32)> =
+        disc(DVec2::new(router.x, router.y), scene.coverage_radius).iter().map(|p| at(p.x, p.y, ground)).collect();
     area.draw(&Polygon::new(disk.clone(), style::ROUTER.mix(0.07).filled())).or_text()?;
     let mut ring = disk;
     ring.push(ring[0]);

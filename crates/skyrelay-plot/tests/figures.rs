@@ -159,5 +159,7 @@ fn the_replay_page_is_self_contained_and_holds_the_run() {
     assert_eq!(value["frames"]["t"].as_array().unwrap().len(), paper.trajectory.len());
     assert_eq!(value["frames"]["sensors"].as_array().unwrap().len(), 3);
     assert_eq!(value["scene"]["coverage_radius"], 1.0);
+    assert_eq!(value["outlines"]["obstacles"].as_array().unwrap().len(), 4);
+    assert_eq!(value["outlines"]["targets"][0].as_array().unwrap().len(), 4, "a box is four corners");
     assert_eq!(value["events"][0]["text"], "sensor 2 left the coverage disk");
 }

@@ -229,7 +229,7 @@ fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError
             format!("unexpected header, expected SPEC section 8's for {sensors} sensors: {header}"),
         ));
     }
-    let columns = 13 + 10 * sensors;
+    let columns = header.split(',').count();
     let mut tr = Trajectory { sensors: vec![SensorTrack::default(); sensors], ..Trajectory::default() };
     let mut values = Vec::with_capacity(columns);
     let mut line = 1;
