@@ -2,10 +2,12 @@
 //! went (`run`).
 
 use skyrelay::Scenario;
+use skyrelay::environment::Prism;
 use skyrelay::geometry::Shape;
 use skyrelay::lspi::pilot::{LspiSettings, PolicySource};
 use skyrelay::metrics::Summary;
-use skyrelay::scenario::{AdvanceRule, Prism, RouterController};
+use skyrelay::router::registry::RouterSpec;
+use skyrelay::sensor::AdvanceRule;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -75,8 +77,10 @@ pub fn describe(path: &Path, s: &Scenario) -> String {
     let _ = writeln!(out, "  base:       ({}, {}, {})", b.x, b.y, b.z);
     let r = &s.router;
     let controller = match &r.controller {
-        RouterController::Potential(g) => format!("potential controller (eta {}, k3 {}, k4 {})", g.eta, g.k3, g.k4),
-        RouterController::Lspi(l) => lspi_description(l),
+        RouterSpec::Potential(g) => format!("potential controller (eta {}, k3 {}, k4 {})", g.eta, g.k3, g.k4),
+        RouterSpec::Centroid(g) => format!("centroid controller (kp {}, kd {})", g.kp, g.kd),
+        RouterSpec::Lspi(l) => lspi_description(l),
+        other => format!("{} controller", other.name()),
     };
     let _ = writeln!(
         out,

@@ -5,13 +5,17 @@ use crate::{Failure, bad, load};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use skyrelay::Scenario;
+use skyrelay::fsio::write_atomic;
 use skyrelay::generate::{self, Counts};
-use skyrelay::lspi::pilot::{LspiPilot, LspiSettings, PolicySource};
+use skyrelay::lspi::pilot::{LspiSettings, PolicySource};
 use skyrelay::lspi::policy::Policy;
-use skyrelay::lspi::train;
 use skyrelay::metrics::Summary;
-use skyrelay::output::{OutputError, prepare_run_dir, write_atomic};
-use skyrelay::sim::{RouterPilot, Simulation};
+use skyrelay::output::{OutputError, prepare_run_dir};
+use skyrelay::router::centroid::CentroidGains;
+use skyrelay::router::potential::PotentialGains;
+use skyrelay::router::registry::RouterSpec;
+use skyrelay::sim::Simulation;
+use skyrelay::train;
 use std::fmt::Write as _;
 use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
@@ -51,7 +55,7 @@ fn csv_field(text: &str) -> String {
 
 /// Writes `text` to `dir/name` through a temporary file.
 fn write_file(dir: &Path, name: &str, text: &str) -> Result<(), Failure> {
-    write_atomic(&dir.join(name), text.as_bytes()).map_err(output_failure)
+    write_atomic(&dir.join(name), text.as_bytes()).map_err(runtime)
 }
 
 /// `skyrelay generate`.
@@ -172,7 +176,7 @@ pub fn train(o: TrainOptions) -> Result<(), Failure> {
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
     policy.save(&o.out, o.force).map_err(runtime)?;
-    write_atomic(&curve_path, curve.as_bytes()).map_err(output_failure)?;
+    write_atomic(&curve_path, curve.as_bytes()).map_err(runtime)?;
     if !o.quiet {
         let info = policy.training.as_ref().expect("trained");
         println!(
@@ -199,12 +203,28 @@ pub struct RouterChoice {
 #[derive(Debug, Clone)]
 enum Choice {
     Potential,
+    Centroid,
     Lspi(Box<LspiSettings>),
 }
 
-/// Parses `potential`, `lspi[:POLICY]` (frozen; the shipped policy when no
-/// file is named) or `lspi-online[:POLICY]` (learning during each run, from
-/// scratch when no file is named).
+impl RouterChoice {
+    /// The controller for `scenario`: the potential and centroid routers
+    /// with the scenario's gains when it flies that controller (the
+    /// defaults otherwise), an LSPI router as chosen.
+    fn spec(&self, scenario: &Scenario) -> RouterSpec {
+        match (&self.kind, &scenario.router.controller) {
+            (Choice::Potential, RouterSpec::Potential(g)) => RouterSpec::Potential(*g),
+            (Choice::Potential, _) => RouterSpec::Potential(PotentialGains::PAPER),
+            (Choice::Centroid, RouterSpec::Centroid(g)) => RouterSpec::Centroid(*g),
+            (Choice::Centroid, _) => RouterSpec::Centroid(CentroidGains::DEFAULT),
+            (Choice::Lspi(l), _) => RouterSpec::Lspi(l.clone()),
+        }
+    }
+}
+
+/// Parses `potential`, `centroid`, `lspi[:POLICY]` (frozen; the shipped
+/// policy when no file is named) or `lspi-online[:POLICY]` (learning during
+/// each run, from scratch when no file is named).
 pub fn parse_router(text: &str) -> Result<RouterChoice, String> {
     let (name, file) = match text.split_once(':') {
         Some((n, f)) => (n, Some(PathBuf::from(f))),
@@ -213,6 +233,7 @@ pub fn parse_router(text: &str) -> Result<RouterChoice, String> {
     let policy = |f: &Path| Policy::load(f).map_err(|e| e.to_string());
     let kind = match (name, file) {
         ("potential", None) => Choice::Potential,
+        ("centroid", None) => Choice::Centroid,
         ("lspi", None) => {
             Choice::Lspi(Box::new(LspiSettings::from_policy(Policy::builtin(), PolicySource::Builtin, false)))
         }
@@ -225,7 +246,7 @@ pub fn parse_router(text: &str) -> Result<RouterChoice, String> {
         }
         _ => {
             return Err(format!(
-                "unknown router `{text}`, expected potential, lspi, lspi:POLICY, lspi-online or lspi-online:POLICY"
+                "unknown router `{text}`, expected potential, centroid, lspi, lspi:POLICY, lspi-online or lspi-online:POLICY"
             ));
         }
     };
@@ -320,14 +341,11 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
         jobs.par_iter()
             .map(|&(r, s)| {
                 let scenario = &scenarios[s];
-                let pilot = match &o.routers[r].kind {
-                    Choice::Potential => match &scenario.router.controller {
-                        skyrelay::scenario::RouterController::Potential(g) => RouterPilot::Potential(*g),
-                        _ => RouterPilot::Potential(skyrelay::scenario::PotentialGains::PAPER),
-                    },
-                    Choice::Lspi(l) => RouterPilot::Lspi(Box::new(LspiPilot::new(l, scenario.seed))),
-                };
-                let out = Simulation::run_summary(scenario, pilot)
+                let controller = o.routers[r].spec(scenario).build(scenario.seed);
+                let out = Simulation::builder(scenario)
+                    .router(controller)
+                    .build()
+                    .summarize()
                     .map(|(summary, _)| summary)
                     .map_err(|e| format!("{} with {}: {e}", files[s].display(), o.routers[r].label));
                 bar.inc(1);

@@ -370,6 +370,7 @@ fn run(args: RunArgs) -> Result<(), Failure> {
         }
         OutputError::Io { .. } => Failure::Runtime(anyhow::Error::new(e).context("writing the run directory")),
         OutputError::Simulation(_) => Failure::Runtime(anyhow::Error::new(e).context("no results were written")),
+        other => Failure::Runtime(other.into()),
     })?;
     if !args.quiet {
         print!("{}", describe::run_report(&scenario, &summary, &out));

@@ -91,12 +91,8 @@ pub enum PlotError {
 
 impl PlotError {
     /// A failed atomic write of `path`, from the library's writer.
-    fn written(path: &Path, e: skyrelay::output::OutputError) -> PlotError {
-        let error = match e {
-            skyrelay::output::OutputError::Io { error, .. } => error,
-            other => std::io::Error::other(other.to_string()),
-        };
-        PlotError::Io { path: path.to_path_buf(), error }
+    fn written(path: &Path, e: skyrelay::fsio::FileError) -> PlotError {
+        PlotError::Io { path: path.to_path_buf(), error: e.error }
     }
 }
 
@@ -217,7 +213,7 @@ fn render(path: &Path, format: Format, name: &str, run: &RunData, at: &[f64]) ->
                 let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
                 draw(&root, name, run, at).and_then(|()| root.present().or_text()).map_err(failed)?;
             }
-            skyrelay::output::write_atomic(path, text.as_bytes()).map_err(|e| PlotError::written(path, e))
+            skyrelay::fsio::write_atomic(path, text.as_bytes()).map_err(|e| PlotError::written(path, e))
         }
     }
 }

@@ -55,7 +55,7 @@ pub fn html(run: &RunData) -> String {
 /// Writes `html(run)` to `path` atomically (a temporary file beside it,
 /// renamed into place).
 pub fn write(run: &RunData, path: &Path) -> Result<(), PlotError> {
-    skyrelay::output::write_atomic(path, html(run).as_bytes()).map_err(|e| PlotError::written(path, e))
+    skyrelay::fsio::write_atomic(path, html(run).as_bytes()).map_err(|e| PlotError::written(path, e))
 }
 
 fn escape_html(s: &str) -> String {

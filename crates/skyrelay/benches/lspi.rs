@@ -11,7 +11,7 @@ use skyrelay::Scenario;
 use skyrelay::generate;
 use skyrelay::lspi::learner::{Lstdq, Solver};
 use skyrelay::lspi::pilot::LspiSettings;
-use skyrelay::lspi::train;
+use skyrelay::train;
 use std::hint::black_box;
 use std::path::Path;
 

@@ -2,21 +2,9 @@
 //! `cargo run --release -p skyrelay --example profile_paper -- RUNS [memory|none]`
 //! records each run to memory (default) or to nothing.
 
-use skyrelay::record::{Event, Frame, Recorder};
+use skyrelay::record::Discard;
 use skyrelay::{Scenario, Simulation};
 use std::path::Path;
-
-/// Discards everything: measures the simulation alone.
-struct Discard;
-
-impl Recorder for Discard {
-    fn frame(&mut self, _: &Frame<'_>) -> std::io::Result<()> {
-        Ok(())
-    }
-    fn event(&mut self, _: &Event) -> std::io::Result<()> {
-        Ok(())
-    }
-}
 
 fn main() {
     let mut args = std::env::args().skip(1);

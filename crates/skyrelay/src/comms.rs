@@ -1,21 +1,88 @@
-//! Connectivity (Definitions 3.1-3.3, SPEC section 3).
+//! Communication: which sensors are covered and whether the network is
+//! connected, decided by a [`CommsModel`] that sees the whole team and the
+//! environment.
 //!
-//! Sensor `i` is covered iff its xy position lies in the open ball of radius
-//! `delta_r` around the router's xy position. Two sensors can talk iff both
-//! are covered (Def. 3.1); a sensor can talk to the base station iff it is
-//! covered (Def. 3.2, the router-base link always holds); the network is
-//! connected iff every sensor is covered (Def. 3.3).
+//! The default, [`DiskModel`], is the paper's (Definitions 3.1-3.3,
+//! docs/model.md §3): sensor `i` is covered iff its xy position lies in the
+//! open disk of radius `delta_r` around a router's xy position; two sensors
+//! can talk iff both are covered (Def. 3.1); a sensor reaches the base
+//! station iff it is covered (Def. 3.2, the router-base link always holds);
+//! the network is connected iff every sensor is covered (Def. 3.3).
+//!
+//! Another model (line of sight past the obstacles' heights, path loss) is
+//! a new implementation of [`CommsModel`], handed to
+//! [`crate::sim::Simulation::builder`]. `delta_r` stays a parameter of the
+//! controllers and the reward, where the paper uses it.
 
-use glam::DVec2;
+use crate::environment::Prism;
+use glam::{DVec2, DVec3};
+use std::fmt::Debug;
 
-/// The xy distance `|p_r - p_i|` (m) between the router and a sensor, which
+/// What a communication model sees at one instant.
+#[derive(Debug, Clone, Copy)]
+pub struct NetworkView<'a> {
+    /// Each sensor's position (m); sensors drive on the ground, `z = 0`.
+    pub sensors: &'a [DVec3],
+    /// Each router's position (m).
+    pub routers: &'a [DVec3],
+    /// Each router's coverage radius `delta_r` (m).
+    pub coverage_radii: &'a [f64],
+    /// The xy distance `|p_r - p_i|` (m) of sensor `i` to router `r`, at
+    /// `r * sensors.len() + i` (computed once per step for the reward and
+    /// the controllers as well).
+    pub distances: &'a [f64],
+    /// The base station (m).
+    pub base_station: DVec3,
+    /// The obstacles, with their heights.
+    pub obstacles: &'a [Prism],
+}
+
+impl NetworkView<'_> {
+    /// The xy distance of sensor `i` to router `r` (m).
+    pub fn distance(&self, r: usize, i: usize) -> f64 {
+        self.distances[r * self.sensors.len() + i]
+    }
+}
+
+/// Decides coverage and connectivity from the whole team's state.
+pub trait CommsModel: Debug + Send + Sync {
+    /// A short name for files and messages, e.g. `"disk"`.
+    fn name(&self) -> &str;
+
+    /// Writes whether each sensor is covered into `covered` (one entry per
+    /// sensor) and returns whether the network is connected.
+    fn evaluate(&self, view: &NetworkView<'_>, covered: &mut [bool]) -> bool;
+}
+
+/// The paper's model, Defs. 3.1-3.3: open coverage disks around the
+/// routers, router-base links assumed to hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct DiskModel;
+
+impl CommsModel for DiskModel {
+    fn name(&self) -> &str {
+        "disk"
+    }
+
+    fn evaluate(&self, view: &NetworkView<'_>, covered: &mut [bool]) -> bool {
+        let l = view.sensors.len();
+        let mut connected = true;
+        for (i, c) in covered.iter_mut().enumerate() {
+            *c = (0..view.routers.len()).any(|r| is_covered(view.distances[r * l + i], view.coverage_radii[r]));
+            connected &= *c;
+        }
+        connected
+    }
+}
+
+/// The xy distance `|p_r - p_i|` (m) between a router and a sensor, which
 /// coverage, the router potential and the reward all use.
 pub fn router_distance(router: DVec2, sensor: DVec2) -> f64 {
     router.distance(sensor)
 }
 
 /// Def. 3.2: whether a sensor at xy distance `distance` (m) from the router
-/// is covered by its ball of radius `delta_r` (m); the ball is open.
+/// is covered by its disk of radius `delta_r` (m); the disk is open.
 pub fn is_covered(distance: f64, delta_r: f64) -> bool {
     distance < delta_r
 }
@@ -25,17 +92,12 @@ pub fn can_talk(covered_i: bool, covered_l: bool) -> bool {
     covered_i && covered_l
 }
 
-/// Def. 3.3: the network is connected iff every sensor is covered.
-pub fn is_connected(covered: impl IntoIterator<Item = bool>) -> bool {
-    covered.into_iter().all(|c| c)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn coverage_ball_is_open() {
+    fn coverage_disk_is_open() {
         let r = DVec2::new(0.0, 0.0);
         let covered = |x: f64, y: f64| is_covered(router_distance(r, DVec2::new(x, y)), 1.0);
         assert!(covered(0.6, 0.79));
@@ -46,7 +108,22 @@ mod tests {
     #[test]
     fn connectivity_needs_every_sensor() {
         assert!(can_talk(true, true) && !can_talk(true, false));
-        assert!(is_connected([true, true, true]));
-        assert!(!is_connected([true, false, true]));
+        let sensors = [DVec3::new(0.5, 0.0, 0.0), DVec3::new(0.0, 0.99, 0.0), DVec3::new(1.0, 0.0, 0.0)];
+        let routers = [DVec3::new(0.0, 0.0, 1.0)];
+        let distances: Vec<f64> =
+            sensors.iter().map(|s| router_distance(routers[0].truncate(), s.truncate())).collect();
+        let view = NetworkView {
+            sensors: &sensors,
+            routers: &routers,
+            coverage_radii: &[1.0],
+            distances: &distances,
+            base_station: DVec3::ZERO,
+            obstacles: &[],
+        };
+        let mut covered = [false; 3];
+        assert!(!DiskModel.evaluate(&view, &mut covered));
+        assert_eq!(covered, [true, true, false]);
+        assert!(DiskModel.evaluate(&NetworkView { coverage_radii: &[1.01], ..view }, &mut covered));
+        assert_eq!(covered, [true; 3]);
     }
 }

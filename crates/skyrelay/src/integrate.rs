@@ -11,12 +11,13 @@
 //! Headings are wrapped to `(-pi, pi]` after every control step, never
 //! inside one.
 
+use crate::agent::{MobileRouter, MobileSensor, SensorInput};
 use crate::geometry::wrap_angle;
-use crate::world::{MobileRouter, MobileSensor, SensorInput};
 use glam::{DVec2, DVec3};
 
 /// Integration method (`[integrator].method`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Method {
     /// Closed form (default).
     #[default]
@@ -36,6 +37,23 @@ impl Method {
             Method::Dopri5 => "dopri5",
         }
     }
+}
+
+/// Integration settings (SPEC section 6).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IntegratorParams {
+    /// The method.
+    pub method: Method,
+    /// Relative tolerance of `dopri5`; default 1e-6 (ode45's default 1e-3 is
+    /// too loose to compare with the closed form).
+    pub rtol: f64,
+    /// Absolute tolerance of `dopri5`; default 1e-9.
+    pub atol: f64,
+}
+
+impl IntegratorParams {
+    /// SPEC section 7 defaults: `exact`, `rtol = 1e-6`, `atol = 1e-9`.
+    pub const DEFAULT: IntegratorParams = IntegratorParams { method: Method::Exact, rtol: 1e-6, atol: 1e-9 };
 }
 
 /// `|omega dt|` below which the closed form switches to its series.
@@ -137,38 +155,46 @@ fn router_rhs(y: &[f64], u: DVec3, out: &mut [f64]) {
 /// The whole team's held controls: the ODE right-hand side of one step.
 struct TeamRhs<'a> {
     inputs: &'a [SensorInput],
-    router_input: DVec3,
+    router_inputs: &'a [DVec3],
 }
 
 impl TeamRhs<'_> {
-    /// Joint state layout: `[x, y, theta, v]` per sensor, then the router's
-    /// `[x, y, z, vx, vy, vz]`.
+    /// Joint state layout: `[x, y, theta, v]` per sensor, then each
+    /// router's `[x, y, z, vx, vy, vz]`.
     fn eval(&self, y: &[f64], out: &mut [f64]) {
         let n = 4 * self.inputs.len();
         for (i, u) in self.inputs.iter().enumerate() {
             unicycle_rhs(&y[4 * i..4 * i + 4], *u, &mut out[4 * i..4 * i + 4]);
         }
-        router_rhs(&y[n..n + 6], self.router_input, &mut out[n..n + 6]);
+        for (r, u) in self.router_inputs.iter().enumerate() {
+            let at = n + 6 * r;
+            router_rhs(&y[at..at + 6], *u, &mut out[at..at + 6]);
+        }
     }
 }
 
-fn pack(sensors: &[MobileSensor], router: &MobileRouter, y: &mut Vec<f64>) {
+fn pack(sensors: &[MobileSensor], routers: &[MobileRouter], y: &mut Vec<f64>) {
     y.clear();
     for s in sensors {
         y.extend_from_slice(&[s.position.x, s.position.y, s.heading, s.speed]);
     }
-    y.extend_from_slice(&router.position.to_array());
-    y.extend_from_slice(&router.velocity.to_array());
+    for r in routers {
+        y.extend_from_slice(&r.position.to_array());
+        y.extend_from_slice(&r.velocity.to_array());
+    }
 }
 
-fn unpack(y: &[f64], sensors: &mut [MobileSensor], router: &mut MobileRouter) {
+fn unpack(y: &[f64], sensors: &mut [MobileSensor], routers: &mut [MobileRouter]) {
     for (i, s) in sensors.iter_mut().enumerate() {
         let z = &y[4 * i..4 * i + 4];
         *s = MobileSensor { position: DVec2::new(z[0], z[1]), heading: wrap_angle(z[2]), speed: z[3] };
     }
     let n = 4 * sensors.len();
-    router.position = DVec3::from_slice(&y[n..n + 3]);
-    router.velocity = DVec3::from_slice(&y[n + 3..n + 6]);
+    for (r, router) in routers.iter_mut().enumerate() {
+        let at = n + 6 * r;
+        router.position = DVec3::from_slice(&y[at..at + 3]);
+        router.velocity = DVec3::from_slice(&y[at + 3..at + 6]);
+    }
 }
 
 // Dormand-Prince 5(4) tableau. The nodes c_s are not needed: under held
@@ -195,8 +221,8 @@ pub struct HeldControls<'a> {
     /// the caller has them (the sensor controller computes them for eq. 13);
     /// the closed form then does not compute them again.
     pub heading_trig: Option<&'a [(f64, f64)]>,
-    /// The router's acceleration `u_r` (m/s^2).
-    pub router: DVec3,
+    /// Each router's acceleration `u_r` (m/s^2), in router order.
+    pub routers: &'a [DVec3],
 }
 
 /// Integrates the team over one control step with the chosen method.
@@ -235,18 +261,20 @@ impl Integrator {
     pub fn advance(
         &mut self,
         sensors: &mut [MobileSensor],
-        router: &mut MobileRouter,
+        routers: &mut [MobileRouter],
         controls: &HeldControls<'_>,
         dt: f64,
     ) {
-        let (inputs, router_input) = (controls.sensors, controls.router);
+        let (inputs, router_inputs) = (controls.sensors, controls.routers);
         match self.method {
             Method::Exact => {
                 for (i, (s, u)) in sensors.iter_mut().zip(inputs).enumerate() {
                     let trig = controls.heading_trig.map_or_else(|| s.heading.sin_cos(), |t| t[i]);
                     *s = unicycle_exact_with(*s, *u, dt, trig);
                 }
-                *router = router_exact(*router, router_input, dt);
+                for (r, u) in routers.iter_mut().zip(router_inputs) {
+                    *r = router_exact(*r, *u, dt);
+                }
             }
             Method::Rk4 => {
                 // The agents' equations are decoupled under held controls, so
@@ -256,19 +284,21 @@ impl Integrator {
                     let z = rk4(y, dt, |y, out| unicycle_rhs(y, *u, out));
                     *s = MobileSensor { position: DVec2::new(z[0], z[1]), heading: wrap_angle(z[2]), speed: z[3] };
                 }
-                let mut y = [0.0; 6];
-                y[..3].copy_from_slice(&router.position.to_array());
-                y[3..].copy_from_slice(&router.velocity.to_array());
-                let z = rk4(y, dt, |y, out| router_rhs(y, router_input, out));
-                router.position = DVec3::from_slice(&z[..3]);
-                router.velocity = DVec3::from_slice(&z[3..]);
+                for (router, u) in routers.iter_mut().zip(router_inputs) {
+                    let mut y = [0.0; 6];
+                    y[..3].copy_from_slice(&router.position.to_array());
+                    y[3..].copy_from_slice(&router.velocity.to_array());
+                    let z = rk4(y, dt, |y, out| router_rhs(y, *u, out));
+                    router.position = DVec3::from_slice(&z[..3]);
+                    router.velocity = DVec3::from_slice(&z[3..]);
+                }
             }
             Method::Dopri5 => {
                 let mut y = std::mem::take(&mut self.y);
-                pack(sensors, router, &mut y);
-                let rhs = TeamRhs { inputs, router_input };
+                pack(sensors, routers, &mut y);
+                let rhs = TeamRhs { inputs, router_inputs };
                 self.dopri5(&rhs, &mut y, dt);
-                unpack(&y, sensors, router);
+                unpack(&y, sensors, routers);
                 self.y = y;
             }
         }
@@ -458,11 +488,11 @@ mod tests {
     fn rk4_and_dopri5_match_the_closed_form_over_one_step() {
         let mut sensors = vec![sensor(0.3, 0.1), sensor(-2.9, -0.2)];
         let inputs = [SensorInput { accel: 0.3, omega: 0.8 }, SensorInput { accel: -0.1, omega: -2.0 }];
-        let mut router = MobileRouter { position: DVec3::new(0.0, 0.0, 1.0), velocity: DVec3::new(0.1, -0.2, 0.0) };
-        let u_r = DVec3::new(0.3, 0.2, 0.0);
+        let mut router = [MobileRouter { position: DVec3::new(0.0, 0.0, 1.0), velocity: DVec3::new(0.1, -0.2, 0.0) }];
+        let u_r = [DVec3::new(0.3, 0.2, 0.0)];
         let mut exact_s = sensors.clone();
         let mut exact_r = router;
-        let held = HeldControls { sensors: &inputs, heading_trig: None, router: u_r };
+        let held = HeldControls { sensors: &inputs, heading_trig: None, routers: &u_r };
         Integrator::new(Method::Exact, 1e-6, 1e-9).advance(&mut exact_s, &mut exact_r, &held, 0.05);
         for method in [Method::Rk4, Method::Dopri5] {
             let (mut s, mut r) = (sensors.clone(), router);
@@ -472,7 +502,7 @@ mod tests {
                 assert!((a.heading - b.heading).abs() < 1e-12);
                 assert!((a.speed - b.speed).abs() < 1e-12);
             }
-            assert!((r.position - exact_r.position).length() < 1e-12);
+            assert!((r[0].position - exact_r[0].position).length() < 1e-12);
         }
         // Heading wraps across pi.
         sensors[0].heading = 3.1;
@@ -484,11 +514,11 @@ mod tests {
     fn dopri5_takes_substeps_for_a_long_step() {
         let mut sensors = vec![MobileSensor { position: DVec2::ZERO, heading: 0.0, speed: 1.0 }];
         let inputs = [SensorInput { accel: 0.0, omega: 3.0 }];
-        let mut router = MobileRouter { position: DVec3::ZERO, velocity: DVec3::ZERO };
+        let mut router = [MobileRouter { position: DVec3::ZERO, velocity: DVec3::ZERO }];
         let mut exact = sensors.clone();
         let mut exact_r = router;
         let mut integ = Integrator::new(Method::Dopri5, 1e-9, 1e-12);
-        let held = HeldControls { sensors: &inputs, heading_trig: None, router: DVec3::ZERO };
+        let held = HeldControls { sensors: &inputs, heading_trig: None, routers: &[DVec3::ZERO] };
         integ.advance(&mut sensors, &mut router, &held, 2.0);
         Integrator::new(Method::Exact, 0.0, 0.0).advance(&mut exact, &mut exact_r, &held, 2.0);
         assert!(integ.substeps().0 > 5);

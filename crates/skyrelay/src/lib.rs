@@ -40,25 +40,31 @@
 //! scenario.set_duration(5.0)?;
 //! let run = Simulation::run_to_memory(&scenario)?;
 //! assert_eq!(run.rows.len(), 501); // N + 1 rows for N = 5 s / 0.01 s
-//! let last = run.rows.last().unwrap();
-//! println!("router at {:?}, connected: {}", last.router.position, last.connected);
+//! let (last, k) = (run.rows.last().unwrap(), run.rows.len() - 1);
+//! println!("router at {:?}, connected: {}", run.routers_at(k)[0].position, last.connected);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod agent;
 pub mod comms;
-pub mod control;
+pub mod environment;
+pub mod fsio;
 pub mod generate;
 pub mod geometry;
 pub mod integrate;
 pub mod lspi;
 pub mod metrics;
+pub mod mission;
 pub mod output;
 pub mod record;
 pub mod reward;
+pub mod router;
 pub mod rundir;
 pub mod scenario;
 pub mod scene;
+pub mod sensor;
 pub mod sim;
+pub mod train;
 pub mod world;
 
 pub use scenario::{Scenario, ScenarioError};

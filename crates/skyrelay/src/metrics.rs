@@ -1,9 +1,8 @@
 //! Run metrics: `summary.json` (SPEC section 8), accumulated as a
 //! [`Recorder`] while the run goes.
 
-use crate::record::{Event, EventKind, Frame, Recorder};
+use crate::record::{Event, EventKind, Flow, Frame, RecordError, Recorder};
 use serde::{Deserialize, Serialize};
-use std::io;
 
 /// What `summary.json` holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -163,11 +162,13 @@ impl SummaryRecorder {
 }
 
 impl Recorder for SummaryRecorder {
-    fn frame(&mut self, f: &Frame<'_>) -> io::Result<()> {
+    fn frame(&mut self, f: &Frame<'_>) -> Result<Flow, RecordError> {
         if let Some(e) = self.previous_effort {
             self.effort += e;
         }
-        self.previous_effort = Some(f.router.input.length_squared() * self.dt);
+        // Every router's `|u_r|^2`, summed in router order.
+        let effort: f64 = f.routers.iter().map(|r| r.input.length_squared()).sum();
+        self.previous_effort = Some(effort * self.dt);
         if self.covered_rows.len() < f.sensors.len() {
             self.covered_rows.resize(f.sensors.len(), 0);
         }
@@ -187,10 +188,10 @@ impl Recorder for SummaryRecorder {
         self.reward_min = self.reward_min.min(f.reward);
         self.rows += 1;
         self.last_step = f.step;
-        Ok(())
+        Ok(Flow::Continue)
     }
 
-    fn event(&mut self, e: &Event) -> io::Result<()> {
+    fn event(&mut self, e: &Event) -> Result<(), RecordError> {
         match e.kind {
             EventKind::TargetAdvanced { target, .. } => self.target_times[target.0] = Some(e.t),
             EventKind::MissionComplete => self.completion_time = Some(e.t),
@@ -223,7 +224,7 @@ mod tests {
                 step,
                 t: step as f64 * 0.5,
                 sensors: &[],
-                router,
+                routers: &[router],
                 connected: false,
                 reward,
                 target: None,
@@ -231,7 +232,7 @@ mod tests {
                 min_separation: None,
                 last: k == 3,
             };
-            rec.frame(&f).unwrap();
+            let _ = rec.frame(&f).unwrap();
         }
         let s = rec.finish(0.0);
         assert_eq!(s.reward_mean, -1.5e308);

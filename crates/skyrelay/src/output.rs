@@ -1,4 +1,4 @@
-//! The run directory (SPEC section 8): `trajectory.csv`, `events.jsonl`,
+//! The run directory (docs/model.md §8): `trajectory.csv`, `events.jsonl`,
 //! `scene.json` (ours: the static world, see [`crate::scene`]) and
 //! `summary.json`, each written to a hidden `.NAME.partial` file and renamed
 //! into place only when complete.
@@ -12,30 +12,23 @@
 //! (`--force`) and had not yet renamed anything into place, it removes the
 //! marker instead, leaving the earlier run exactly as it was.
 
+use crate::fsio::{AtomicFile, FileError, write_atomic};
 use crate::metrics::{Summary, SummaryRecorder};
-use crate::record::{CsvRecorder, EventLog, EveryKth};
+use crate::record::{CsvRecorder, EventLog, EveryKth, RecordError};
 use crate::scenario::Scenario;
 use crate::scene::Scene;
 use crate::sim::{SimError, Simulation, StepStatus, finite_summary};
-use std::fs::{self, File};
-use std::io::{self, BufWriter, Write};
+use std::fs;
+use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-/// The files of a run directory.
-pub const TRAJECTORY_FILE: &str = "trajectory.csv";
-/// Events, one JSON object per line.
-pub const EVENTS_FILE: &str = "events.jsonl";
-/// The static world of the run, for plots and viewers ([`crate::scene`]).
-pub const SCENE_FILE: &str = "scene.json";
-/// Run metrics; written last.
-pub const SUMMARY_FILE: &str = "summary.json";
-/// Present while a run is written, and after one that did not finish.
-pub const INCOMPLETE_FILE: &str = "INCOMPLETE";
+pub use crate::record::{EVENTS_FILE, INCOMPLETE_FILE, SCENE_FILE, SUMMARY_FILE, TRAJECTORY_FILE};
 
 /// Why a run directory could not be written.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum OutputError {
     /// The directory holds files and overwriting was not asked for.
     #[error("{}: output directory exists and is not empty; pass --force to overwrite its results, or choose another --out", .0.display())]
@@ -67,88 +60,10 @@ fn io_at(path: &Path) -> impl FnOnce(io::Error) -> OutputError + '_ {
     move |error| OutputError::Io { path: path.to_path_buf(), error }
 }
 
-/// A file written under a temporary name and renamed into place by
-/// [`AtomicFile::commit`]; dropped uncommitted, it removes itself.
-#[derive(Debug)]
-pub struct AtomicFile {
-    partial: PathBuf,
-    target: PathBuf,
-    writer: Option<BufWriter<File>>,
-}
-
-impl AtomicFile {
-    /// Starts writing `dir/name` as `dir/.name.partial`.
-    pub fn create(dir: &Path, name: &str) -> Result<Self, OutputError> {
-        let partial = dir.join(format!(".{name}.partial"));
-        let file = File::create(&partial).map_err(io_at(&partial))?;
-        Ok(Self { writer: Some(BufWriter::with_capacity(1 << 20, file)), target: dir.join(name), partial })
+impl From<FileError> for OutputError {
+    fn from(e: FileError) -> Self {
+        OutputError::Io { path: e.path, error: e.error }
     }
-
-    /// The writer.
-    pub fn writer(&mut self) -> &mut BufWriter<File> {
-        self.writer.as_mut().expect("an AtomicFile has its writer until committed")
-    }
-
-    /// Flushes and renames the file into place.
-    pub fn commit(mut self) -> Result<(), OutputError> {
-        let writer = self.writer.take().expect("committed once");
-        let file =
-            writer.into_inner().map_err(|e| OutputError::Io { path: self.partial.clone(), error: e.into_error() })?;
-        drop(file);
-        fs::rename(&self.partial, &self.target).map_err(io_at(&self.target))
-    }
-}
-
-impl Drop for AtomicFile {
-    fn drop(&mut self) {
-        if self.writer.take().is_some() {
-            let _ = fs::remove_file(&self.partial);
-        }
-    }
-}
-
-/// Opens an input file for reading, with its length (bytes). Anything but
-/// a regular file (a FIFO, `/dev/zero`, a directory) is refused rather than
-/// opened, so a hostile path cannot block.
-pub fn open_input(path: &Path) -> io::Result<(File, u64)> {
-    // stat before open: opening a FIFO would block until a writer comes.
-    let meta = fs::metadata(path)?;
-    if !meta.is_file() {
-        let kind = if meta.is_dir() { "a directory" } else { "not a regular file" };
-        return Err(io::Error::new(io::ErrorKind::InvalidInput, kind));
-    }
-    Ok((File::open(path)?, meta.len()))
-}
-
-/// Reads a whole input file (a scenario, a policy) of at most `limit`
-/// bytes. Anything but a regular file (a FIFO, `/dev/zero`, a directory) is
-/// refused rather than read, so a hostile path cannot block or exhaust
-/// memory.
-pub fn read_input(path: &Path, limit: u64) -> io::Result<Vec<u8>> {
-    use std::io::Read;
-    let (file, len) = open_input(path)?;
-    let mut bytes = Vec::with_capacity(len.min(limit) as usize);
-    file.take(limit + 1).read_to_end(&mut bytes)?;
-    if bytes.len() as u64 > limit {
-        return Err(io::Error::new(io::ErrorKind::InvalidData, format!("larger than {} MiB", limit >> 20)));
-    }
-    Ok(bytes)
-}
-
-/// Writes `bytes` to the file `path` through a temporary file in the same
-/// directory, renamed into place once complete.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    let name = path.file_name().and_then(|n| n.to_str()).ok_or_else(|| OutputError::Io {
-        path: path.to_path_buf(),
-        error: io::Error::new(io::ErrorKind::InvalidInput, "not a file name"),
-    })?;
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let mut file = AtomicFile::create(dir, name)?;
-    file.writer().write_all(bytes).map_err(io_at(path))?;
-    file.commit()
 }
 
 /// Checks that `dir` may receive a run: absent, empty, or `overwrite`; then
@@ -195,6 +110,14 @@ pub fn write_run(scenario: &Scenario, dir: &Path, overwrite: bool) -> Result<Sum
 /// [`write_run`] with [`RunOptions`]; see the module documentation for what
 /// the directory holds if the run fails or is interrupted.
 pub fn write_run_with(scenario: &Scenario, dir: &Path, options: &RunOptions<'_>) -> Result<Summary, OutputError> {
+    write_simulation(Simulation::new(scenario), dir, options)
+}
+
+/// Runs `sim` (at `t = 0`, possibly with controllers or a communication
+/// model of your own, see [`Simulation::builder`]) to its end and writes
+/// its run directory `dir`, as [`write_run_with`] does. `scene.json` names
+/// the router by its controller's [`crate::router::RouterController::name`].
+pub fn write_simulation(sim: Simulation, dir: &Path, options: &RunOptions<'_>) -> Result<Summary, OutputError> {
     let earlier_complete = prepare_run_dir(dir, options.overwrite)?;
     let marker = dir.join(INCOMPLETE_FILE);
     write_atomic(
@@ -206,7 +129,7 @@ pub fn write_run_with(scenario: &Scenario, dir: &Path, options: &RunOptions<'_>)
         .as_bytes(),
     )?;
     let mut renamed = false;
-    let result = write_files(scenario, dir, options, &mut renamed);
+    let result = write_files(sim, dir, options, &mut renamed);
     match &result {
         Ok(_) => fs::remove_file(&marker).map_err(io_at(&marker))?,
         Err(_) if earlier_complete && !renamed => fs::remove_file(&marker).map_err(io_at(&marker))?,
@@ -220,22 +143,23 @@ pub fn write_run_with(scenario: &Scenario, dir: &Path, options: &RunOptions<'_>)
 }
 
 fn write_files(
-    scenario: &Scenario,
+    mut sim: Simulation,
     dir: &Path,
     options: &RunOptions<'_>,
     renamed: &mut bool,
 ) -> Result<Summary, OutputError> {
+    let scenario = sim.scenario().clone();
     let mut trajectory = AtomicFile::create(dir, TRAJECTORY_FILE)?;
     let mut events = AtomicFile::create(dir, EVENTS_FILE)?;
     let mut recorders = (
         EveryKth::new(CsvRecorder::new(trajectory.writer()), options.record_every.max(1)),
         EventLog::new(events.writer()),
-        SummaryRecorder::for_scenario(scenario),
+        SummaryRecorder::for_scenario(&scenario),
     );
     let started = Instant::now();
-    let mut sim = Simulation::new(scenario);
+    let recorded = |e: RecordError| OutputError::Io { path: dir.join(&e.sink), error: e.error };
     let simulation = |e| match e {
-        SimError::Record(error) => OutputError::Io { path: dir.to_path_buf(), error },
+        SimError::Record(e) => recorded(e),
         other => OutputError::Simulation(other),
     };
     while sim.step(&mut recorders).map_err(simulation)? == StepStatus::Running {
@@ -245,15 +169,21 @@ fn write_files(
     }
     let wall_time = started.elapsed().as_secs_f64();
     let (csv, log, summary) = recorders;
-    csv.inner.finish().map_err(io_at(dir))?;
-    log.finish().map_err(io_at(dir))?;
+    csv.inner.finish().map_err(recorded)?;
+    log.finish().map_err(recorded)?;
     let summary = finite_summary(summary.finish(wall_time)).map_err(OutputError::Simulation)?;
+    let mut scene_of = Scene::of(&scenario);
+    if let Some(name) = sim.layout().controllers.first() {
+        scene_of.router_controller.clone_from(name);
+    }
     let mut scene = AtomicFile::create(dir, SCENE_FILE)?;
-    serde_json::to_writer_pretty(scene.writer(), &Scene::of(scenario)).map_err(|e| io_at(dir)(e.into()))?;
-    scene.writer().write_all(b"\n").map_err(io_at(dir))?;
+    let scene_path = scene.target().to_path_buf();
+    serde_json::to_writer_pretty(scene.writer(), &scene_of).map_err(|e| io_at(&scene_path)(e.into()))?;
+    scene.writer().write_all(b"\n").map_err(io_at(&scene_path))?;
     let mut file = AtomicFile::create(dir, SUMMARY_FILE)?;
-    serde_json::to_writer_pretty(file.writer(), &summary).map_err(|e| io_at(dir)(e.into()))?;
-    file.writer().write_all(b"\n").map_err(io_at(dir))?;
+    let summary_path = file.target().to_path_buf();
+    serde_json::to_writer_pretty(file.writer(), &summary).map_err(|e| io_at(&summary_path)(e.into()))?;
+    file.writer().write_all(b"\n").map_err(io_at(&summary_path))?;
     // Everything is written: now replace the files, the summary last.
     *renamed = true;
     trajectory.commit()?;

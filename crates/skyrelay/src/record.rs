@@ -1,15 +1,142 @@
-//! Recording a run (SPEC section 8). The simulator pushes one [`Frame`] per
-//! recorded step and each [`Event`] as it happens to a [`Recorder`]; nothing
-//! in the step loop knows about files. Recorders: [`MemoryRecorder`],
-//! [`CsvRecorder`] (`trajectory.csv`), [`EventLog`] (`events.jsonl`) and
-//! [`crate::metrics::SummaryRecorder`] (`summary.json`); a tuple of recorders
-//! is a recorder that feeds each in turn.
+//! Recording a run (docs/model.md §8). Recorders are sinks: the simulator
+//! tells each the run's [`RunLayout`] before the first row, then pushes each
+//! [`Event`] as it happens and one [`Frame`] per recorded step; a recorder
+//! may stop the run ([`Flow::Stop`]) and reports which sink failed
+//! ([`RecordError`]). Nothing in the step loop knows about files.
+//!
+//! Recorders: [`MemoryRecorder`], [`CsvRecorder`] (`trajectory.csv`, whose
+//! columns [`TrajectoryLayout`] defines once), [`EventLog`]
+//! (`events.jsonl`), [`EveryKth`] (thinning) and
+//! [`crate::metrics::SummaryRecorder`] (`summary.json`); a tuple of
+//! recorders is a recorder that feeds each in turn.
 
+use crate::agent::SensorId;
+use crate::environment::{ObstacleId, TargetId};
 use crate::geometry::Wall;
-use crate::world::{ObstacleId, SensorId, TargetId};
 use glam::DVec3;
 use serde::ser::{Serialize, SerializeMap, Serializer};
 use std::io::{self, Write};
+
+/// The files of a run directory (docs/model.md §8): the trajectory.
+pub const TRAJECTORY_FILE: &str = "trajectory.csv";
+/// Events, one JSON object per line.
+pub const EVENTS_FILE: &str = "events.jsonl";
+/// The static world of the run, for plots and viewers ([`crate::scene`]).
+pub const SCENE_FILE: &str = "scene.json";
+/// Run metrics; written last.
+pub const SUMMARY_FILE: &str = "summary.json";
+/// Present while a run is written, and after one that did not finish.
+pub const INCOMPLETE_FILE: &str = "INCOMPLETE";
+
+/// What a run will record, told to every recorder before the first row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunLayout {
+    /// Scenario name.
+    pub scenario: String,
+    /// Integration method's name.
+    pub integrator: String,
+    /// Control step (s).
+    pub dt: f64,
+    /// `N`: the last step index if the run is not stopped early (rows
+    /// `0..=N`).
+    pub steps: usize,
+    /// Number of targets.
+    pub targets: usize,
+    /// The trajectory's columns.
+    pub trajectory: TrajectoryLayout,
+    /// The router controllers' names, in router order.
+    pub controllers: Vec<String>,
+}
+
+/// The columns of `trajectory.csv` (docs/model.md §8), defined once for the
+/// writer, the run-directory reader and size estimates: `t`, then ten
+/// columns per sensor `s{i}_x, s{i}_y, s{i}_theta, s{i}_v, s{i}_a,
+/// s{i}_omega, s{i}_eta_t, s{i}_eta_c, s{i}_eta_o, s{i}_covered`, then nine
+/// per router (`r_x ... r_uz` for the first, `r{k}_x ...` for router `k >=
+/// 2`), then `connected, reward, target`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TrajectoryLayout {
+    /// Number of sensors `L`.
+    pub sensors: usize,
+    /// Number of routers.
+    pub routers: usize,
+}
+
+impl TrajectoryLayout {
+    /// A sensor's columns, after its `s{i}_` prefix.
+    pub const SENSOR_COLUMNS: [&'static str; 10] =
+        ["x", "y", "theta", "v", "a", "omega", "eta_t", "eta_c", "eta_o", "covered"];
+    /// A router's columns, after its `r_` (or `r{k}_`) prefix.
+    pub const ROUTER_COLUMNS: [&'static str; 9] = ["x", "y", "z", "vx", "vy", "vz", "ux", "uy", "uz"];
+    /// The columns after the routers'.
+    pub const TAIL_COLUMNS: [&'static str; 3] = ["connected", "reward", "target"];
+
+    /// Number of columns.
+    pub fn width(&self) -> usize {
+        1 + Self::SENSOR_COLUMNS.len() * self.sensors + Self::ROUTER_COLUMNS.len() * self.routers + 3
+    }
+
+    /// The column names, in order.
+    pub fn columns(&self) -> Vec<String> {
+        let mut cols = Vec::with_capacity(self.width());
+        cols.push("t".to_string());
+        for i in 1..=self.sensors {
+            cols.extend(Self::SENSOR_COLUMNS.iter().map(|c| format!("s{i}_{c}")));
+        }
+        for k in 1..=self.routers {
+            let prefix = if k == 1 { "r".to_string() } else { format!("r{k}") };
+            cols.extend(Self::ROUTER_COLUMNS.iter().map(|c| format!("{prefix}_{c}")));
+        }
+        cols.extend(Self::TAIL_COLUMNS.iter().map(|c| c.to_string()));
+        cols
+    }
+
+    /// The header line (without its newline).
+    pub fn header(&self) -> String {
+        self.columns().join(",")
+    }
+
+    /// The largest number of bytes one row can take: 24 per value (the
+    /// longest shortest-round-trip double and its comma) plus the newline.
+    pub fn max_row_bytes(&self) -> usize {
+        24 * self.width() + 1
+    }
+}
+
+/// A recorder that failed, and why.
+#[derive(Debug, thiserror::Error)]
+#[error("{sink}: {error}")]
+pub struct RecordError {
+    /// Which sink: a file name such as `trajectory.csv`, or a recorder's
+    /// own name.
+    pub sink: String,
+    /// The underlying failure.
+    pub error: io::Error,
+}
+
+impl RecordError {
+    /// `error` in the sink `sink`.
+    pub fn new(sink: &str, error: io::Error) -> Self {
+        RecordError { sink: sink.to_string(), error }
+    }
+}
+
+/// Whether the run goes on after a row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[must_use]
+pub enum Flow {
+    /// Record the next step.
+    Continue,
+    /// End the run after this row.
+    Stop,
+}
+
+impl Flow {
+    /// `Stop` if either says so.
+    pub fn and(self, other: Flow) -> Flow {
+        if self == Flow::Stop || other == Flow::Stop { Flow::Stop } else { Flow::Continue }
+    }
+}
 
 /// One sensor's columns of a trajectory row.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -56,8 +183,8 @@ pub struct Frame<'a> {
     pub t: f64,
     /// Per sensor, in order.
     pub sensors: &'a [SensorFrame],
-    /// The router.
-    pub router: RouterFrame,
+    /// Per router, in order.
+    pub routers: &'a [RouterFrame],
     /// Def. 3.3: every sensor covered.
     pub connected: bool,
     /// `Upsilon_k`, eq. (18).
@@ -85,7 +212,7 @@ pub enum Contact {
     Sensor(SensorId),
 }
 
-/// Something that happened at a step (SPEC section 8 and 9).
+/// Something that happened at a step (docs/model.md §8 and §9).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum EventKind {
     /// `sensor` measured the current `target` (`rho_t < d_sens`).
@@ -126,7 +253,7 @@ impl EventKind {
 }
 
 impl Serialize for Event {
-    /// `{"t": .., "kind": .., ..fields}` with 1-based indices (SPEC section 9).
+    /// `{"t": .., "kind": .., ..fields}` with 1-based indices (docs/model.md §9).
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
         let mut m = serializer.serialize_map(None)?;
         m.serialize_entry("t", &self.t)?;
@@ -159,18 +286,41 @@ impl Serialize for Event {
 
 /// Receives a run as it happens.
 pub trait Recorder {
-    /// One recorded row.
-    fn frame(&mut self, frame: &Frame<'_>) -> io::Result<()>;
+    /// Called once, before the first event or row. The default does
+    /// nothing.
+    fn begin(&mut self, layout: &RunLayout) -> Result<(), RecordError> {
+        let _ = layout;
+        Ok(())
+    }
     /// One event; a step's events arrive before its frame.
-    fn event(&mut self, event: &Event) -> io::Result<()>;
+    fn event(&mut self, event: &Event) -> Result<(), RecordError>;
+    /// One recorded row; [`Flow::Stop`] ends the run after it.
+    fn frame(&mut self, frame: &Frame<'_>) -> Result<Flow, RecordError>;
 }
 
 impl<R: Recorder + ?Sized> Recorder for &mut R {
-    fn frame(&mut self, frame: &Frame<'_>) -> io::Result<()> {
+    fn begin(&mut self, layout: &RunLayout) -> Result<(), RecordError> {
+        (**self).begin(layout)
+    }
+    fn event(&mut self, event: &Event) -> Result<(), RecordError> {
+        (**self).event(event)
+    }
+    fn frame(&mut self, frame: &Frame<'_>) -> Result<Flow, RecordError> {
         (**self).frame(frame)
     }
-    fn event(&mut self, event: &Event) -> io::Result<()> {
-        (**self).event(event)
+}
+
+/// Records nothing: for measuring the simulation alone, or running it for
+/// its side effects (a learner's training).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Discard;
+
+impl Recorder for Discard {
+    fn event(&mut self, _: &Event) -> Result<(), RecordError> {
+        Ok(())
+    }
+    fn frame(&mut self, _: &Frame<'_>) -> Result<Flow, RecordError> {
+        Ok(Flow::Continue)
     }
 }
 
@@ -193,38 +343,45 @@ impl<R> EveryKth<R> {
 }
 
 impl<R: Recorder> Recorder for EveryKth<R> {
-    fn frame(&mut self, frame: &Frame<'_>) -> io::Result<()> {
-        if frame.step % self.every == 0 || frame.last { self.inner.frame(frame) } else { Ok(()) }
+    fn begin(&mut self, layout: &RunLayout) -> Result<(), RecordError> {
+        self.inner.begin(layout)
     }
-    fn event(&mut self, event: &Event) -> io::Result<()> {
+    fn event(&mut self, event: &Event) -> Result<(), RecordError> {
         self.inner.event(event)
+    }
+    fn frame(&mut self, frame: &Frame<'_>) -> Result<Flow, RecordError> {
+        if frame.step % self.every == 0 || frame.last { self.inner.frame(frame) } else { Ok(Flow::Continue) }
     }
 }
 
 macro_rules! tuple_recorder {
     ($($name:ident . $idx:tt),+) => {
         impl<$($name: Recorder),+> Recorder for ($($name,)+) {
-            fn frame(&mut self, frame: &Frame<'_>) -> io::Result<()> {
-                $(self.$idx.frame(frame)?;)+
+            fn begin(&mut self, layout: &RunLayout) -> Result<(), RecordError> {
+                $(self.$idx.begin(layout)?;)+
                 Ok(())
             }
-            fn event(&mut self, event: &Event) -> io::Result<()> {
+            fn event(&mut self, event: &Event) -> Result<(), RecordError> {
                 $(self.$idx.event(event)?;)+
                 Ok(())
+            }
+            fn frame(&mut self, frame: &Frame<'_>) -> Result<Flow, RecordError> {
+                let mut flow = Flow::Continue;
+                $(flow = flow.and(self.$idx.frame(frame)?);)+
+                Ok(flow)
             }
         }
     };
 }
 tuple_recorder!(A.0, B.1);
 tuple_recorder!(A.0, B.1, C.2);
+tuple_recorder!(A.0, B.1, C.2, D.3);
 
 /// The scalar columns of one row, as [`MemoryRecorder`] keeps them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RowRecord {
     /// `t_k` (s).
     pub t: f64,
-    /// Router state and control.
-    pub router: RouterFrame,
     /// Def. 3.3.
     pub connected: bool,
     /// `Upsilon_k`.
@@ -243,17 +400,24 @@ pub struct MemoryRecorder {
     pub sensors: Vec<SensorFrame>,
     /// Sensors per row.
     pub sensors_per_row: usize,
+    /// Router frames of every row, row-major like `sensors`.
+    pub routers: Vec<RouterFrame>,
+    /// Routers per row.
+    pub routers_per_row: usize,
     /// Every event in order.
     pub events: Vec<Event>,
 }
 
 impl MemoryRecorder {
-    /// An empty recorder with room for `rows` rows of `sensors` sensors.
+    /// An empty recorder with room for `rows` rows of `sensors` sensors and
+    /// one router.
     pub fn with_capacity(rows: usize, sensors: usize) -> Self {
         Self {
             rows: Vec::with_capacity(rows),
             sensors: Vec::with_capacity(rows * sensors),
             sensors_per_row: sensors,
+            routers: Vec::with_capacity(rows),
+            routers_per_row: 1,
             events: Vec::new(),
         }
     }
@@ -263,6 +427,7 @@ impl MemoryRecorder {
     pub fn clear(&mut self) {
         self.rows.clear();
         self.sensors.clear();
+        self.routers.clear();
         self.events.clear();
     }
 
@@ -270,39 +435,26 @@ impl MemoryRecorder {
     pub fn sensors_at(&self, k: usize) -> &[SensorFrame] {
         &self.sensors[k * self.sensors_per_row..(k + 1) * self.sensors_per_row]
     }
+
+    /// Router frames of row `k`.
+    pub fn routers_at(&self, k: usize) -> &[RouterFrame] {
+        &self.routers[k * self.routers_per_row..(k + 1) * self.routers_per_row]
+    }
 }
 
 impl Recorder for MemoryRecorder {
-    fn frame(&mut self, f: &Frame<'_>) -> io::Result<()> {
-        self.sensors_per_row = f.sensors.len();
-        self.rows.push(RowRecord {
-            t: f.t,
-            router: f.router,
-            connected: f.connected,
-            reward: f.reward,
-            target: f.target,
-        });
-        self.sensors.extend_from_slice(f.sensors);
-        Ok(())
-    }
-    fn event(&mut self, event: &Event) -> io::Result<()> {
+    fn event(&mut self, event: &Event) -> Result<(), RecordError> {
         self.events.push(*event);
         Ok(())
     }
-}
-
-/// The header of `trajectory.csv` for `sensors` sensors (SPEC section 8).
-pub fn csv_header(sensors: usize) -> String {
-    let mut cols = vec!["t".to_string()];
-    for i in 1..=sensors {
-        for c in ["x", "y", "theta", "v", "a", "omega", "eta_t", "eta_c", "eta_o", "covered"] {
-            cols.push(format!("s{i}_{c}"));
-        }
+    fn frame(&mut self, f: &Frame<'_>) -> Result<Flow, RecordError> {
+        self.sensors_per_row = f.sensors.len();
+        self.routers_per_row = f.routers.len();
+        self.rows.push(RowRecord { t: f.t, connected: f.connected, reward: f.reward, target: f.target });
+        self.sensors.extend_from_slice(f.sensors);
+        self.routers.extend_from_slice(f.routers);
+        Ok(Flow::Continue)
     }
-    for c in ["r_x", "r_y", "r_z", "r_vx", "r_vy", "r_vz", "r_ux", "r_uy", "r_uz", "connected", "reward", "target"] {
-        cols.push(c.to_string());
-    }
-    cols.join(",")
 }
 
 /// Writes `trajectory.csv`: header first, then one row per frame; floats in
@@ -310,20 +462,53 @@ pub fn csv_header(sensors: usize) -> String {
 #[derive(Debug)]
 pub struct CsvRecorder<W: Write> {
     out: W,
+    sink: String,
     line: Vec<u8>,
     header_written: bool,
 }
 
 impl<W: Write> CsvRecorder<W> {
-    /// A recorder writing to `out` (buffer it).
+    /// A recorder writing to `out` (buffer it), named `trajectory.csv` in
+    /// errors.
     pub fn new(out: W) -> Self {
-        Self { out, line: Vec::with_capacity(1024), header_written: false }
+        Self { out, sink: TRAJECTORY_FILE.to_string(), line: Vec::with_capacity(1024), header_written: false }
     }
 
     /// Flushes and returns the writer.
-    pub fn finish(mut self) -> io::Result<W> {
-        self.out.flush()?;
+    pub fn finish(mut self) -> Result<W, RecordError> {
+        self.out.flush().map_err(|e| RecordError::new(&self.sink, e))?;
         Ok(self.out)
+    }
+
+    fn write_header(&mut self, layout: &TrajectoryLayout) -> io::Result<()> {
+        self.header_written = true;
+        writeln!(self.out, "{}", layout.header())
+    }
+
+    fn write_row(&mut self, f: &Frame<'_>) -> io::Result<()> {
+        if !self.header_written {
+            self.write_header(&TrajectoryLayout { sensors: f.sensors.len(), routers: f.routers.len() })?;
+        }
+        let line = &mut self.line;
+        line.clear();
+        push_float(line, f.t);
+        for s in f.sensors {
+            for x in [s.x, s.y, s.theta, s.v, s.a, s.omega, s.eta_t, s.eta_c, s.eta_o] {
+                push_float(line, x);
+            }
+            push_flag(line, s.covered);
+        }
+        for r in f.routers {
+            for x in r.position.to_array().into_iter().chain(r.velocity.to_array()).chain(r.input.to_array()) {
+                push_float(line, x);
+            }
+        }
+        push_flag(line, f.connected);
+        push_float(line, f.reward);
+        let target = f.target.map_or(0, TargetId::number);
+        line.extend_from_slice(target.to_string().as_bytes());
+        line.push(b'\n');
+        self.out.write_all(line)
     }
 }
 
@@ -338,34 +523,17 @@ fn push_flag(line: &mut Vec<u8>, b: bool) {
 }
 
 impl<W: Write> Recorder for CsvRecorder<W> {
-    fn frame(&mut self, f: &Frame<'_>) -> io::Result<()> {
-        if !self.header_written {
-            writeln!(self.out, "{}", csv_header(f.sensors.len()))?;
-            self.header_written = true;
-        }
-        let line = &mut self.line;
-        line.clear();
-        push_float(line, f.t);
-        for s in f.sensors {
-            for x in [s.x, s.y, s.theta, s.v, s.a, s.omega, s.eta_t, s.eta_c, s.eta_o] {
-                push_float(line, x);
-            }
-            push_flag(line, s.covered);
-        }
-        let r = &f.router;
-        for x in r.position.to_array().into_iter().chain(r.velocity.to_array()).chain(r.input.to_array()) {
-            push_float(line, x);
-        }
-        push_flag(line, f.connected);
-        push_float(line, f.reward);
-        let target = f.target.map_or(0, TargetId::number);
-        line.extend_from_slice(target.to_string().as_bytes());
-        line.push(b'\n');
-        self.out.write_all(line)
+    fn begin(&mut self, layout: &RunLayout) -> Result<(), RecordError> {
+        self.write_header(&layout.trajectory).map_err(|e| RecordError::new(&self.sink, e))
     }
 
-    fn event(&mut self, _: &Event) -> io::Result<()> {
+    fn event(&mut self, _: &Event) -> Result<(), RecordError> {
         Ok(())
+    }
+
+    fn frame(&mut self, f: &Frame<'_>) -> Result<Flow, RecordError> {
+        self.write_row(f).map_err(|e| RecordError::new(&self.sink, e))?;
+        Ok(Flow::Continue)
     }
 }
 
@@ -382,19 +550,20 @@ impl<W: Write> EventLog<W> {
     }
 
     /// Flushes and returns the writer.
-    pub fn finish(mut self) -> io::Result<W> {
-        self.out.flush()?;
+    pub fn finish(mut self) -> Result<W, RecordError> {
+        self.out.flush().map_err(|e| RecordError::new(EVENTS_FILE, e))?;
         Ok(self.out)
     }
 }
 
 impl<W: Write> Recorder for EventLog<W> {
-    fn frame(&mut self, _: &Frame<'_>) -> io::Result<()> {
-        Ok(())
+    fn event(&mut self, event: &Event) -> Result<(), RecordError> {
+        let fail = |e: io::Error| RecordError::new(EVENTS_FILE, e);
+        serde_json::to_writer(&mut self.out, event).map_err(|e| fail(e.into()))?;
+        self.out.write_all(b"\n").map_err(fail)
     }
-    fn event(&mut self, event: &Event) -> io::Result<()> {
-        serde_json::to_writer(&mut self.out, event)?;
-        self.out.write_all(b"\n")
+    fn frame(&mut self, _: &Frame<'_>) -> Result<Flow, RecordError> {
+        Ok(Flow::Continue)
     }
 }
 
@@ -404,9 +573,10 @@ mod tests {
 
     #[test]
     fn header_has_the_spec_columns() {
-        let h = csv_header(2);
+        let h = TrajectoryLayout { sensors: 2, routers: 1 }.header();
         let cols: Vec<&str> = h.split(',').collect();
         assert_eq!(cols.len(), 1 + 2 * 10 + 12);
+        assert_eq!(TrajectoryLayout { sensors: 2, routers: 1 }.width(), cols.len());
         assert_eq!(&cols[..3], ["t", "s1_x", "s1_y"]);
         assert_eq!(cols[10], "s1_covered");
         assert_eq!(cols[11], "s2_x");
@@ -435,11 +605,11 @@ mod tests {
             step: 0,
             t: 0.0,
             sensors: &sensors,
-            router: RouterFrame {
+            routers: &[RouterFrame {
                 position: DVec3::new(1.0 / 3.0, 0.0, 1.0),
                 velocity: DVec3::ZERO,
                 input: DVec3::ZERO,
-            },
+            }],
             connected: true,
             reward: 1.5,
             target: Some(TargetId(0)),
@@ -448,7 +618,7 @@ mod tests {
             last: true,
         };
         let mut rec = CsvRecorder::new(Vec::new());
-        rec.frame(&frame).unwrap();
+        assert_eq!(rec.frame(&frame).unwrap(), Flow::Continue);
         let text = String::from_utf8(rec.finish().unwrap()).unwrap();
         let row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
         assert_eq!(row[1].parse::<f64>().unwrap(), 0.1);

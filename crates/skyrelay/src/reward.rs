@@ -1,7 +1,22 @@
 //! The router reward, eqs. (15)-(18) (SPEC section 5).
 
-use crate::scenario::RewardParams;
 use glam::DVec3;
+
+/// Router reward parameters, eqs. (15)-(18).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RewardParams {
+    /// `zeta` of eq. (15) (the paper's "eta = 0.5").
+    pub zeta: f64,
+    /// `tau` (m) of eq. (15); paper 0.275.
+    pub tau: f64,
+    /// Diagonal `(a, b, c)` of `R_r`, eq. (17); paper 0.5 each.
+    pub weights: [f64; 3],
+}
+
+impl RewardParams {
+    /// The paper's values (Sec. 5; SPEC section 5 and 7 defaults).
+    pub const PAPER: RewardParams = RewardParams { zeta: 0.5, tau: 0.275, weights: [0.5; 3] };
+}
 
 /// The terms of eq. (18) at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]

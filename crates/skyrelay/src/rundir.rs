@@ -7,7 +7,7 @@
 
 use crate::metrics::Summary;
 use crate::output::{EVENTS_FILE, INCOMPLETE_FILE, SCENE_FILE, SUMMARY_FILE, TRAJECTORY_FILE};
-use crate::record::csv_header;
+use crate::record::TrajectoryLayout;
 use crate::scene::Scene;
 use std::fs::{self, File};
 use std::io::{self, BufRead, BufReader, Read};
@@ -165,13 +165,13 @@ impl RunData {
 }
 
 fn open(path: &Path) -> Result<File, RunDirError> {
-    crate::output::open_input(path)
+    crate::fsio::open_input(path)
         .map(|(file, _)| file)
         .map_err(|error| RunDirError::Io { path: path.to_path_buf(), error })
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, RunDirError> {
-    let bytes = crate::output::read_input(path, MAX_SMALL_FILE)
+    let bytes = crate::fsio::read_input(path, MAX_SMALL_FILE)
         .map_err(|error| RunDirError::Io { path: path.to_path_buf(), error })?;
     serde_json::from_slice(&bytes).map_err(|e| RunDirError::Invalid {
         path: path.to_path_buf(),
@@ -220,7 +220,7 @@ fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError
     if !next_line(&mut reader, &mut buf, path, 1)? {
         return Err(invalid(1, 1, "the file is empty, expected the header row".into()));
     }
-    let header = csv_header(sensors);
+    let header = TrajectoryLayout { sensors, routers: 1 }.header();
     if buf != header {
         let column = buf.chars().zip(header.chars()).take_while(|(a, b)| a == b).count() + 1;
         return Err(invalid(

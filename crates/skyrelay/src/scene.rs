@@ -7,8 +7,9 @@
 //! Footprints keep their exact shape (box, circle, polygon); viewers
 //! tessellate them with [`Footprint::outline`].
 
+use crate::environment::Prism;
 use crate::geometry::{OrientedBox, Shape};
-use crate::scenario::{RouterController, Scenario};
+use crate::scenario::Scenario;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
@@ -51,7 +52,9 @@ pub struct Scene {
     pub sensing_distance: f64,
     /// `delta_r` (m): the router's coverage radius.
     pub coverage_radius: f64,
-    /// Router controller: `"potential"` or `"lspi"`.
+    /// The router controller's name: `"potential"`, `"centroid"`, `"lspi"`,
+    /// or that of a controller of the user's
+    /// ([`crate::router::RouterController::name`]).
     pub router_controller: String,
 }
 
@@ -146,8 +149,7 @@ impl Footprint {
 impl Scene {
     /// The scene of a validated scenario.
     pub fn of(scenario: &Scenario) -> Scene {
-        let prism =
-            |p: &crate::scenario::Prism| ScenePrism { footprint: Footprint::of(&p.footprint), height: p.height };
+        let prism = |p: &Prism| ScenePrism { footprint: Footprint::of(&p.footprint), height: p.height };
         Scene {
             format: FORMAT.to_string(),
             version: VERSION,
@@ -164,11 +166,7 @@ impl Scene {
             fov_half_angle: scenario.sensors.fov.half_angle,
             sensing_distance: scenario.sensors.sensing_distance,
             coverage_radius: scenario.router.coverage_radius,
-            router_controller: match scenario.router.controller {
-                RouterController::Potential(_) => "potential",
-                RouterController::Lspi(_) => "lspi",
-            }
-            .to_string(),
+            router_controller: scenario.router.controller.name().to_string(),
         }
     }
 

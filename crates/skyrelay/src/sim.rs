@@ -1,25 +1,35 @@
-//! The step pipeline (SPEC section 6).
+//! The step pipeline (docs/model.md §6): a [`Simulation`] advances a
+//! [`World`] step by step, asking the sensors' potential field (Algorithm 1,
+//! eqs. 7-14), each router's [`RouterController`] and the
+//! [`CommsModel`] for their decisions, and hands every row and event to a
+//! [`Recorder`].
 
-use crate::comms::{is_covered, router_distance};
-use crate::control::router::potential_router_control;
-use crate::control::sensor::{Gains, SensorContext, sensor_control};
+use crate::agent::{MobileRouter, MobileSensor, RouterId, SensorId, SensorInput};
+use crate::comms::{CommsModel, DiskModel, NetworkView, router_distance};
+use crate::environment::{Prism, RepellerId};
 use crate::integrate::{HeldControls, Integrator};
-use crate::lspi::pilot::LspiPilot;
 use crate::metrics::{Summary, SummaryRecorder};
-use crate::record::{Contact, Event, EventKind, Frame, MemoryRecorder, Recorder, RouterFrame, SensorFrame};
+use crate::mission::Mission;
+use crate::record::{
+    Contact, Event, EventKind, Flow, Frame, MemoryRecorder, RecordError, Recorder, RouterFrame, RunLayout, SensorFrame,
+    TrajectoryLayout,
+};
 use crate::reward::{Reward, connectivity_reward};
-use crate::scenario::{AdvanceRule, PotentialGains, RouterController, Scenario};
-use crate::world::{self, MobileRouter, MobileSensor, Repeller, RepellerId, SensorId, SensorInput, TargetId};
+use crate::router::{RouterContext, RouterController, StepOutcome};
+use crate::scenario::Scenario;
+use crate::sensor::{Gains, SensorContext, sensor_control};
+use crate::world::World;
 use glam::DVec3;
-use std::io;
+use std::any::Any;
 use std::time::Instant;
 
 /// Why a run stopped before its end.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum SimError {
-    /// A recorder failed to write.
+    /// A recorder failed.
     #[error("recording the run failed: {0}")]
-    Record(#[from] io::Error),
+    Record(#[from] RecordError),
     /// A state, control or reward overflowed to infinity or NaN: the
     /// scenario's magnitudes (speeds, gains, distances) exceed what double
     /// precision can carry. Nothing non-finite is ever recorded.
@@ -37,7 +47,7 @@ pub enum SimError {
 }
 
 /// The first non-finite quantity of a row, named for a message.
-fn first_non_finite(sensors: &[SensorFrame], router: &RouterFrame, reward: f64) -> Option<(String, f64)> {
+fn first_non_finite(sensors: &[SensorFrame], routers: &[RouterFrame], reward: f64) -> Option<(String, f64)> {
     // Fast path: `x * 0` is 0 for every finite `x` and NaN otherwise, so the
     // sum is 0 exactly when the whole row is finite.
     let zero = |v: &[f64]| v.iter().map(|x| x * 0.0).sum::<f64>();
@@ -45,7 +55,9 @@ fn first_non_finite(sensors: &[SensorFrame], router: &RouterFrame, reward: f64) 
     for f in sensors {
         probe += zero(&[f.x, f.y, f.theta, f.v, f.a, f.omega]);
     }
-    probe += zero(&router.position.to_array()) + zero(&router.velocity.to_array()) + zero(&router.input.to_array());
+    for r in routers {
+        probe += zero(&r.position.to_array()) + zero(&r.velocity.to_array()) + zero(&r.input.to_array());
+    }
     if probe == 0.0 {
         return None;
     }
@@ -56,10 +68,14 @@ fn first_non_finite(sensors: &[SensorFrame], router: &RouterFrame, reward: f64) 
             return Some((format!("sensor {} {name}", i + 1), *v));
         }
     }
-    let named = [("position", router.position), ("velocity", router.velocity), ("control", router.input)];
-    for (name, v) in named {
-        if let Some(x) = v.to_array().into_iter().find(|x| !x.is_finite()) {
-            return Some((format!("router {name}"), x));
+    for (k, router) in routers.iter().enumerate() {
+        let named = [("position", router.position), ("velocity", router.velocity), ("control", router.input)];
+        for (name, v) in named {
+            if let Some(x) = v.to_array().into_iter().find(|x| !x.is_finite()) {
+                // One router is "the router", as before there could be more.
+                let who = if routers.len() == 1 { "router".to_string() } else { format!("router {}", k + 1) };
+                return Some((format!("{who} {name}"), x));
+            }
         }
     }
     (!reward.is_finite()).then(|| ("reward".to_string(), reward))
@@ -85,53 +101,71 @@ pub enum StepStatus {
     Finished,
 }
 
-/// Progress through the target sequence (Sec. 4.1, SPEC section 4).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Mission {
-    /// The team's current target; `None` once every target is measured.
-    pub current: Option<TargetId>,
-    /// Which sensors have measured the current target.
-    pub measured: Vec<bool>,
+/// Builds a [`Simulation`] of a scenario, optionally with router
+/// controllers or a communication model of your own instead of the
+/// scenario's.
+///
+/// ```
+/// # use skyrelay::{Scenario, Simulation};
+/// # use skyrelay::router::centroid::{CentroidGains, CentroidRouter};
+/// # let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper.toml");
+/// let scenario = Scenario::load(&path)?;
+/// let sim = Simulation::builder(&scenario)
+///     .router(Box::new(CentroidRouter { gains: CentroidGains::DEFAULT }))
+///     .build();
+/// assert_eq!(sim.controllers()[0].name(), "centroid");
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug)]
+pub struct SimulationBuilder<'a> {
+    scenario: &'a Scenario,
+    controllers: Option<Vec<Box<dyn RouterController>>>,
+    comms: Option<Box<dyn CommsModel>>,
 }
 
-/// The controller flying the router, with its state.
-#[derive(Debug, Clone)]
-pub enum RouterPilot {
-    /// The potential router, eqs. (24)-(26).
-    Potential(PotentialGains),
-    /// The LSPI router (Algorithm 2), frozen or learning.
-    Lspi(Box<LspiPilot>),
-}
+impl SimulationBuilder<'_> {
+    /// Flies the scenario's router with `controller` instead of the one its
+    /// file names.
+    pub fn router(mut self, controller: Box<dyn RouterController>) -> Self {
+        self.controllers = Some(vec![controller]);
+        self
+    }
 
-impl RouterPilot {
-    /// The pilot `scenario` asks for; an LSPI router explores with the
-    /// scenario's seed.
-    pub fn for_scenario(scenario: &Scenario) -> Self {
-        match &scenario.router.controller {
-            RouterController::Potential(gains) => RouterPilot::Potential(*gains),
-            RouterController::Lspi(settings) => RouterPilot::Lspi(Box::new(LspiPilot::new(settings, scenario.seed))),
-        }
+    /// Decides coverage and connectivity with `comms` instead of the disk
+    /// model of Defs. 3.1-3.3.
+    pub fn comms(mut self, comms: Box<dyn CommsModel>) -> Self {
+        self.comms = Some(comms);
+        self
+    }
+
+    /// The simulation at `t = 0`.
+    pub fn build(self) -> Simulation {
+        let scenario = self.scenario;
+        let controllers = self.controllers.unwrap_or_else(|| vec![scenario.router.controller.build(scenario.seed)]);
+        Simulation::assemble(scenario, controllers, self.comms.unwrap_or_else(|| Box::new(DiskModel)))
     }
 }
 
-/// A run in progress: the scenario, the world state, and the scratch space
-/// of the step loop. [`Simulation::step`] does one step; [`Simulation::run`]
-/// does them all.
-#[derive(Debug, Clone)]
+/// A run in progress: the scenario, the world, the controllers and the
+/// scratch space of the step loop. [`Simulation::step`] does one step;
+/// [`Simulation::run`] does them all.
+#[derive(Debug)]
 pub struct Simulation {
     scenario: Scenario,
-    repellers: Vec<Repeller>,
-    sensors: Vec<MobileSensor>,
-    router: MobileRouter,
+    world: World,
     mission: Mission,
-    pilot: RouterPilot,
+    controllers: Vec<Box<dyn RouterController>>,
+    comms: Box<dyn CommsModel>,
     integrator: Integrator,
+    layout: RunLayout,
     step: usize,
     last_step: usize,
+    begun: bool,
     finished: bool,
-    mission_announced: bool,
-    /// Coverage at the previous row (held before `t_0`, SPEC section 9).
+    /// Coverage at the previous row (held before `t_0`, docs/model.md §9).
     covered: Vec<bool>,
+    /// Coverage at this row, from the communication model.
+    covered_now: Vec<bool>,
     /// Sensor-repeller pairs `(i, k)` in collision at the previous row, in
     /// increasing order (sparse, like `pair_contact`).
     repeller_contact: Vec<(usize, usize)>,
@@ -148,46 +182,71 @@ pub struct Simulation {
     inputs: Vec<SensorInput>,
     /// Each sensor's gains from Algorithm 1 at this step.
     gains: Vec<Gains>,
-    /// Each sensor's xy distance to the router at this step (m).
-    router_distances: Vec<f64>,
     /// `(sin, cos)` of each heading at this step, from the controller.
     heading_trig: Vec<(f64, f64)>,
     /// Scratch: `rho_o` of one sensor to each repeller (m).
     distances: Vec<f64>,
+    /// Each sensor's xy distance to each router at this step (m), router
+    /// by router (`r * L + i`).
+    router_distances: Vec<f64>,
+    /// Each router's coverage radius `delta_r` (m).
+    coverage_radii: Vec<f64>,
+    /// Each router's control at this step (m/s^2).
+    router_inputs: Vec<DVec3>,
+    /// Each router's `Upsilon_k`, eq. (18).
+    router_rewards: Vec<f64>,
+    /// Scratch: agents' 3-D positions for the communication model (m).
+    sensor_points: Vec<DVec3>,
+    router_points: Vec<DVec3>,
     frames: Vec<SensorFrame>,
+    router_frames: Vec<RouterFrame>,
     events: Vec<Event>,
 }
 
 impl Simulation {
-    /// A simulation at `t = 0` of `scenario`.
+    /// A simulation at `t = 0` of `scenario`, with the controllers and
+    /// communication model it names.
     pub fn new(scenario: &Scenario) -> Self {
-        Self::with_pilot(scenario, RouterPilot::for_scenario(scenario))
+        Self::builder(scenario).build()
     }
 
-    /// A simulation at `t = 0` of `scenario` with the router flown by
-    /// `pilot` instead of the scenario's controller: how a learner is
-    /// carried from one episode to the next ([`Self::into_pilot`]).
-    pub fn with_pilot(scenario: &Scenario, mut pilot: RouterPilot) -> Self {
-        if let RouterPilot::Lspi(p) = &mut pilot {
-            p.begin_episode(scenario.dt);
+    /// A builder for a simulation of `scenario` with parts of your own.
+    pub fn builder(scenario: &Scenario) -> SimulationBuilder<'_> {
+        SimulationBuilder { scenario, controllers: None, comms: None }
+    }
+
+    fn assemble(
+        scenario: &Scenario,
+        mut controllers: Vec<Box<dyn RouterController>>,
+        comms: Box<dyn CommsModel>,
+    ) -> Self {
+        for c in &mut controllers {
+            c.begin(scenario.dt);
         }
-        let (sensors, router) = world::initial_agents(scenario);
-        let repellers = world::repellers(scenario);
-        let l = sensors.len();
-        let r = repellers.len();
+        let world = World::new(scenario);
+        let (l, k, r) = (world.sensors.len(), world.routers.len(), world.repellers.len());
         let i = &scenario.integrator;
+        let layout = RunLayout {
+            scenario: scenario.name.clone(),
+            integrator: i.method.name().to_string(),
+            dt: scenario.dt,
+            steps: scenario.steps(),
+            targets: scenario.targets.len(),
+            trajectory: TrajectoryLayout { sensors: l, routers: k },
+            controllers: controllers.iter().map(|c| c.name().to_string()).collect(),
+        };
         Simulation {
             integrator: Integrator::new(i.method, i.rtol, i.atol),
-            mission: Mission {
-                current: (!scenario.targets.is_empty()).then_some(TargetId(0)),
-                measured: vec![false; l],
-            },
+            mission: Mission::new(scenario.targets.len(), l),
+            layout,
             step: 0,
             last_step: scenario.steps(),
+            begun: false,
             finished: false,
-            mission_announced: false,
-            pilot,
+            controllers,
+            comms,
             covered: vec![true; l],
+            covered_now: vec![true; l],
             repeller_contact: Vec::new(),
             repeller_contact_now: Vec::new(),
             min_repeller_distance: f64::INFINITY,
@@ -196,14 +255,18 @@ impl Simulation {
             gains: Vec::with_capacity(l),
             inputs: vec![SensorInput::default(); l],
             heading_trig: vec![(0.0, 1.0); l],
-            router_distances: vec![0.0; l],
             distances: vec![0.0; r],
+            router_distances: vec![0.0; k * l],
+            coverage_radii: vec![scenario.router.coverage_radius; k],
+            router_inputs: vec![DVec3::ZERO; k],
+            router_rewards: vec![0.0; k],
+            sensor_points: Vec::with_capacity(l),
+            router_points: Vec::with_capacity(k),
             frames: vec![SensorFrame::default(); l],
+            router_frames: Vec::with_capacity(k),
             events: Vec::new(),
             scenario: scenario.clone(),
-            repellers,
-            sensors,
-            router,
+            world,
         }
     }
 
@@ -212,24 +275,35 @@ impl Simulation {
         &self.scenario
     }
 
+    /// The world: environment and the agents' current states.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
     /// The sensors' current states.
     pub fn sensors(&self) -> &[MobileSensor] {
-        &self.sensors
+        &self.world.sensors
     }
 
-    /// The router's current state.
-    pub fn router(&self) -> &MobileRouter {
-        &self.router
+    /// The routers' current states.
+    pub fn routers(&self) -> &[MobileRouter] {
+        &self.world.routers
     }
 
-    /// The router's controller.
-    pub fn pilot(&self) -> &RouterPilot {
-        &self.pilot
+    /// The routers' controllers, in router order.
+    pub fn controllers(&self) -> &[Box<dyn RouterController>] {
+        &self.controllers
     }
 
-    /// Ends the simulation, handing back the router's controller.
-    pub fn into_pilot(self) -> RouterPilot {
-        self.pilot
+    /// Ends the simulation, handing back the routers' controllers (a
+    /// learner is carried from one episode to the next this way).
+    pub fn into_controllers(self) -> Vec<Box<dyn RouterController>> {
+        self.controllers
+    }
+
+    /// What the run records, as its recorders are told.
+    pub fn layout(&self) -> &RunLayout {
+        &self.layout
     }
 
     /// Target progress.
@@ -247,36 +321,55 @@ impl Simulation {
         &self.integrator
     }
 
-    /// One step `k` at `t_k = k dt`, in SPEC section 6's order:
+    /// One step `k` at `t_k = k dt`, in docs/model.md §6's order:
     /// 1. update measured targets from the state at `t_k`, advancing (and
     ///    testing the next target from the same state) while the advance rule
     ///    holds;
-    /// 2. compute every control: each sensor's (Algorithm 1, eqs. 7-14) and
-    ///    the router's (eqs. 24-26);
+    /// 2. decide coverage and connectivity (the communication model), then
+    ///    compute every control: each sensor's (Algorithm 1, eqs. 7-14) and
+    ///    each router's (its controller, e.g. eqs. 24-26);
     /// 3. record the row for `t_k` (state, applied controls, gains, coverage,
     ///    `Upsilon_k`), after this step's events: targets, then coverage, then
-    ///    collisions;
-    /// 4. unless this was the last row (`k = N`, or the mission is complete
-    ///    with `stop_when_done`), integrate to `t_{k+1}`.
+    ///    collisions; then show each router controller the row's outcome;
+    /// 4. unless this was the last row (`k = N`, the mission is complete
+    ///    with `stop_when_done`, or a recorder said stop), integrate to
+    ///    `t_{k+1}`.
     ///
-    /// A row with any non-finite value is not recorded: the step fails with
+    /// Before the first row every recorder is told the run's layout. A row
+    /// with any non-finite value is not recorded: the step fails with
     /// [`SimError::NonFinite`] instead.
     pub fn step<R: Recorder + ?Sized>(&mut self, recorder: &mut R) -> Result<StepStatus, SimError> {
         if self.finished {
             return Ok(StepStatus::Finished);
+        }
+        if !self.begun {
+            self.begun = true;
+            recorder.begin(&self.layout)?;
         }
         let k = self.step;
         let dt = self.scenario.dt;
         let t = k as f64 * dt;
         self.events.clear();
 
-        self.update_targets(t);
-        let (u_r, rho_c) = self.compute_controls(k);
-        let (connected, min_clearance, min_separation) = self.connectivity_and_contacts(t);
-        // Eq. (18): Upsilon_k = rho_c(t_k) - u_r,k^T R u_r,k.
-        let upsilon = Reward::new(rho_c, u_r, &self.scenario.reward).total;
+        let sensors = &self.scenario.sensors;
+        self.mission.update(
+            t,
+            &self.world.sensors,
+            &self.world.targets,
+            sensors.sensing_distance,
+            sensors.advance,
+            &mut self.events,
+        );
+        let connected = self.coverage(t);
+        self.sensor_controls();
+        self.router_controls(k, t);
+        let (min_clearance, min_separation) = self.contacts(t);
+        // Eq. (18) per router, summed over the routers in order.
+        let upsilon = self.router_rewards[1..].iter().fold(self.router_rewards[0], |a, b| a + b);
 
-        for (((frame, s), u), g) in self.frames.iter_mut().zip(&self.sensors).zip(&self.inputs).zip(&self.gains) {
+        for ((((frame, s), u), g), c) in
+            self.frames.iter_mut().zip(&self.world.sensors).zip(&self.inputs).zip(&self.gains).zip(&self.covered_now)
+        {
             *frame = SensorFrame {
                 x: s.position.x,
                 y: s.position.y,
@@ -287,24 +380,27 @@ impl Simulation {
                 eta_t: g.target,
                 eta_c: g.connectivity,
                 eta_o: g.obstacle,
-                covered: frame.covered,
+                covered: *c,
             };
         }
-        let router = RouterFrame { position: self.router.position, velocity: self.router.velocity, input: u_r };
-        if let Some((what, value)) = first_non_finite(&self.frames, &router, upsilon) {
+        self.router_frames.clear();
+        for (r, u) in self.world.routers.iter().zip(&self.router_inputs) {
+            self.router_frames.push(RouterFrame { position: r.position, velocity: r.velocity, input: *u });
+        }
+        if let Some((what, value)) = first_non_finite(&self.frames, &self.router_frames, upsilon) {
             self.finished = true;
             return Err(SimError::NonFinite { t, what, value });
         }
         for e in &self.events {
             recorder.event(e)?;
         }
-        let complete = self.mission.current.is_none();
+        let complete = self.mission.is_complete();
         let last = k >= self.last_step || (self.scenario.stop_when_done && complete);
-        recorder.frame(&Frame {
+        let flow = recorder.frame(&Frame {
             step: k,
             t,
             sensors: &self.frames,
-            router,
+            routers: &self.router_frames,
             connected,
             reward: upsilon,
             target: self.mission.current,
@@ -312,13 +408,20 @@ impl Simulation {
             min_separation,
             last,
         })?;
+        for ((c, u), reward) in self.controllers.iter_mut().zip(&self.router_inputs).zip(&self.router_rewards) {
+            c.observe(&StepOutcome { step: k, t, control: *u, reward: *reward, connected });
+        }
 
-        if last {
+        if last || flow == Flow::Stop {
             self.finished = true;
             return Ok(StepStatus::Finished);
         }
-        let held = HeldControls { sensors: &self.inputs, heading_trig: Some(&self.heading_trig), router: u_r };
-        self.integrator.advance(&mut self.sensors, &mut self.router, &held, dt);
+        let held = HeldControls {
+            sensors: &self.inputs,
+            heading_trig: Some(&self.heading_trig),
+            routers: &self.router_inputs,
+        };
+        self.integrator.advance(&mut self.world.sensors, &mut self.world.routers, &held, dt);
         self.step += 1;
         Ok(StepStatus::Running)
     }
@@ -331,81 +434,101 @@ impl Simulation {
 
     /// Runs `scenario` to the end, keeping everything in memory.
     pub fn run_to_memory(scenario: &Scenario) -> Result<MemoryRecorder, SimError> {
+        Self::new(scenario).run_into_memory()
+    }
+
+    /// Runs this simulation to the end, keeping everything in memory.
+    pub fn run_into_memory(mut self) -> Result<MemoryRecorder, SimError> {
         // Reserve for the whole run, but not absurdly much up front for a
         // very long one: the vectors grow as needed past this.
-        let rows = scenario.steps().saturating_add(1).min(1 << 20);
-        let mut rec = MemoryRecorder::with_capacity(rows, scenario.sensor_starts.len());
-        let mut sim = Simulation::new(scenario);
-        sim.run(&mut rec)?;
+        let rows = self.last_step.saturating_add(1).min(1 << 20);
+        let mut rec = MemoryRecorder::with_capacity(rows, self.world.sensors.len());
+        self.run(&mut rec)?;
         Ok(rec)
     }
 
-    /// Runs `scenario` to the end with `pilot` flying the router, keeping
-    /// only its summary; returns the pilot too (a learner carries over). A
-    /// summary with a non-finite total is an error, as in a run directory.
-    pub fn run_summary(scenario: &Scenario, pilot: RouterPilot) -> Result<(Summary, RouterPilot), SimError> {
-        let mut summary = SummaryRecorder::for_scenario(scenario);
+    /// Runs `scenario` to the end with `controller` flying its router,
+    /// keeping only its summary; returns the controller too (a learner
+    /// carries over). A summary with a non-finite total is an error, as in
+    /// a run directory.
+    pub fn run_summary<C: RouterController>(scenario: &Scenario, controller: C) -> Result<(Summary, C), SimError> {
+        let (summary, mut controllers) =
+            Simulation::builder(scenario).router(Box::new(controller)).build().summarize()?;
+        let boxed: Box<dyn Any> = controllers.pop().expect("the router's controller");
+        let controller = boxed.downcast::<C>().expect("the controller handed in comes back");
+        Ok((summary, *controller))
+    }
+
+    /// Runs this simulation to the end keeping only its summary, and hands
+    /// back the routers' controllers. A summary with a non-finite total is
+    /// an error, as in a run directory.
+    pub fn summarize(mut self) -> Result<(Summary, Vec<Box<dyn RouterController>>), SimError> {
+        let mut summary = SummaryRecorder::for_scenario(&self.scenario);
         let started = Instant::now();
-        let mut sim = Simulation::with_pilot(scenario, pilot);
-        sim.run(&mut summary)?;
+        self.run(&mut summary)?;
         let summary = finite_summary(summary.finish(started.elapsed().as_secs_f64()))?;
-        Ok((summary, sim.into_pilot()))
+        Ok((summary, self.controllers))
     }
 
-    /// Stage 1: a sensor measures the current target at the first step where
-    /// `rho_t < d_sens`; the team advances under the advance rule, clearing
-    /// every `measured` flag, and tests the next target from the same state.
-    fn update_targets(&mut self, t: f64) {
-        let d_sens = self.scenario.sensors.sensing_distance;
-        while let Some(j) = self.mission.current {
-            let points = self.scenario.targets[j.0].points;
-            for (i, s) in self.sensors.iter().enumerate() {
-                let (rho_t, _) = crate::control::sensor::target_distance(s.position, points);
-                if !self.mission.measured[i] && rho_t < d_sens {
-                    self.mission.measured[i] = true;
-                    self.events.push(Event { t, kind: EventKind::TargetMeasured { sensor: SensorId(i), target: j } });
-                }
+    /// Stage 2a: each sensor's xy distance to each router, which coverage,
+    /// the router controllers and the reward use, and coverage and
+    /// connectivity (the communication model; Defs. 3.1-3.3 by default),
+    /// with the coverage events. Returns whether the network is connected.
+    fn coverage(&mut self, t: f64) -> bool {
+        let l = self.world.sensors.len();
+        for (r, router) in self.world.routers.iter().enumerate() {
+            let xy = router.position.truncate();
+            for (d, s) in self.router_distances[r * l..(r + 1) * l].iter_mut().zip(&self.world.sensors) {
+                *d = router_distance(xy, s.position);
             }
-            let advance = match self.scenario.sensors.advance {
-                AdvanceRule::All => self.mission.measured.iter().all(|m| *m),
-                AdvanceRule::Any => self.mission.measured.iter().any(|m| *m),
-            };
-            if !advance {
-                break;
+        }
+        self.sensor_points.clear();
+        self.sensor_points.extend(self.world.sensors.iter().map(MobileSensor::position3));
+        self.router_points.clear();
+        self.router_points.extend(self.world.routers.iter().map(|r| r.position));
+        let obstacles: &[Prism] = &self.scenario.obstacles;
+        let view = NetworkView {
+            sensors: &self.sensor_points,
+            routers: &self.router_points,
+            coverage_radii: &self.coverage_radii,
+            distances: &self.router_distances,
+            base_station: self.world.base_station,
+            obstacles,
+        };
+        let connected = self.comms.evaluate(&view, &mut self.covered_now);
+        for (i, (&now, before)) in self.covered_now.iter().zip(self.covered.iter_mut()).enumerate() {
+            if now != *before {
+                let sensor = SensorId(i);
+                let kind =
+                    if now { EventKind::CoverageRegained { sensor } } else { EventKind::CoverageLost { sensor } };
+                self.events.push(Event { t, kind });
+                *before = now;
             }
-            let next = (j.0 + 1 < self.scenario.targets.len()).then_some(TargetId(j.0 + 1));
-            self.events.push(Event { t, kind: EventKind::TargetAdvanced { target: j, next } });
-            self.mission.measured.fill(false);
-            self.mission.current = next;
         }
-        if self.mission.current.is_none() && !self.mission_announced {
-            self.mission_announced = true;
-            self.events.push(Event { t, kind: EventKind::MissionComplete });
-        }
+        connected
     }
 
-    /// Stage 2: every sensor's command and the router's, held over the step;
-    /// also each sensor's distance to the router, which stage 3 reuses, and
-    /// `rho_c(t_k)` (eq. 15), which the reward and the LSPI router use.
-    fn compute_controls(&mut self, k: usize) -> (DVec3, f64) {
+    /// Stage 2b: every sensor's command (Algorithm 1, eqs. 7-14), held over
+    /// the step; also the row's sensor-repeller contacts and clearance for
+    /// stage 3.
+    fn sensor_controls(&mut self) {
         let sc = &self.scenario;
         let cx = SensorContext {
             params: &sc.sensors,
             coverage_radius: sc.router.coverage_radius,
-            target: self.mission.current.map(|j| sc.targets[j.0].points),
-            repellers: &self.repellers,
+            target: self.mission.current.map(|j| self.world.targets[j.0].points),
+            repellers: &self.world.repellers,
             dt: sc.dt,
         };
         let body = sc.sensors.body_radius;
         self.gains.clear();
         self.repeller_contact_now.clear();
         self.min_repeller_distance = f64::INFINITY;
-        for i in 0..self.sensors.len() {
-            let cmd = sensor_control(i, &self.sensors, &cx, &mut self.distances);
+        for i in 0..self.world.sensors.len() {
+            let cmd = sensor_control(i, &self.world.sensors, &cx, &mut self.distances);
             self.inputs[i] = cmd.input;
             self.heading_trig[i] = cmd.heading_trig;
             self.gains.push(cmd.gains);
-            // For stage 3: this sensor's contacts and the row's clearance.
             for (k, &rho_o) in self.distances.iter().enumerate() {
                 if rho_o < self.min_repeller_distance {
                     self.min_repeller_distance = rho_o;
@@ -415,43 +538,42 @@ impl Simulation {
                 }
             }
         }
-        let router_xy = self.router.position.truncate();
-        for (d, s) in self.router_distances.iter_mut().zip(&self.sensors) {
-            *d = router_distance(router_xy, s.position);
-        }
-        let delta_r = sc.router.coverage_radius;
-        let rho_c = connectivity_reward(self.router_distances.iter().copied(), delta_r, &sc.reward);
-        let u_r = match &mut self.pilot {
-            RouterPilot::Potential(gains) => {
-                let sensors = self.sensors.iter().map(|s| s.position).zip(self.router_distances.iter().copied());
-                potential_router_control(self.router.position, self.router.velocity, sensors, gains, delta_r)
-            }
-            RouterPilot::Lspi(pilot) => pilot.control(k, &self.router, &self.sensors, rho_c, &sc.reward),
-        };
-        (u_r, rho_c)
     }
 
-    /// Stage 3, before recording: coverage (Defs. 3.1-3.3) and collisions,
-    /// with their events; returns whether the network is connected and the
-    /// row's minimum clearance and separation.
-    fn connectivity_and_contacts(&mut self, t: f64) -> (bool, Option<f64>, Option<f64>) {
-        let delta_r = self.scenario.router.coverage_radius;
-        let mut connected = true;
-        for i in 0..self.sensors.len() {
-            let covered = is_covered(self.router_distances[i], delta_r);
-            connected &= covered;
-            self.frames[i].covered = covered;
-            if covered != self.covered[i] {
-                let sensor = SensorId(i);
-                let kind =
-                    if covered { EventKind::CoverageRegained { sensor } } else { EventKind::CoverageLost { sensor } };
-                self.events.push(Event { t, kind });
-                self.covered[i] = covered;
-            }
+    /// Stage 2c: each router's control from its controller, and its reward
+    /// `Upsilon_k = rho_c(t_k) - u_r,k^T R u_r,k` (eqs. 15-18).
+    fn router_controls(&mut self, k: usize, t: f64) {
+        let sc = &self.scenario;
+        let l = self.world.sensors.len();
+        for (r, controller) in self.controllers.iter_mut().enumerate() {
+            let distances = &self.router_distances[r * l..(r + 1) * l];
+            let delta_r = self.coverage_radii[r];
+            let rho_c = connectivity_reward(distances.iter().copied(), delta_r, &sc.reward);
+            let cx = RouterContext {
+                step: k,
+                t,
+                dt: sc.dt,
+                id: RouterId(r),
+                routers: &self.world.routers,
+                sensors: &self.world.sensors,
+                distances,
+                covered: &self.covered_now,
+                coverage_radius: delta_r,
+                rho_c,
+                reward: &sc.reward,
+            };
+            let u = controller.control(&cx);
+            self.router_inputs[r] = u;
+            self.router_rewards[r] = Reward::new(rho_c, u, &sc.reward).total;
         }
+    }
 
+    /// Stage 3, before recording: collisions with their events; returns
+    /// the row's minimum clearance and separation.
+    fn contacts(&mut self, t: f64) -> (Option<f64>, Option<f64>) {
         let body = self.scenario.sensors.body_radius;
-        let (l, r) = (self.sensors.len(), self.repellers.len());
+        let sensors = &self.world.sensors;
+        let (l, r) = (sensors.len(), self.world.repellers.len());
         let mut min_separation = f64::INFINITY;
         self.pair_contact_now.clear();
         // Walk the previous rows' sorted contact lists alongside this row's,
@@ -464,15 +586,15 @@ impl Simulation {
             while let Some((_, k)) = now_rep.next_if(|c| c.0 == i) {
                 while previous_rep.next_if(|c| *c < (i, k)).is_some() {}
                 if previous_rep.next_if_eq(&(i, k)).is_none() {
-                    let with = match self.repellers[k].id {
+                    let with = match self.world.repellers[k].id {
                         RepellerId::Obstacle(o) => Contact::Obstacle(o),
                         RepellerId::Wall(w) => Contact::Wall(w),
                     };
                     self.events.push(Event { t, kind: EventKind::Collision { sensor, with } });
                 }
             }
-            let p = self.sensors[i].position;
-            for (m, other) in self.sensors.iter().enumerate().skip(i + 1) {
+            let p = sensors[i].position;
+            for (m, other) in sensors.iter().enumerate().skip(i + 1) {
                 let rho_s = p.distance(other.position);
                 if rho_s < min_separation {
                     min_separation = rho_s;
@@ -494,6 +616,6 @@ impl Simulation {
         std::mem::swap(&mut self.repeller_contact, &mut self.repeller_contact_now);
         let min_clearance = (r > 0).then_some(self.min_repeller_distance - body);
         let min_separation = (l > 1).then_some(min_separation);
-        (connected, min_clearance, min_separation)
+        (min_clearance, min_separation)
     }
 }

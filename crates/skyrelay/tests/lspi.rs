@@ -3,11 +3,12 @@
 
 mod common;
 
+use skyrelay::lspi::RouterMdp;
 use skyrelay::lspi::features::{Axis, RbfGrid};
 use skyrelay::lspi::learner::{Epsilon, LspiConfig, Lstdq, OnlineLspi, Solver, greedy};
 use skyrelay::lspi::pilot::{LspiSettings, PolicySource};
-use skyrelay::lspi::{RouterMdp, train};
-use skyrelay::scenario::RouterController;
+use skyrelay::router::registry::RouterSpec;
+use skyrelay::train;
 
 /// A deterministic chain of `N` states, actions left (0) and right (1),
 /// moves clipped at the ends, reward 1 for arriving at (or staying in) the
@@ -178,19 +179,20 @@ fn a_frozen_policy_flies_deterministically_and_holds_actions() {
     settings.learn = false;
     settings.theta = Some(skyrelay::lspi::policy::Policy::builtin().theta.clone().into());
     settings.source = PolicySource::Builtin;
-    scenario.router.controller = RouterController::Lspi(Box::new(settings));
+    scenario.router.controller = RouterSpec::Lspi(Box::new(settings));
     let a = skyrelay::Simulation::run_to_memory(&scenario).unwrap();
     let b = skyrelay::Simulation::run_to_memory(&scenario).unwrap();
     assert_eq!(a.rows, b.rows);
+    assert_eq!(a.routers, b.routers);
     let mdp = RouterMdp::defaults();
-    for (k, row) in a.rows.iter().enumerate() {
-        let u = row.router.input;
+    for k in 0..a.rows.len() {
+        let u = a.routers_at(k)[0].input;
         assert_eq!(u.z, 0.0);
         // Every control is one of the discrete actions...
         assert!((0..mdp.n_actions()).any(|i| mdp.action(i) == u.truncate()), "row {k}: {u}");
         // ...held between decisions (every 10 steps).
         if k % 10 != 0 {
-            assert_eq!(u, a.rows[k - 1].router.input, "row {k}");
+            assert_eq!(u, a.routers_at(k - 1)[0].input, "row {k}");
         }
     }
 }
@@ -202,14 +204,13 @@ fn a_frozen_policy_flies_deterministically_and_holds_actions() {
 #[ignore]
 fn sherman_morrison_matches_dense_at_full_size() {
     use skyrelay::lspi::pilot::LspiPilot;
-    use skyrelay::sim::{RouterPilot, Simulation};
+    use skyrelay::sim::Simulation;
     let scenario = common::load("paper.toml");
-    let mut pilot = RouterPilot::Lspi(Box::new(LspiPilot::new(&fresh_settings(), 5)));
+    let mut pilot = LspiPilot::new(&fresh_settings(), 5);
     for _ in 0..30 {
         pilot = Simulation::run_summary(&scenario, pilot).unwrap().1;
     }
-    let RouterPilot::Lspi(p) = pilot else { unreachable!() };
-    let learner = p.learner().unwrap();
+    let learner = pilot.learner().unwrap();
     assert_eq!(learner.transitions(), 18_000);
     let dense = learner.statistics().solve_dense();
     let norm = dense.iter().map(|x| x * x).sum::<f64>().sqrt();

@@ -16,7 +16,7 @@ fn max_position_gap(a: &MemoryRecorder, b: &MemoryRecorder, rows: usize) -> f64 
         for (s, t) in a.sensors_at(k).iter().zip(b.sensors_at(k)) {
             gap = gap.max((s.x - t.x).abs()).max((s.y - t.y).abs());
         }
-        let (p, q) = (a.rows[k].router.position, b.rows[k].router.position);
+        let (p, q) = (a.routers_at(k)[0].position, b.routers_at(k)[0].position);
         gap = gap.max((p - q).abs().max_element());
     }
     gap
@@ -99,7 +99,7 @@ fn sampled_rows(run: &MemoryRecorder) -> String {
             step: k,
             t: row.t,
             sensors: run.sensors_at(k),
-            router: row.router,
+            routers: run.routers_at(k),
             connected: row.connected,
             reward: row.reward,
             target: row.target,
@@ -107,7 +107,7 @@ fn sampled_rows(run: &MemoryRecorder) -> String {
             min_separation: None,
             last: false,
         };
-        rec.frame(&frame).unwrap();
+        let _ = rec.frame(&frame).unwrap();
     }
     String::from_utf8(rec.finish().unwrap()).unwrap()
 }

@@ -3,10 +3,10 @@
 
 use glam::DVec2;
 use proptest::prelude::*;
-use skyrelay::control::sensor::{GainErrors, adaptive_gains};
+use skyrelay::agent::{MobileSensor, SensorInput};
 use skyrelay::geometry::{ConvexPolygon, OrientedBox, Shape};
 use skyrelay::integrate::unicycle_exact;
-use skyrelay::world::{MobileSensor, SensorInput};
+use skyrelay::sensor::{GainErrors, adaptive_gains};
 
 /// A strictly convex polygon: points on an ellipse at sorted, distinct angles.
 fn polygon() -> impl Strategy<Value = ConvexPolygon> {

@@ -8,7 +8,7 @@ use skyrelay::generate::{self, Counts};
 use skyrelay::integrate::Method;
 use skyrelay::metrics::SummaryRecorder;
 use skyrelay::record::MemoryRecorder;
-use skyrelay::scenario::ActuatorLimits;
+use skyrelay::sensor::ActuatorLimits;
 use skyrelay::{Scenario, Simulation};
 use std::path::Path;
 
@@ -57,7 +57,7 @@ proptest! {
         let (delta, r) = (s.router.coverage_radius, s.reward);
         let bound = mem.sensors_per_row as f64 * r.zeta * (delta / r.tau).exp();
         for (k, row) in mem.rows.iter().enumerate() {
-            let p = row.router.position.truncate();
+            let p = mem.routers_at(k)[0].position.truncate();
             let mut rho_c = 0.0;
             let mut all = true;
             for f in mem.sensors_at(k) {
@@ -67,7 +67,7 @@ proptest! {
                 rho_c += r.zeta * (-(d - delta) / r.tau).exp();
             }
             prop_assert_eq!(row.connected, all);
-            let u = row.router.input;
+            let u = mem.routers_at(k)[0].input;
             let effort = r.weights[0] * u.x * u.x + r.weights[1] * u.y * u.y + r.weights[2] * u.z * u.z;
             let recorded = row.reward + effort;
             prop_assert!(recorded > 0.0 && recorded <= bound * (1.0 + 1e-12), "row {}: {}", k, recorded);
@@ -85,7 +85,7 @@ proptest! {
         let (b, _) = run(&rk4);
         let gap = a.sensors.iter().zip(&b.sensors).map(|(p, q)| (p.x - q.x).hypot(p.y - q.y)).fold(0.0, f64::max);
         prop_assert!(gap < 1e-6, "max sensor position gap {} m", gap);
-        let router = a.rows.iter().zip(&b.rows).map(|(p, q)| p.router.position.distance(q.router.position)).fold(0.0, f64::max);
+        let router = a.routers.iter().zip(&b.routers).map(|(p, q)| p.position.distance(q.position)).fold(0.0, f64::max);
         prop_assert!(router < 1e-9, "router gap {} m", router);
     }
 

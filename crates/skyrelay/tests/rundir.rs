@@ -30,7 +30,7 @@ fn a_run_directory_reads_back_what_the_simulation_recorded() {
         assert_eq!(run.trajectory.t[k], row.t);
         assert_eq!(run.trajectory.reward[k], row.reward);
         assert_eq!(run.trajectory.connected[k], row.connected);
-        assert_eq!(run.trajectory.router[2][k], row.router.position.z);
+        assert_eq!(run.trajectory.router[2][k], memory.routers_at(k)[0].position.z);
         for (i, s) in memory.sensors_at(k).iter().enumerate() {
             assert_eq!((run.trajectory.sensors[i].x[k], run.trajectory.sensors[i].y[k]), (s.x, s.y));
             assert_eq!(run.trajectory.sensors[i].covered[k], s.covered);
@@ -148,6 +148,10 @@ fn missing_incomplete_and_empty_directories_are_refused() {
     assert!(e.to_string().contains("incomplete") && e.to_string().contains("disk full"), "{e}");
     let empty = tmp.path().join("empty");
     paper_run(&empty, 1.0);
-    std::fs::write(empty.join("trajectory.csv"), skyrelay::record::csv_header(3) + "\n").unwrap();
+    std::fs::write(
+        empty.join("trajectory.csv"),
+        skyrelay::record::TrajectoryLayout { sensors: 3, routers: 1 }.header() + "\n",
+    )
+    .unwrap();
     assert!(RunData::read(&empty).unwrap_err().to_string().contains("no rows"));
 }

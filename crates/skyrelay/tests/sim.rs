@@ -3,9 +3,10 @@
 
 mod common;
 
+use skyrelay::agent::SensorId;
+use skyrelay::environment::TargetId;
 use skyrelay::metrics::SummaryRecorder;
 use skyrelay::record::{Contact, EventKind, MemoryRecorder};
-use skyrelay::world::{SensorId, TargetId};
 use skyrelay::{Scenario, Simulation};
 use std::path::Path;
 
@@ -196,7 +197,7 @@ fn summary_matches_the_rows() {
         longest = longest.max(run_len);
     }
     assert_eq!(sum.longest_outage, longest as f64 * s.dt);
-    let effort: f64 = mem.rows[..mem.rows.len() - 1].iter().map(|r| r.router.input.length_squared() * s.dt).sum();
+    let effort: f64 = mem.routers[..mem.routers.len() - 1].iter().map(|r| r.input.length_squared() * s.dt).sum();
     assert!((sum.router_effort - effort).abs() < 1e-12);
     let mean = mem.rows.iter().map(|r| r.reward).sum::<f64>() / rows;
     assert!((sum.reward_mean - mean).abs() < 1e-12);
@@ -210,7 +211,7 @@ fn summary_matches_the_rows() {
             .sensors_at(k)
             .iter()
             .map(|f| {
-                let d = (r.router.position.truncate() - glam::DVec2::new(f.x, f.y)).length();
+                let d = (mem.routers_at(k)[0].position.truncate() - glam::DVec2::new(f.x, f.y)).length();
                 d < s.router.coverage_radius
             })
             .collect();
@@ -221,21 +222,15 @@ fn summary_matches_the_rows() {
 
 /// Every recorded number of a run is finite.
 fn all_finite(mem: &MemoryRecorder) -> bool {
-    let rows = mem.rows.iter().all(|r| {
-        let v = r
-            .router
-            .position
-            .to_array()
-            .into_iter()
-            .chain(r.router.velocity.to_array())
-            .chain(r.router.input.to_array());
-        v.chain([r.t, r.reward]).all(f64::is_finite)
+    let rows = mem.rows.iter().all(|r| [r.t, r.reward].into_iter().all(f64::is_finite));
+    let routers = mem.routers.iter().all(|r| {
+        r.position.to_array().into_iter().chain(r.velocity.to_array()).chain(r.input.to_array()).all(f64::is_finite)
     });
     let sensors = mem
         .sensors
         .iter()
         .all(|f| [f.x, f.y, f.theta, f.v, f.a, f.omega, f.eta_t, f.eta_c, f.eta_o].iter().all(|v| v.is_finite()));
-    rows && sensors
+    rows && routers && sensors
 }
 
 const TARGET_FAR: &str = "[[target]]\nshape = \"box\"\ncenter = [1.5, 1.5]\nsize = [0.2, 0.2]\nheight = 0.3\n";

@@ -16,7 +16,8 @@ use faer::Mat;
 use faer::linalg::solvers::{DenseSolveCore, Solve};
 
 /// How `B theta = z` is solved at a policy improvement.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Solver {
     /// `B^-1` updated per transition (Sherman-Morrison); `theta = B^-1 z`.
     ShermanMorrison,

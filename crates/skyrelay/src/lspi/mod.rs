@@ -12,7 +12,9 @@
 //! - [`pilot`]: the controller that flies the router inside a
 //!   [`crate::Simulation`], deciding every decision period and learning from
 //!   the reward (eq. 18) when asked to.
-//! - [`train`]: many episodes over many scenarios with one learner.
+//!
+//! The training loop, many episodes over many scenarios with one learner,
+//! is [`crate::train`].
 //!
 //! `docs/lspi.md` explains the MDP and the parameters, with results.
 
@@ -20,9 +22,8 @@ pub mod features;
 pub mod learner;
 pub mod pilot;
 pub mod policy;
-pub mod train;
 
-use crate::world::{MobileRouter, MobileSensor};
+use crate::agent::{MobileRouter, MobileSensor};
 use features::{Axis, RbfGrid};
 use glam::DVec2;
 
@@ -38,7 +39,8 @@ pub fn steps_per_decision(period: f64, dt: f64) -> Option<usize> {
 }
 
 /// Which velocity the learner's state holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum VelocityFrame {
     /// `q_r' - mean_i v_i (cos theta_i, sin theta_i)`: the router's velocity
     /// relative to the team's mean velocity (default).

@@ -16,9 +16,7 @@
 use super::RouterMdp;
 use super::learner::{Epsilon, LspiConfig, OnlineLspi, greedy};
 use super::policy::Policy;
-use crate::reward::Reward;
-use crate::scenario::RewardParams;
-use crate::world::{MobileRouter, MobileSensor};
+use crate::router::{RouterContext, RouterController};
 use glam::DVec3;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -160,36 +158,8 @@ impl LspiPilot {
         self.episode
     }
 
-    /// Starts an episode with control step `dt` (s): no pending
-    /// transition, the hover action held until the first decision. The
-    /// decision period is rounded to a whole number of steps (at least one):
-    /// a policy trained at 0.1 s decisions flown at `dt = 0.03` s decides
-    /// every 3 steps (0.09 s).
-    pub fn begin_episode(&mut self, dt: f64) {
-        self.steps_per_decision = ((self.mdp.decision_period / dt).round() as usize).max(1);
-        self.pending = None;
-        self.action = self.preference[0];
-        self.episode = EpisodeStats::default();
-    }
-
-    /// The router's control at step `k` (see the module documentation),
-    /// given `rho_c(t_k)` (eq. 15) and the reward weights.
-    pub fn control(
-        &mut self,
-        k: usize,
-        router: &MobileRouter,
-        sensors: &[MobileSensor],
-        rho_c: f64,
-        reward: &RewardParams,
-    ) -> DVec3 {
-        if k % self.steps_per_decision == 0 {
-            self.decide(router, sensors, rho_c, reward);
-        }
-        self.mdp.action(self.action).extend(0.0)
-    }
-
-    fn decide(&mut self, router: &MobileRouter, sensors: &[MobileSensor], rho_c: f64, reward: &RewardParams) {
-        let (x, flip) = self.mdp.canonical(self.mdp.state(router, sensors));
+    fn decide(&mut self, cx: &RouterContext<'_>) {
+        let (x, flip) = self.mdp.canonical(self.mdp.state(cx.router(), cx.sensors));
         self.mdp.grid.evaluate(&x, &mut self.psi);
         let action = match &mut self.learner {
             None => greedy(&self.theta, &self.psi, &self.preference),
@@ -197,7 +167,7 @@ impl LspiPilot {
                 if let Some(prev) = self.pending {
                     // `prev` is canonical in the previous state's frame, like
                     // `psi_prev`; the reward takes the action as applied.
-                    let upsilon = Reward::new(rho_c, self.mdp.action(self.action).extend(0.0), reward).total;
+                    let upsilon = cx.reward_for(self.mdp.action(self.action).extend(0.0));
                     learner.learn(&self.psi_prev, prev, upsilon, &self.psi);
                     self.episode.transitions += 1;
                     self.episode.reward_sum += upsilon;
@@ -215,5 +185,33 @@ impl LspiPilot {
         self.action = self.mdp.reflect_action(action, flip);
         self.pending = Some(action);
         std::mem::swap(&mut self.psi, &mut self.psi_prev);
+    }
+}
+
+impl RouterController for LspiPilot {
+    fn name(&self) -> &str {
+        "lspi"
+    }
+
+    /// Starts an episode with control step `dt` (s): no pending
+    /// transition, the hover action held until the first decision. The
+    /// decision period is rounded to a whole number of steps (at least one):
+    /// a policy trained at 0.1 s decisions flown at `dt = 0.03` s decides
+    /// every 3 steps (0.09 s).
+    fn begin(&mut self, dt: f64) {
+        self.steps_per_decision = ((self.mdp.decision_period / dt).round() as usize).max(1);
+        self.pending = None;
+        self.action = self.preference[0];
+        self.episode = EpisodeStats::default();
+    }
+
+    /// The router's control at step `k` (see the module documentation):
+    /// a decision every `steps_per_decision` steps, learning from the
+    /// reward `cx.reward_for` the held action earned (eq. 18).
+    fn control(&mut self, cx: &RouterContext<'_>) -> DVec3 {
+        if cx.step % self.steps_per_decision == 0 {
+            self.decide(cx);
+        }
+        self.mdp.action(self.action).extend(0.0)
     }
 }

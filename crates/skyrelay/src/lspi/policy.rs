@@ -7,7 +7,7 @@
 
 use super::features::{Axis, RbfGrid};
 use super::{RouterMdp, STATE_DIM, VelocityFrame};
-use crate::output::{OutputError, read_input, write_atomic};
+use crate::fsio::{read_input, write_atomic};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -211,10 +211,7 @@ impl Policy {
                 message: "exists; pass --force to overwrite it, or choose another path".into(),
             });
         }
-        write_atomic(path, self.to_json().as_bytes()).map_err(|e| match e {
-            OutputError::Io { error, .. } => io(error),
-            other => PolicyError::Invalid { path: path.to_path_buf(), message: other.to_string() },
-        })
+        write_atomic(path, self.to_json().as_bytes()).map_err(|e| io(e.error))
     }
 }
 

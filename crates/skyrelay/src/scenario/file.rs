@@ -4,6 +4,10 @@
 //! TOML syntax, types and unknown keys; validation turns it into a
 //! [`super::Scenario`].
 
+use crate::integrate::Method;
+use crate::lspi::VelocityFrame;
+use crate::lspi::learner::Solver;
+use crate::sensor::AdvanceRule;
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -93,7 +97,7 @@ pub struct SensorsTable {
     pub k1: S<f64>,
     pub body_radius: S<f64>,
     pub fov: Option<S<FovTable>>,
-    pub advance: Option<S<AdvanceKind>>,
+    pub advance: Option<S<AdvanceRule>>,
     pub v_max: Option<S<f64>>,
     pub a_max: Option<S<f64>>,
     pub omega_max: Option<S<f64>>,
@@ -107,14 +111,6 @@ pub struct FovTable {
     pub half_angle: Option<S<f64>>,
 }
 
-/// `advance = "all" | "any"`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum AdvanceKind {
-    All,
-    Any,
-}
-
 /// `[[sensor]]`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -123,11 +119,13 @@ pub struct SensorTable {
     pub speed: Option<S<f64>>,
 }
 
-/// `controller = "potential" | "lspi"`.
+/// `controller = "potential" | "centroid" | "lspi"` (the names of
+/// [`crate::router::registry::RouterSpec::NAMES`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ControllerKind {
     Potential,
+    Centroid,
     Lspi,
 }
 
@@ -140,6 +138,7 @@ pub struct RouterTable {
     pub coverage_radius: S<f64>,
     pub controller: Option<S<ControllerKind>>,
     pub potential: Option<S<PotentialTable>>,
+    pub centroid: Option<S<CentroidTable>>,
     pub lspi: Option<S<LspiTable>>,
 }
 
@@ -152,7 +151,7 @@ pub struct LspiTable {
     pub decision_period: Option<S<f64>>,
     pub accel: Option<S<f64>>,
     pub levels: Option<S<i64>>,
-    pub velocity: Option<S<VelocityKind>>,
+    pub velocity: Option<S<VelocityFrame>>,
     pub mirror: Option<S<bool>>,
     pub centres: Option<S<Vec<Vec<f64>>>>,
     pub widths: Option<S<Vec<f64>>>,
@@ -160,23 +159,7 @@ pub struct LspiTable {
     pub k_theta: Option<S<i64>>,
     pub beta_gamma: Option<S<f64>>,
     pub epsilon: Option<S<EpsilonTable>>,
-    pub solver: Option<S<SolverKind>>,
-}
-
-/// `velocity = "relative" | "absolute"`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum VelocityKind {
-    Relative,
-    Absolute,
-}
-
-/// `solver = "sherman-morrison" | "dense"`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SolverKind {
-    ShermanMorrison,
-    Dense,
+    pub solver: Option<S<Solver>>,
 }
 
 /// `epsilon = { start, min, decay }`.
@@ -205,6 +188,14 @@ pub struct PotentialTable {
     pub k4: Option<S<f64>>,
 }
 
+/// `centroid = { kp, kd }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CentroidTable {
+    pub kp: Option<S<f64>>,
+    pub kd: Option<S<f64>>,
+}
+
 /// `[reward]`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -214,20 +205,11 @@ pub struct RewardTable {
     pub weights: Option<S<[f64; 3]>>,
 }
 
-/// `method = "exact" | "rk4" | "dopri5"`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum MethodKind {
-    Exact,
-    Rk4,
-    Dopri5,
-}
-
 /// `[integrator]`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IntegratorTable {
-    pub method: Option<S<MethodKind>>,
+    pub method: Option<S<Method>>,
     pub rtol: Option<S<f64>>,
     pub atol: Option<S<f64>>,
 }

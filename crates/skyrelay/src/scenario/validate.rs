@@ -3,12 +3,18 @@
 
 use super::file::{self, S, ScenarioFile, ShapeKind, ShapeTable};
 use super::*;
+use crate::environment::Prism;
+use crate::geometry::Shape;
 use crate::geometry::{ConvexPolygon, OrientedBox, farthest_vertex_pair, wrap_angle};
+use crate::integrate::Method;
 use crate::lspi::features::RbfGrid;
 use crate::lspi::learner::{Epsilon, LspiConfig, Solver};
 use crate::lspi::pilot::PolicySource;
 use crate::lspi::policy::{MAX_LEVELS, Policy, check_mdp};
-use crate::lspi::{RouterMdp, STATE_DIM, VelocityFrame, steps_per_decision};
+use crate::lspi::{RouterMdp, STATE_DIM, steps_per_decision};
+use crate::router::centroid::CentroidGains;
+use crate::router::potential::PotentialGains;
+use crate::sensor::{ActuatorLimits, AdvanceRule, FieldOfView};
 use std::ops::Range;
 use toml::de::{DeTable, DeValue};
 
@@ -329,10 +335,7 @@ impl Ctx<'_> {
                 FieldOfView { range, half_angle }
             }
         };
-        let advance = match s.advance.as_ref().map(|a| *a.get_ref()) {
-            None | Some(file::AdvanceKind::All) => AdvanceRule::All,
-            Some(file::AdvanceKind::Any) => AdvanceRule::Any,
-        };
+        let advance = s.advance.as_ref().map_or(AdvanceRule::All, |a| *a.get_ref());
         let limit = |v: &Option<S<f64>>, what| v.as_ref().map(|v| self.positive(v, what)).transpose();
         let limits = ActuatorLimits {
             v_max: limit(&s.v_max, "v_max (m/s)")?,
@@ -426,30 +429,37 @@ impl Ctx<'_> {
                 format!("router vertical speed must be 0 (it flies at its initial altitude), got {}", velocity.z),
             ));
         }
-        if let Some(c) = &r.controller
-            && *c.get_ref() == file::ControllerKind::Lspi
-        {
-            let settings = self.lspi(r.lspi.as_ref(), dt, false)?;
-            return Ok(RouterParams {
-                position,
-                velocity,
-                coverage_radius,
-                controller: RouterController::Lspi(Box::new(settings)),
-            });
-        }
-        let gains = match &r.potential {
-            None => PotentialGains::PAPER,
-            Some(p) => {
-                let p = p.get_ref();
+        let controller = match r.controller.as_ref().map_or(file::ControllerKind::Potential, |c| *c.get_ref()) {
+            file::ControllerKind::Lspi => RouterSpec::Lspi(Box::new(self.lspi(r.lspi.as_ref(), dt, false)?)),
+            file::ControllerKind::Centroid => {
+                let d = CentroidGains::DEFAULT;
+                RouterSpec::Centroid(match &r.centroid {
+                    None => d,
+                    Some(c) => {
+                        let c = c.get_ref();
+                        CentroidGains {
+                            kp: self.positive_or(&c.kp, "centroid kp", d.kp)?,
+                            kd: self.positive_or(&c.kd, "centroid kd", d.kd)?,
+                        }
+                    }
+                })
+            }
+            file::ControllerKind::Potential => {
                 let d = PotentialGains::PAPER;
-                PotentialGains {
-                    eta: self.positive_or(&p.eta, "potential eta", d.eta)?,
-                    k3: self.positive_or(&p.k3, "potential k3", d.k3)?,
-                    k4: self.positive_or(&p.k4, "potential k4", d.k4)?,
-                }
+                RouterSpec::Potential(match &r.potential {
+                    None => d,
+                    Some(p) => {
+                        let p = p.get_ref();
+                        PotentialGains {
+                            eta: self.positive_or(&p.eta, "potential eta", d.eta)?,
+                            k3: self.positive_or(&p.k3, "potential k3", d.k3)?,
+                            k4: self.positive_or(&p.k4, "potential k4", d.k4)?,
+                        }
+                    }
+                })
             }
         };
-        Ok(RouterParams { position, velocity, coverage_radius, controller: RouterController::Potential(gains) })
+        Ok(RouterParams { position, velocity, coverage_radius, controller })
     }
 
     /// `[router.lspi]` (docs/lspi.md): the starting policy, the MDP (taken
@@ -522,10 +532,7 @@ impl Ctx<'_> {
             (None, Some(p)) => Epsilon::continuing(p),
             _ => self.epsilon(t.epsilon.as_ref())?,
         };
-        let solver = match t.solver.as_ref().map(|s| *s.get_ref()) {
-            None | Some(file::SolverKind::ShermanMorrison) => Solver::ShermanMorrison,
-            Some(file::SolverKind::Dense) => Solver::Dense,
-        };
+        let solver = t.solver.as_ref().map_or(Solver::ShermanMorrison, |s| *s.get_ref());
         let learner = LspiConfig { gamma: mdp.gamma, k_theta, beta_gamma, epsilon, solver };
         let theta = policy.map(|p| p.theta.into());
         Ok(LspiSettings { mdp, theta, source, learn, learner })
@@ -534,16 +541,12 @@ impl Ctx<'_> {
     /// With a policy, every MDP key given must equal the policy's value.
     fn lspi_keys_agree(&self, t: &file::LspiTable, mdp: &RouterMdp) -> Result<()> {
         let axes = mdp.grid.axes();
-        let velocity = match mdp.velocity {
-            VelocityFrame::Relative => file::VelocityKind::Relative,
-            VelocityFrame::Absolute => file::VelocityKind::Absolute,
-        };
         let centres: Vec<Vec<f64>> = axes.iter().map(|a| a.centres.clone()).collect();
         let widths: Vec<f64> = axes.iter().map(|a| a.width).collect();
         self.agrees("decision_period", &t.decision_period, &mdp.decision_period)?;
         self.agrees("accel", &t.accel, &mdp.accel)?;
         self.agrees("levels", &t.levels, &(mdp.levels as i64))?;
-        self.agrees("velocity", &t.velocity, &velocity)?;
+        self.agrees("velocity", &t.velocity, &mdp.velocity)?;
         self.agrees("gamma", &t.gamma, &mdp.gamma)?;
         self.agrees("mirror", &t.mirror, &mdp.mirror)?;
         self.agrees("centres", &t.centres, &centres)?;
@@ -581,7 +584,7 @@ impl Ctx<'_> {
                     .err(l.span(), format!("levels must be an integer from 2 to {MAX_LEVELS}, got {}", l.get_ref())));
             }
         };
-        let velocity = t.velocity.as_ref().map_or(d.velocity, |v| velocity_frame(*v.get_ref()));
+        let velocity = t.velocity.as_ref().map_or(d.velocity, |v| *v.get_ref());
         let gamma = match &t.gamma {
             None => d.gamma,
             Some(g) if (0.0..1.0).contains(g.get_ref()) => *g.get_ref(),
@@ -674,11 +677,7 @@ impl Ctx<'_> {
         let Some(i) = i else {
             return Ok(d);
         };
-        let method = match i.method.as_ref().map(|m| *m.get_ref()) {
-            None | Some(file::MethodKind::Exact) => Method::Exact,
-            Some(file::MethodKind::Rk4) => Method::Rk4,
-            Some(file::MethodKind::Dopri5) => Method::Dopri5,
-        };
+        let method = i.method.as_ref().map_or(Method::Exact, |m| *m.get_ref());
         Ok(IntegratorParams {
             method,
             rtol: self.positive_or(&i.rtol, "integrator rtol", d.rtol)?,
@@ -694,13 +693,6 @@ pub(super) fn parse_lspi_config(text: &str, path: &Path, dt: f64) -> Result<Lspi
     reject_non_finite(&cx, document.get_ref())?;
     let raw: file::LspiConfigFile = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
     cx.lspi(Some(&raw.lspi), dt, true)
-}
-
-fn velocity_frame(v: file::VelocityKind) -> VelocityFrame {
-    match v {
-        file::VelocityKind::Relative => VelocityFrame::Relative,
-        file::VelocityKind::Absolute => VelocityFrame::Absolute,
-    }
 }
 
 /// Default reference points `o1, o2` of a target (SPEC sections 1 and 9).

@@ -1,8 +1,43 @@
 //! The potential router, eqs. (24)-(26), the controller the paper simulated
-//! (SPEC section 5).
+//! (docs/model.md §5): `controller = "potential"`.
 
-use crate::scenario::PotentialGains;
+use super::{RouterContext, RouterController};
 use glam::{DVec2, DVec3};
+
+/// Gains of the potential router, eqs. (24)-(26).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PotentialGains {
+    /// `eta_r` (1/s^2 per m of potential); paper 0.425.
+    pub eta: f64,
+    /// `k3`; paper 0.95.
+    pub k3: f64,
+    /// `k4` (1/s), velocity damping (SPEC section 5 reading); paper 0.85.
+    pub k4: f64,
+}
+
+impl PotentialGains {
+    /// The paper's gains (Sec. 5; SPEC section 7 defaults).
+    pub const PAPER: PotentialGains = PotentialGains { eta: 0.425, k3: 0.95, k4: 0.85 };
+}
+
+/// The potential router as a [`RouterController`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PotentialRouter {
+    /// Its gains.
+    pub gains: PotentialGains,
+}
+
+impl RouterController for PotentialRouter {
+    fn name(&self) -> &str {
+        "potential"
+    }
+
+    fn control(&mut self, cx: &RouterContext<'_>) -> DVec3 {
+        let r = cx.router();
+        let sensors = cx.sensors.iter().map(|s| s.position).zip(cx.distances.iter().copied());
+        potential_router_control(r.position, r.velocity, sensors, &self.gains, cx.coverage_radius)
+    }
+}
 
 /// Gradient of `U_r = sum_i 1/2 eta_r rho_rs^2` over the sensors with `rho_rs
 /// >= delta_r / 2` (eq. 24), with respect to the router's xy position:

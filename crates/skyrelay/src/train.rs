@@ -7,11 +7,12 @@
 //! decision of an episode only starts a transition). Episodes visit the
 //! scenarios in a fresh seeded random order on every pass.
 
-use super::pilot::{EpisodeStats, LspiPilot, LspiSettings};
-use super::policy::{Policy, TrainingInfo};
+use crate::lspi::pilot::{EpisodeStats, LspiPilot, LspiSettings};
+use crate::lspi::policy::{Policy, TrainingInfo};
+use crate::lspi::steps_per_decision;
 use crate::metrics::Summary;
 use crate::scenario::Scenario;
-use crate::sim::{RouterPilot, SimError, Simulation};
+use crate::sim::{SimError, Simulation};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -36,6 +37,7 @@ pub struct EpisodeReport {
 
 /// Why training stopped.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum TrainError {
     /// No scenarios, or no episodes.
     #[error("nothing to train on: {0}")]
@@ -80,7 +82,7 @@ pub fn train(
     }
     let period = settings.mdp.decision_period;
     for s in scenarios {
-        if super::steps_per_decision(period, s.dt).is_none() {
+        if steps_per_decision(period, s.dt).is_none() {
             return Err(TrainError::DecisionPeriod { name: s.name.clone(), period, dt: s.dt });
         }
     }
@@ -88,7 +90,7 @@ pub fn train(
     let mut order_rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     // The pilot's exploration stream is independent of the episode order's.
     order_rng.jump();
-    let mut pilot = RouterPilot::Lspi(Box::new(LspiPilot::new(&settings, seed)));
+    let mut pilot = LspiPilot::new(&settings, seed);
     let mut order: Vec<usize> = Vec::new();
     for episode in 1..=episodes {
         if order.is_empty() {
@@ -105,7 +107,7 @@ pub fn train(
         let (summary, back) = Simulation::run_summary(scenario, pilot)
             .map_err(|source| TrainError::Simulation { name: scenario.name.clone(), source })?;
         pilot = back;
-        let RouterPilot::Lspi(p) = &pilot else { unreachable!("the pilot stays an LSPI pilot") };
+        let p = &pilot;
         let learner = p.learner().expect("training pilots learn");
         on_episode(&EpisodeReport {
             episode,
@@ -117,7 +119,7 @@ pub fn train(
             epsilon: learner.epsilon(),
         });
     }
-    let RouterPilot::Lspi(p) = pilot else { unreachable!("the pilot stays an LSPI pilot") };
+    let p = pilot;
     let learner = p.learner().expect("training pilots learn");
     let config = learner.config();
     let e = config.epsilon;

@@ -2,10 +2,72 @@
 //! U_o` of eq. (7) with the adaptive gains of Algorithm 1, turned into
 //! unicycle controls by eqs. (13)-(14). SPEC section 4 fixes our reading.
 
+use crate::agent::{MobileSensor, SensorInput};
+use crate::environment::Repeller;
 use crate::geometry::wrap_angle;
-use crate::scenario::{ActuatorLimits, SensorParams};
-use crate::world::{MobileSensor, Repeller, SensorInput};
 use glam::DVec2;
+
+/// When the team moves on to the next target (SPEC section 4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AdvanceRule {
+    /// Every sensor has measured the current target (default).
+    All,
+    /// Any sensor has.
+    Any,
+}
+
+/// A sensor's field of view: a circular sector centred on its heading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldOfView {
+    /// Range (m); default 0.6.
+    pub range: f64,
+    /// Half opening angle (rad), in `(0, pi]`; default 0.5236 (30 degrees).
+    pub half_angle: f64,
+}
+
+impl FieldOfView {
+    /// SPEC section 7's default: 0.6 m, and 0.5236 rad as printed there
+    /// (30 degrees to four places).
+    #[allow(clippy::approx_constant)]
+    pub const DEFAULT: FieldOfView = FieldOfView { range: 0.6, half_angle: 0.5236 };
+}
+
+/// Optional actuator limits of a mobile sensor (SPEC section 4).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ActuatorLimits {
+    /// Maximum speed `|v|` (m/s).
+    pub v_max: Option<f64>,
+    /// Maximum `|a|` (m/s^2).
+    pub a_max: Option<f64>,
+    /// Maximum `|omega|` (rad/s).
+    pub omega_max: Option<f64>,
+}
+
+/// Parameters shared by every mobile sensor (Sec. 4.1; paper values Sec. 5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorParams {
+    /// `d_osens` (m): a target is measured once `rho_t < d_sens`; paper 0.5.
+    pub sensing_distance: f64,
+    /// `d_ocol` (m): inter-sensor clearance of eq. (10); paper 0.2.
+    pub collision_distance: f64,
+    /// `d_oobj` (m): influence distance of obstacles, eq. (12); paper 0.3.
+    pub obstacle_distance: f64,
+    /// `beta_1 > beta_2 > beta_3 > 0` of Algorithm 1; paper (0.295, 0.125, 0.105).
+    pub beta: [f64; 3],
+    /// `k0` (1/s): speed damping of eq. (13); paper 0.75.
+    pub k0: f64,
+    /// `k1` (1/s): heading gain of eq. (14); paper 0.75.
+    pub k1: f64,
+    /// Body radius (m), for collisions only; 0.06 in the paper scenario.
+    pub body_radius: f64,
+    /// Field of view (drawing and reporting).
+    pub fov: FieldOfView,
+    /// Target advance rule.
+    pub advance: AdvanceRule,
+    /// Actuator limits; none by default.
+    pub limits: ActuatorLimits,
+}
 
 /// Repulsive terms with `rho` below this use it instead (SPEC section 9).
 pub const MIN_REPULSION_DISTANCE: f64 = 1e-9;
@@ -246,8 +308,8 @@ pub fn sensor_control(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::environment::{ObstacleId, RepellerId};
     use crate::geometry::{OrientedBox, Shape, Wall};
-    use crate::world::{ObstacleId, RepellerId};
 
     const BETA: [f64; 3] = [0.3, 0.2, 0.1];
 

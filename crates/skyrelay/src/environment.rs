@@ -1,0 +1,116 @@
+//! The static environment the agents move in (paper Sec. 3): the workspace
+//! box `W`, obstacles and targets as vertical prisms, and the regions that
+//! repel a sensor (obstacles and, optionally, the workspace's walls).
+
+use crate::geometry::{Shape, Wall};
+use glam::{DVec2, DVec3};
+
+/// Index of a target in visiting order (0-based; 1-based in files).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct TargetId(pub usize);
+
+/// Index of an obstacle in file order (0-based; 1-based in files).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct ObstacleId(pub usize);
+
+impl TargetId {
+    /// The 1-based number used in files and messages.
+    pub fn number(self) -> usize {
+        self.0 + 1
+    }
+}
+
+impl ObstacleId {
+    /// The 1-based number used in files and messages.
+    pub fn number(self) -> usize {
+        self.0 + 1
+    }
+}
+
+/// The workspace box `W` (SPEC section 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Workspace {
+    /// Lower corner (m); paper: `(-2, -2, 0)`.
+    pub min: DVec3,
+    /// Upper corner (m); paper: `(2, 2, 1.5)`.
+    pub max: DVec3,
+    /// Whether the four vertical faces repel sensors like obstacles (default
+    /// true; SPEC section 1).
+    pub walls: bool,
+}
+
+impl Workspace {
+    /// Whether the xy point lies in the closed footprint of `W`.
+    pub fn contains_xy(&self, p: DVec2) -> bool {
+        p.x >= self.min.x && p.x <= self.max.x && p.y >= self.min.y && p.y <= self.max.y
+    }
+
+    /// Whether the point lies in the closed box `W`.
+    pub fn contains(&self, p: DVec3) -> bool {
+        p.cmpge(self.min).all() && p.cmple(self.max).all()
+    }
+
+    /// The four walls as half-planes, in the order `x_min, x_max, y_min,
+    /// y_max` (SPEC section 9), whether or not `walls` is on.
+    pub fn wall_shapes(&self) -> [(Wall, Shape); 4] {
+        let wall = |wall, bound| (wall, Shape::HalfPlane { wall, bound });
+        [
+            wall(Wall::XMin, self.min.x),
+            wall(Wall::XMax, self.max.x),
+            wall(Wall::YMin, self.min.y),
+            wall(Wall::YMax, self.max.y),
+        ]
+    }
+}
+
+/// A vertical prism: a convex footprint and a height (m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prism {
+    /// The footprint in the xy plane.
+    pub footprint: Shape,
+    /// Height above the ground (m); used for drawing only.
+    pub height: f64,
+}
+
+/// A target `T_j` (SPEC section 1).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Target {
+    /// Its footprint and height.
+    pub prism: Prism,
+    /// The reference points `o1`, `o2` of `rho_t` (eq. 8), inside the target.
+    pub points: [DVec2; 2],
+}
+
+/// What repels a sensor: an obstacle or a wall.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RepellerId {
+    /// An obstacle of the file.
+    Obstacle(ObstacleId),
+    /// A face of the workspace (when `walls = true`).
+    Wall(Wall),
+}
+
+/// One repelling region with its identity.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Repeller {
+    /// Which obstacle or wall.
+    pub id: RepellerId,
+    /// Its footprint.
+    pub shape: Shape,
+}
+
+/// The regions that repel a sensor: the obstacles in file order, then, when
+/// `workspace.walls` is on, the walls in the order `x_min, x_max, y_min,
+/// y_max` (docs/model.md, "The world").
+pub fn repellers(obstacles: &[Prism], workspace: &Workspace) -> Vec<Repeller> {
+    let mut out: Vec<Repeller> = obstacles
+        .iter()
+        .enumerate()
+        .map(|(k, o)| Repeller { id: RepellerId::Obstacle(ObstacleId(k)), shape: o.footprint.clone() })
+        .collect();
+    if workspace.walls {
+        let walls = workspace.wall_shapes();
+        out.extend(walls.into_iter().map(|(wall, shape)| Repeller { id: RepellerId::Wall(wall), shape }));
+    }
+    out
+}

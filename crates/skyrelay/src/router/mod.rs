@@ -1,0 +1,114 @@
+//! Mobile-router controllers: what flies each aerial router.
+//!
+//! A controller implements [`RouterController`]: at every control step it
+//! reads a [`RouterContext`] (time, step, its router's state, the sensors'
+//! states and coverage, the parameters of the scenario it may use) and
+//! returns the router's acceleration `u_r` (m/s^2), held over the step
+//! (zero-order hold, docs/model.md §6). A learning controller also sees the
+//! reward (eq. 18) of each step through [`RouterController::observe`].
+//!
+//! Built in, each in its own file:
+//! - [`potential`]: the potential router the paper simulated (eqs. 24-26);
+//! - [`centroid`]: a PD law to the sensors' centroid, a geometric baseline;
+//! - the LSPI router (Algorithm 2), [`crate::lspi::pilot::LspiPilot`].
+//!
+//! [`registry`] maps a scenario's `controller = "..."` to one of them. A
+//! controller of your own needs none of this: implement the trait and hand
+//! it to [`crate::sim::Simulation::builder`] (see
+//! `examples/custom_router.rs`).
+
+pub mod centroid;
+pub mod potential;
+pub mod registry;
+
+use crate::agent::{MobileRouter, MobileSensor, RouterId};
+use crate::reward::{Reward, RewardParams};
+use glam::DVec3;
+use std::any::Any;
+use std::fmt::Debug;
+
+/// What a router controller sees at step `k`: the state at `t_k = k dt` and
+/// the scenario's parameters a controller may use. Coverage is the
+/// communication model's decision at `t_k` (Defs. 3.1-3.3 for the default
+/// disk model).
+#[derive(Debug, Clone, Copy)]
+pub struct RouterContext<'a> {
+    /// Step index `k`.
+    pub step: usize,
+    /// `t_k` (s).
+    pub t: f64,
+    /// Control step (s).
+    pub dt: f64,
+    /// Which router this controller flies.
+    pub id: RouterId,
+    /// Every router's state, indexed by [`RouterId`].
+    pub routers: &'a [MobileRouter],
+    /// Every sensor's state, indexed by [`crate::agent::SensorId`].
+    pub sensors: &'a [MobileSensor],
+    /// Each sensor's xy distance to this router (m), as eqs. (15), (16) and
+    /// (24) use it.
+    pub distances: &'a [f64],
+    /// Whether each sensor is covered at `t_k`.
+    pub covered: &'a [bool],
+    /// `delta_r` (m): this router's coverage radius, the constant of eqs.
+    /// (16) and (24).
+    pub coverage_radius: f64,
+    /// `rho_c(t_k)`, eq. (15), for this router.
+    pub rho_c: f64,
+    /// The reward's parameters, eqs. (15)-(18).
+    pub reward: &'a RewardParams,
+}
+
+impl RouterContext<'_> {
+    /// This router's state.
+    pub fn router(&self) -> &MobileRouter {
+        &self.routers[self.id.0]
+    }
+
+    /// `Upsilon = rho_c(t_k) - u^T R u`, eq. (18), for a control `u` held
+    /// from `t_k`: what a learner is rewarded for the action it applied.
+    pub fn reward_for(&self, u: DVec3) -> f64 {
+        Reward::new(self.rho_c, u, self.reward).total
+    }
+}
+
+/// What happened at a recorded step, for a controller that learns from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutcome {
+    /// Step index `k`.
+    pub step: usize,
+    /// `t_k` (s).
+    pub t: f64,
+    /// The control this router applied from `t_k` (m/s^2).
+    pub control: DVec3,
+    /// `Upsilon_k`, eq. (18), of the row: `rho_c(t_k) - u_k^T R u_k`.
+    pub reward: f64,
+    /// Whether the network was connected at `t_k` (Def. 3.3).
+    pub connected: bool,
+}
+
+/// A controller flying one mobile router.
+///
+/// Implementations must be deterministic given their construction (seed
+/// your own random generator), so that runs repeat bit for bit.
+pub trait RouterController: Debug + Send + Any {
+    /// A short name for files, figures and messages, e.g. `"potential"`.
+    fn name(&self) -> &str;
+
+    /// Called once before the first step of a run with the control step
+    /// `dt` (s). The default does nothing.
+    fn begin(&mut self, dt: f64) {
+        let _ = dt;
+    }
+
+    /// The router's acceleration `u_r` (m/s^2) at step `k`, held until
+    /// `t_{k+1}`. The router flies at its initial altitude: the simulator
+    /// uses `u_z` as given, so return 0 there to keep it.
+    fn control(&mut self, cx: &RouterContext<'_>) -> DVec3;
+
+    /// The outcome of step `k`, after it was recorded. The default ignores
+    /// it; a learner may learn from it.
+    fn observe(&mut self, outcome: &StepOutcome) {
+        let _ = outcome;
+    }
+}
