@@ -12,6 +12,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use skyrelay::generate::Counts;
 use skyrelay::integrate::Method;
 use skyrelay::output::{self, OutputError};
+use skyrelay::record::TrajectoryLayout;
 use skyrelay::{Scenario, ScenarioError};
 use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
@@ -311,13 +312,14 @@ fn check(path: &Path) -> Result<(), Failure> {
 }
 
 /// Refuses a run whose `trajectory.csv` would exceed [`MAX_TRAJECTORY`]
-/// bytes (estimated at 24 bytes a value), naming the `--record-every` that
+/// bytes (estimated at the layout's largest row,
+/// [`TrajectoryLayout::max_row_bytes`]), naming the `--record-every` that
 /// brings it under [`SUGGESTED_TRAJECTORY`].
 fn check_trajectory_size(scenario: &Scenario, record_every: u64) -> Result<(), Failure> {
     const MAX_TRAJECTORY: f64 = 10.0 * (1u64 << 30) as f64;
     const SUGGESTED_TRAJECTORY: f64 = (1u64 << 30) as f64;
-    let columns = 13.0 + 10.0 * scenario.sensor_starts.len() as f64;
-    let bytes_per_row = 24.0 * columns;
+    let layout = TrajectoryLayout { sensors: scenario.sensor_starts.len(), routers: 1 };
+    let bytes_per_row = layout.max_row_bytes() as f64;
     let rows = scenario.steps() as f64 / record_every as f64 + 1.0;
     let bytes = rows * bytes_per_row;
     if bytes <= MAX_TRAJECTORY {

@@ -373,17 +373,30 @@ fn generate_train_compare() {
     assert!(curve.starts_with("episode,scenario,reward_mean,connected_fraction"));
     assert_eq!(skyrelay(dir, &train).status.code(), Some(2), "refuses to overwrite the policy");
 
-    let compare = ["compare", "gen", "--router", "potential", "--router", "lspi:p.json", "--jobs", "2", "--out", "cmp"];
+    let compare = [
+        "compare",
+        "gen",
+        "--router",
+        "potential",
+        "--router",
+        "centroid",
+        "--router",
+        "lspi:p.json",
+        "--jobs",
+        "2",
+        "--out",
+        "cmp",
+    ];
     let out = skyrelay(dir, &compare);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
-    assert!(text(&out.stdout).contains("lspi:p.json"));
+    assert!(text(&out.stdout).contains("lspi:p.json") && text(&out.stdout).contains("centroid"));
     let csv = std::fs::read_to_string(dir.join("cmp/compare.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     assert!(header.starts_with(
         "router,scenarios,connected_fraction_mean,connected_fraction_min,longest_outage_max,reward_mean,router_effort_mean,scenarios_with_outage"
     ));
-    assert_eq!(csv.lines().count(), 3);
-    assert_eq!(std::fs::read_to_string(dir.join("cmp/runs.csv")).unwrap().lines().count(), 7);
+    assert_eq!(csv.lines().count(), 4);
+    assert_eq!(std::fs::read_to_string(dir.join("cmp/runs.csv")).unwrap().lines().count(), 10);
     assert!(std::fs::read_to_string(dir.join("cmp/compare.md")).unwrap().contains("| potential | 3 |"));
 
     // A scenario that fails (here: it overflows double precision) is

@@ -97,9 +97,10 @@ impl TrajectoryLayout {
     }
 
     /// The largest number of bytes one row can take: 24 per value (the
-    /// longest shortest-round-trip double and its comma) plus the newline.
+    /// longest shortest-round-trip double, 23 characters, and its comma or
+    /// the newline).
     pub fn max_row_bytes(&self) -> usize {
-        24 * self.width() + 1
+        24 * self.width()
     }
 }
 
