@@ -1,18 +1,26 @@
 //! Structured fuzzing: arbitrary teams, shapes, gains, limits and time
-//! steps, written as a scenario file; whatever validates is simulated for a
-//! short time, and no state, control, reward or summary value may be
+//! steps, built as a typed scenario and validated as its file would be;
+//! whatever validates is simulated for a short time, and no state, control, reward or summary value may be
 //! non-finite. A run may only stop early by reporting that it left the
 //! range of double precision.
 #![no_main]
 
 use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
+use glam::{DVec2, DVec3};
+use skyrelay::environment::{Prism, Target, Workspace};
+use skyrelay::geometry::{ConvexPolygon, OrientedBox, Shape as Footprint};
+use skyrelay::integrate::Method;
+use skyrelay::lspi::pilot::{LspiSettings, PolicySource};
+use skyrelay::lspi::policy::Policy;
 use skyrelay::metrics::SummaryRecorder;
 use skyrelay::record::MemoryRecorder;
+use skyrelay::router::potential::PotentialGains;
+use skyrelay::router::registry::RouterSpec;
+use skyrelay::scenario::{RouterParams, SensorStart};
+use skyrelay::sensor::{ActuatorLimits, AdvanceRule, SensorParams};
 use skyrelay::sim::{SimError, Simulation};
 use skyrelay::Scenario;
-use std::fmt::Write;
-use std::path::Path;
 
 #[derive(Debug, Arbitrary)]
 struct Shape {
@@ -53,96 +61,86 @@ fn log(b: u8, lo: f64, hi: f64) -> f64 {
     (lo.ln() + (hi.ln() - lo.ln()) * f64::from(b) / 255.0).exp()
 }
 
-fn shape(s: &Shape) -> String {
-    let (x, y) = (lin(s.x, -2.0, 2.0), lin(s.y, -2.0, 2.0));
-    match s.kind % 3 {
-        0 => format!(
-            "shape = \"box\"\ncenter = [{x}, {y}]\nsize = [{}, {}]\nyaw = {}\nheight = 0.5\n",
-            log(s.a, 1e-3, 3.0),
-            log(s.b, 1e-3, 3.0),
-            lin(s.yaw, -7.0, 7.0)
-        ),
-        1 => format!("shape = \"circle\"\ncenter = [{x}, {y}]\nradius = {}\nheight = 0.5\n", log(s.a, 1e-3, 2.0)),
+/// A footprint, or `None` for a polygon that is not strictly convex.
+fn shape(s: &Shape) -> Option<Prism> {
+    let c = DVec2::new(lin(s.x, -2.0, 2.0), lin(s.y, -2.0, 2.0));
+    let footprint = match s.kind % 3 {
+        0 => {
+            let size = DVec2::new(log(s.a, 1e-3, 3.0), log(s.b, 1e-3, 3.0));
+            Footprint::Box(OrientedBox::new(c, size, lin(s.yaw, -7.0, 7.0)))
+        }
+        1 => Footprint::Circle { center: c, radius: log(s.a, 1e-3, 2.0) },
         _ => {
             let n = 3 + usize::from(s.b % 6);
             let r = log(s.a, 1e-3, 1.5);
-            let vertices: Vec<String> = (0..n)
+            let vertices = (0..n)
                 .map(|k| {
                     let t = f64::from(s.yaw) + std::f64::consts::TAU * k as f64 / n as f64;
-                    format!("[{}, {}]", x + r * t.cos(), y + r * t.sin())
+                    c + r * DVec2::new(t.cos(), t.sin())
                 })
                 .collect();
-            format!("shape = \"polygon\"\nvertices = [{}]\nheight = 0.5\n", vertices.join(", "))
+            Footprint::Polygon(ConvexPolygon::new(vertices).ok()?)
         }
-    }
+    };
+    Some(Prism { footprint, height: 0.5 })
 }
 
-fn scenario(input: &Input) -> String {
+/// The scenario the input describes, from typed values; the validator
+/// then checks it exactly as it would check its file.
+fn scenario(input: &Input) -> Option<Scenario> {
     let g = &input.gains;
-    let dt = log(input.dt, 1e-4, 0.5);
-    let duration = dt * (1.0 + f64::from(input.steps) * 4.0);
-    let method = ["exact", "rk4", "dopri5"][usize::from(input.integrator % 3)];
-    let mut t = format!(
-        "[scenario]\nduration = {duration}\ndt = {dt}\n\n[workspace]\nmin = [-2.0, -2.0, 0.0]\nmax = [2.0, 2.0, 1.5]\nwalls = {}\n\n[base_station]\nposition = [-1.5, 1.5, 0.0]\n\n",
-        input.walls
-    );
-    for o in input.obstacles.iter().take(12) {
-        let _ = writeln!(t, "[[obstacle]]\n{}", shape(o));
-    }
-    for o in input.targets.iter().take(4) {
-        let _ = writeln!(t, "[[target]]\n{}", shape(o));
-    }
-    let _ = writeln!(
-        t,
-        "[sensors]\nd_sens = {}\nd_col = {}\nd_obj = {}\nbeta = [{}, {}, {}]\nk0 = {}\nk1 = {}\nbody_radius = {}\nadvance = \"{}\"",
-        log(g[0], 1e-3, 3.0),
-        log(g[1], 1e-3, 1.0),
-        log(g[2], 1e-3, 3.0),
-        log(g[3], 1e-4, 1e3),
-        log(g[4], 1e-4, 1e3),
-        log(g[5], 1e-4, 1e3),
-        log(g[6], 1e-3, 1e3),
-        log(g[7], 1e-3, 1e3),
-        log(g[8], 1e-4, 0.3),
-        if input.advance_any { "any" } else { "all" }
-    );
-    if let Some((v, a, w)) = input.limits {
-        let _ =
-            writeln!(t, "v_max = {}\na_max = {}\nomega_max = {}", log(v, 1e-3, 1e2), log(a, 1e-3, 1e2), log(w, 1e-3, 1e2));
-    }
-    for (x, y, th, v) in input.sensors.iter().take(16) {
-        let _ = writeln!(
-            t,
-            "\n[[sensor]]\npose = [{}, {}, {}]\nspeed = {}",
-            lin(*x, -2.0, 2.0),
-            lin(*y, -2.0, 2.0),
-            lin(*th, -7.0, 7.0),
-            lin(*v, -1.0, 1.0)
-        );
-    }
+    let workspace = Workspace { min: DVec3::new(-2.0, -2.0, 0.0), max: DVec3::new(2.0, 2.0, 1.5), walls: input.walls };
+    let starts = input
+        .sensors
+        .iter()
+        .take(16)
+        .map(|(x, y, th, v)| SensorStart {
+            position: DVec2::new(lin(*x, -2.0, 2.0), lin(*y, -2.0, 2.0)),
+            heading: lin(*th, -7.0, 7.0),
+            speed: lin(*v, -1.0, 1.0),
+        })
+        .collect();
     let (rx, ry, rz, vx, vy) = input.router;
     let (eta, k3, k4) = input.router_gains;
-    let _ = writeln!(
-        t,
-        "\n[router]\nposition = [{}, {}, {}]\nvelocity = [{}, {}, 0.0]\ncoverage_radius = {}\ncontroller = \"{}\"\npotential = {{ eta = {}, k3 = {}, k4 = {} }}",
-        lin(rx, -2.0, 2.0),
-        lin(ry, -2.0, 2.0),
-        lin(rz, 0.0, 1.5),
-        lin(vx, -3.0, 3.0),
-        lin(vy, -3.0, 3.0),
-        log(input.coverage, 1e-2, 5.0),
-        if input.lspi { "lspi" } else { "potential" },
-        log(eta, 1e-3, 1e2),
-        log(k3, 1e-3, 1e2),
-        log(k4, 1e-3, 1e2)
-    );
-    let _ = writeln!(t, "\n[integrator]\nmethod = \"{method}\"");
-    t
+    let controller = if input.lspi {
+        RouterSpec::Lspi(Box::new(LspiSettings::from_policy(Policy::builtin(), PolicySource::Builtin, false)))
+    } else {
+        RouterSpec::Potential(PotentialGains { eta: log(eta, 1e-3, 1e2), k3: log(k3, 1e-3, 1e2), k4: log(k4, 1e-3, 1e2) })
+    };
+    let router = RouterParams {
+        position: DVec3::new(lin(rx, -2.0, 2.0), lin(ry, -2.0, 2.0), lin(rz, 0.0, 1.5)),
+        velocity: DVec3::new(lin(vx, -3.0, 3.0), lin(vy, -3.0, 3.0), 0.0),
+        coverage_radius: log(input.coverage, 1e-2, 5.0),
+        controller,
+    };
+    let mut s = Scenario::new("fuzz", workspace, starts, router);
+    s.dt = log(input.dt, 1e-4, 0.5);
+    s.duration = s.dt * (1.0 + f64::from(input.steps) * 4.0);
+    s.base_station = DVec3::new(-1.5, 1.5, 0.0);
+    s.obstacles = input.obstacles.iter().take(12).map(shape).collect::<Option<_>>()?;
+    s.targets = input.targets.iter().take(4).map(|t| shape(t).map(Target::new)).collect::<Option<_>>()?;
+    s.sensors = SensorParams {
+        sensing_distance: log(g[0], 1e-3, 3.0),
+        collision_distance: log(g[1], 1e-3, 1.0),
+        obstacle_distance: log(g[2], 1e-3, 3.0),
+        beta: [log(g[3], 1e-4, 1e3), log(g[4], 1e-4, 1e3), log(g[5], 1e-4, 1e3)],
+        k0: log(g[6], 1e-3, 1e3),
+        k1: log(g[7], 1e-3, 1e3),
+        body_radius: log(g[8], 1e-4, 0.3),
+        advance: if input.advance_any { AdvanceRule::Any } else { AdvanceRule::All },
+        limits: input.limits.map_or(ActuatorLimits::default(), |(v, a, w)| ActuatorLimits {
+            v_max: Some(log(v, 1e-3, 1e2)),
+            a_max: Some(log(a, 1e-3, 1e2)),
+            omega_max: Some(log(w, 1e-3, 1e2)),
+        }),
+        ..SensorParams::PAPER
+    };
+    s.integrator.method = [Method::Exact, Method::Rk4, Method::Dopri5][usize::from(input.integrator % 3)];
+    s.validate().ok()
 }
 
 fuzz_target!(|input: Input| {
-    let text = scenario(&input);
-    let Ok(s) = Scenario::from_toml(&text, Path::new("fuzz.toml")) else {
+    let Some(s) = scenario(&input) else {
         return;
     };
     assert!(s.steps() <= 1021);
@@ -156,9 +154,11 @@ fuzz_target!(|input: Input| {
     }
     let (memory, summary) = rec;
     for row in &memory.rows {
-        let r = &row.router;
+        assert!([row.t, row.reward].iter().all(|v| v.is_finite()), "{row:?}");
+    }
+    for r in &memory.routers {
         let values = r.position.to_array().into_iter().chain(r.velocity.to_array()).chain(r.input.to_array());
-        assert!(values.chain([row.t, row.reward]).all(f64::is_finite), "{row:?}");
+        assert!(values.into_iter().all(f64::is_finite), "{r:?}");
     }
     for f in &memory.sensors {
         let values = [f.x, f.y, f.theta, f.v, f.a, f.omega, f.eta_t, f.eta_c, f.eta_o];

@@ -63,8 +63,8 @@ pub fn generate(count: usize, seed: u64, counts: Counts, out: &Path, force: bool
     prepare_run_dir(out, force).map_err(output_failure)?;
     let prefix = format!("gen-s{seed}");
     let files = generate::scenarios(count, seed, &counts, &prefix).map_err(|e| Failure::BadInput(e.into()))?;
-    for (name, text) in &files {
-        write_file(out, &format!("{name}.toml"), text)?;
+    for scenario in &files {
+        write_file(out, &format!("{}.toml", scenario.name), &generate::file_text(scenario))?;
     }
     if !quiet {
         println!("wrote {count} scenarios to {} ({prefix}-*.toml, seed {seed})", out.display());

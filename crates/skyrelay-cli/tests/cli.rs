@@ -402,10 +402,9 @@ fn generate_train_compare() {
     // A scenario that fails (here: it overflows double precision) is
     // reported and left out for every router; the others are compared.
     let first = std::fs::read_to_string(&files[0]).unwrap();
-    let mut lines: Vec<&str> = first.lines().collect();
-    let pose = lines.iter().position(|l| l.starts_with("pose = ")).unwrap();
-    lines.insert(pose + 1, "speed = 1e308");
-    std::fs::write(dir.join("gen/zz-overflow.toml"), lines.join("\n")).unwrap();
+    assert!(first.contains("\nspeed = 0.0\n"), "generated sensors start at rest");
+    std::fs::write(dir.join("gen/zz-overflow.toml"), first.replacen("\nspeed = 0.0\n", "\nspeed = 1e308\n", 1))
+        .unwrap();
     let out = skyrelay(dir, &["compare", "gen", "--router", "potential", "--router", "lspi:p.json", "--out", "cmp2"]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     assert!(

@@ -57,6 +57,7 @@ impl Format {
 
 /// Why a picture could not be made.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum PlotError {
     /// An instant asked for lies outside the recorded run.
     #[error("--at {t} s is outside the run, which was recorded from {first} s to {last} s")]

@@ -13,7 +13,6 @@ use skyrelay::lspi::learner::{Lstdq, Solver};
 use skyrelay::lspi::pilot::LspiSettings;
 use skyrelay::train;
 use std::hint::black_box;
-use std::path::Path;
 
 const ACTIONS: usize = 9;
 
@@ -58,11 +57,8 @@ fn lspi(c: &mut Criterion) {
 /// generated scenarios (simulation and learning), a twentieth of
 /// `scripts/train-policy.sh`'s 200.
 fn training(c: &mut Criterion) {
-    let scenarios: Vec<Scenario> = generate::scenarios(10, 1, &generate::Counts::default(), "bench")
-        .expect("generation works")
-        .iter()
-        .map(|(name, text)| Scenario::from_toml(text, Path::new(name)).expect("generated scenarios are valid"))
-        .collect();
+    let scenarios: Vec<Scenario> =
+        generate::scenarios(10, 1, &generate::Counts::default(), "bench").expect("generation works");
     let settings = LspiSettings::untrained();
     let mut g = c.benchmark_group("lspi_training");
     g.sample_size(10);

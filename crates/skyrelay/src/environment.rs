@@ -2,7 +2,7 @@
 //! box `W`, obstacles and targets as vertical prisms, and the regions that
 //! repel a sensor (obstacles and, optionally, the workspace's walls).
 
-use crate::geometry::{Shape, Wall};
+use crate::geometry::{Shape, Wall, farthest_vertex_pair};
 use glam::{DVec2, DVec3};
 
 /// Index of a target in visiting order (0-based; 1-based in files).
@@ -79,6 +79,36 @@ pub struct Target {
     pub prism: Prism,
     /// The reference points `o1`, `o2` of `rho_t` (eq. 8), inside the target.
     pub points: [DVec2; 2],
+}
+
+impl Target {
+    /// A target over `prism` with its default reference points (see
+    /// [`Target::default_points`]).
+    pub fn new(prism: Prism) -> Target {
+        let points = Target::default_points(&prism.footprint);
+        Target { prism, points }
+    }
+
+    /// The default reference points `o1, o2` of a footprint (docs/model.md
+    /// §1 and §9): a box's local corners `(-hx, -hy)` and `(+hx, +hy)`, a
+    /// circle's `centre -/+ (r, 0)`, a polygon's two farthest vertices
+    /// (first pair in file order on ties).
+    pub fn default_points(footprint: &Shape) -> [DVec2; 2] {
+        match footprint {
+            Shape::Box(b) => {
+                let c = b.corners();
+                [c[0], c[2]]
+            }
+            Shape::Circle { center, radius } => {
+                [*center - DVec2::new(*radius, 0.0), *center + DVec2::new(*radius, 0.0)]
+            }
+            Shape::Polygon(p) => {
+                let (a, b) = farthest_vertex_pair(p.vertices());
+                [a, b]
+            }
+            Shape::HalfPlane { .. } => unreachable!("targets are never half-planes"),
+        }
+    }
 }
 
 /// What repels a sensor: an obstacle or a wall.

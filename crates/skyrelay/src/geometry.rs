@@ -82,6 +82,7 @@ pub struct ConvexPolygon {
 
 /// Why a vertex list is not a valid convex polygon.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum PolygonError {
     /// Fewer than three vertices.
     TooFewVertices,

@@ -18,6 +18,7 @@ const MAX_SMALL_FILE: u64 = 64 << 20;
 
 /// Why a run directory could not be read.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum RunDirError {
     /// The path is not a directory.
     #[error("{}: not a run directory ({error})", .path.display())]
@@ -154,8 +155,8 @@ impl RunData {
         }
         let scene_path = dir.join(SCENE_FILE);
         let scene: Scene = read_json(&scene_path)?;
-        if let Some(problem) = scene.problem() {
-            return Err(RunDirError::Invalid { path: scene_path, line: 1, column: 1, message: problem });
+        if let Err(problem) = scene.check() {
+            return Err(RunDirError::Invalid { path: scene_path, line: 1, column: 1, message: problem.to_string() });
         }
         let summary: Summary = read_json(&dir.join(SUMMARY_FILE))?;
         let trajectory = read_trajectory(&dir.join(TRAJECTORY_FILE), &scene)?;

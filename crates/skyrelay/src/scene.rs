@@ -170,15 +170,14 @@ impl Scene {
         }
     }
 
-    /// What is wrong with a scene read from a file, if anything: another
-    /// format or version, non-finite numbers, an empty workspace, no
-    /// sensors.
-    pub fn problem(&self) -> Option<String> {
+    /// Checks a scene read from a file: its format and version, finite
+    /// numbers, a non-empty workspace, sensors, valid footprints.
+    pub fn check(&self) -> Result<(), SceneError> {
         if self.format != FORMAT {
-            return Some(format!("format is {:?}, expected {FORMAT:?}", self.format));
+            return Err(SceneError::Format(self.format.clone()));
         }
         if self.version != VERSION {
-            return Some(format!("version {} is not supported, expected {VERSION}", self.version));
+            return Err(SceneError::Version(self.version));
         }
         let numbers = [self.dt, self.body_radius, self.fov_range, self.fov_half_angle, self.coverage_radius]
             .into_iter()
@@ -187,23 +186,53 @@ impl Scene {
             .chain(self.base_station)
             .chain([self.sensing_distance]);
         if numbers.clone().any(|x| !x.is_finite()) {
-            return Some("a number is not finite".into());
+            return Err(SceneError::NonFinite);
         }
         if (0..3).any(|k| self.workspace_min[k] >= self.workspace_max[k]) {
-            return Some("the workspace is empty (min >= max)".into());
+            return Err(SceneError::EmptyWorkspace);
         }
         if self.dt <= 0.0 || self.coverage_radius <= 0.0 {
-            return Some("dt and coverage_radius must be positive".into());
+            return Err(SceneError::NotPositive);
         }
-        if self.sensors == 0 || self.sensors > 1_000_000 {
-            return Some(format!("{} sensors, expected 1 to 1000000", self.sensors));
+        if self.sensors == 0 || self.sensors > MAX_SENSORS {
+            return Err(SceneError::Sensors(self.sensors));
         }
         let prisms = self.obstacles.iter().chain(&self.targets);
         if prisms.clone().any(|p| !p.footprint.is_valid() || !p.height.is_finite() || p.height < 0.0) {
-            return Some("an obstacle or target has a non-finite or empty footprint or height".into());
+            return Err(SceneError::Prism);
         }
-        None
+        Ok(())
     }
+}
+
+/// The most sensors a scene may describe.
+pub const MAX_SENSORS: usize = 1_000_000;
+
+/// What is wrong with a scene read from a file.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SceneError {
+    /// Another `format` tag.
+    #[error("format is {0:?}, expected {FORMAT:?}")]
+    Format(String),
+    /// Another version.
+    #[error("version {0} is not supported, expected {VERSION}")]
+    Version(u32),
+    /// A number is infinite or NaN.
+    #[error("a number is not finite")]
+    NonFinite,
+    /// `min >= max` on some axis.
+    #[error("the workspace is empty (min >= max)")]
+    EmptyWorkspace,
+    /// `dt` or the coverage radius is not positive.
+    #[error("dt and coverage_radius must be positive")]
+    NotPositive,
+    /// No sensors, or more than [`MAX_SENSORS`].
+    #[error("{0} sensors, expected 1 to {MAX_SENSORS}")]
+    Sensors(usize),
+    /// A footprint or height is invalid.
+    #[error("an obstacle or target has a non-finite or empty footprint or height")]
+    Prism,
 }
 
 #[cfg(test)]
@@ -230,12 +259,13 @@ mod tests {
     fn paper_scene_round_trips_and_is_valid() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper.toml");
         let scene = Scene::of(&Scenario::load(&path).unwrap());
-        assert_eq!(scene.problem(), None);
+        assert_eq!(scene.check(), Ok(()));
         assert_eq!((scene.sensors, scene.obstacles.len(), scene.targets.len()), (3, 4, 2));
         let text = serde_json::to_string(&scene).unwrap();
         assert_eq!(serde_json::from_str::<Scene>(&text).unwrap(), scene);
         let mut bad = scene.clone();
         bad.version = 2;
-        assert!(bad.problem().unwrap().contains("version 2"));
+        assert_eq!(bad.check(), Err(SceneError::Version(2)));
+        assert!(bad.check().unwrap_err().to_string().contains("version 2"));
     }
 }

@@ -45,6 +45,7 @@ pub struct ActuatorLimits {
 }
 
 /// Parameters shared by every mobile sensor (Sec. 4.1; paper values Sec. 5).
+/// [`SensorParams::PAPER`] has the paper scenario's.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorParams {
     /// `d_osens` (m): a target is measured once `rho_t < d_sens`; paper 0.5.
@@ -67,6 +68,25 @@ pub struct SensorParams {
     pub advance: AdvanceRule,
     /// Actuator limits; none by default.
     pub limits: ActuatorLimits,
+}
+
+impl SensorParams {
+    /// The paper's values (Sec. 5): `d_sens = 0.5`, `d_col = 0.2`, `d_obj =
+    /// 0.3` m, `beta = (0.295, 0.125, 0.105)`, `k0 = k1 = 0.75`, a body
+    /// radius of 0.06 m, the default field of view, `advance = "all"`, no
+    /// actuator limits.
+    pub const PAPER: SensorParams = SensorParams {
+        sensing_distance: 0.5,
+        collision_distance: 0.2,
+        obstacle_distance: 0.3,
+        beta: [0.295, 0.125, 0.105],
+        k0: 0.75,
+        k1: 0.75,
+        body_radius: 0.06,
+        fov: FieldOfView::DEFAULT,
+        advance: AdvanceRule::All,
+        limits: ActuatorLimits { v_max: None, a_max: None, omega_max: None },
+    };
 }
 
 /// Repulsive terms with `rho` below this use it instead (SPEC section 9).

@@ -6,8 +6,12 @@
 use proptest::prelude::*;
 use skyrelay::generate::{self, Counts};
 use skyrelay::integrate::Method;
+use skyrelay::lspi::pilot::LspiSettings;
 use skyrelay::metrics::SummaryRecorder;
 use skyrelay::record::MemoryRecorder;
+use skyrelay::router::centroid::CentroidGains;
+use skyrelay::router::potential::PotentialGains;
+use skyrelay::router::registry::RouterSpec;
 use skyrelay::sensor::ActuatorLimits;
 use skyrelay::{Scenario, Simulation};
 use std::path::Path;
@@ -19,8 +23,7 @@ fn cases() -> u32 {
 
 fn random_scenario(seed: u64, duration: f64) -> Scenario {
     let counts = Counts { sensors: 1..=6, obstacles: 0..=6, targets: 0..=3 };
-    let (name, text) = generate::scenarios(1, seed, &counts, "prop").expect("generation works").remove(0);
-    let mut s = Scenario::from_toml(&text, Path::new(&name)).expect("generated scenarios are valid");
+    let mut s = generate::scenarios(1, seed, &counts, "prop").expect("generation works").remove(0);
     s.set_duration(duration).unwrap();
     s
 }
@@ -34,6 +37,25 @@ fn run(s: &Scenario) -> (MemoryRecorder, skyrelay::metrics::Summary) {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(cases()))]
+
+    /// A scenario written as a file reads back to itself, bit for bit, with
+    /// every integrator and router, and its file is what `generate` writes.
+    #[test]
+    fn scenarios_written_as_files_read_back(seed in any::<u64>(), method in 0..3usize, router in 0..3usize) {
+        let mut s = random_scenario(seed, 3.0);
+        s.integrator.method = [Method::Exact, Method::Rk4, Method::Dopri5][method];
+        s.router.controller = match router {
+            0 => RouterSpec::Potential(PotentialGains { eta: 0.1 + seed as f64 / 1e20, k3: 1.0 / 3.0, k4: 0.85 }),
+            1 => RouterSpec::Centroid(CentroidGains { kp: 1.0 / 7.0, kd: 2.0 }),
+            _ => RouterSpec::Lspi(Box::new(LspiSettings::untrained())),
+        };
+        s.sensors.limits.v_max = (seed % 2 == 0).then_some(0.3);
+        let text = s.to_toml();
+        let back = Scenario::from_toml(&text, Path::new("back.toml")).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        prop_assert_eq!(&back, &s);
+        let file = generate::file_text(&s);
+        prop_assert_eq!(Scenario::from_toml(&file, Path::new("gen.toml")).unwrap(), s);
+    }
 
     /// Same scenario, same build: identical rows and events.
     #[test]

@@ -3,50 +3,53 @@
 
 mod common;
 
+use glam::{DVec2, DVec3};
 use skyrelay::agent::SensorId;
 use skyrelay::environment::TargetId;
+use skyrelay::environment::{Prism, Target, Workspace};
+use skyrelay::geometry::{OrientedBox, Shape};
 use skyrelay::metrics::SummaryRecorder;
 use skyrelay::record::{Contact, EventKind, MemoryRecorder};
+use skyrelay::router::potential::PotentialGains;
+use skyrelay::router::registry::RouterSpec;
+use skyrelay::scenario::{RouterParams, SensorStart};
+use skyrelay::sensor::{ActuatorLimits, AdvanceRule};
 use skyrelay::{Scenario, Simulation};
-use std::path::Path;
 
-/// A small scenario: `sensors` and `targets` are TOML snippets.
-fn scenario(extra_scenario: &str, walls: bool, obstacles: &str, targets: &str, sensors: &str) -> Scenario {
-    let text = format!(
-        r#"
-[scenario]
-duration = 2.0
-dt = 0.01
-{extra_scenario}
-
-[workspace]
-min = [-2.0, -2.0, 0.0]
-max = [2.0, 2.0, 1.5]
-walls = {walls}
-
-[base_station]
-position = [0.0, 0.0, 0.0]
-
-{obstacles}
-{targets}
-
-[sensors]
-d_sens = 0.5
-d_col = 0.2
-d_obj = 0.3
-beta = [0.295, 0.125, 0.105]
-k0 = 0.75
-k1 = 0.75
-body_radius = 0.06
-{sensors}
-
-[router]
-position = [0.0, 0.0, 1.0]
-coverage_radius = 1.0
-"#
-    );
-    Scenario::from_toml(&text, Path::new("test.toml")).unwrap_or_else(|e| panic!("{e}"))
+/// A small scenario built from typed values: 2 s at `dt = 0.01` s in the
+/// paper's workspace (walls on or off), the base station at the origin,
+/// the potential router at `(0, 0, 1)` m covering 1 m, the paper's sensor
+/// parameters, sensors at rest at `poses` `(x, y, heading)`; `edit`
+/// changes anything else before the scenario is validated like a file.
+fn scenario(walls: bool, poses: &[[f64; 3]], edit: impl FnOnce(&mut Scenario)) -> Scenario {
+    let workspace = Workspace { min: DVec3::new(-2.0, -2.0, 0.0), max: DVec3::new(2.0, 2.0, 1.5), walls };
+    let starts =
+        poses.iter().map(|p| SensorStart { position: DVec2::new(p[0], p[1]), heading: p[2], speed: 0.0 }).collect();
+    let router = RouterParams {
+        position: DVec3::new(0.0, 0.0, 1.0),
+        velocity: DVec3::ZERO,
+        coverage_radius: 1.0,
+        controller: RouterSpec::Potential(PotentialGains::PAPER),
+    };
+    let mut s = Scenario::new("test", workspace, starts, router);
+    s.duration = 2.0;
+    s.base_station = DVec3::ZERO;
+    edit(&mut s);
+    s.validate().unwrap_or_else(|e| panic!("{e}"))
 }
+
+/// A circular target of radius `r` (m) at `(x, y)`.
+fn circle(x: f64, y: f64, r: f64, height: f64) -> Target {
+    Target::new(Prism { footprint: Shape::Circle { center: DVec2::new(x, y), radius: r }, height })
+}
+
+/// A box target far from the origin.
+fn target_far() -> Target {
+    let footprint = Shape::Box(OrientedBox::new(DVec2::new(1.5, 1.5), DVec2::splat(0.2), 0.0));
+    Target::new(Prism { footprint, height: 0.3 })
+}
+
+const ORIGIN: [f64; 3] = [0.0, 0.0, 0.0];
 
 fn run(s: &Scenario) -> (MemoryRecorder, skyrelay::metrics::Summary) {
     let mut mem = MemoryRecorder::default();
@@ -57,7 +60,7 @@ fn run(s: &Scenario) -> (MemoryRecorder, skyrelay::metrics::Summary) {
 
 #[test]
 fn zero_targets_complete_at_t0_and_stop_when_done_keeps_one_row() {
-    let s = scenario("stop_when_done = true", true, "", "", "[[sensor]]\npose = [0.0, 0.0, 0.0]");
+    let s = scenario(true, &[ORIGIN], |s| s.stop_when_done = true);
     let (mem, sum) = run(&s);
     assert_eq!(mem.rows.len(), 1);
     assert_eq!(mem.events[0].kind, EventKind::MissionComplete);
@@ -67,7 +70,7 @@ fn zero_targets_complete_at_t0_and_stop_when_done_keeps_one_row() {
     assert_eq!(sum.router_effort, 0.0);
     // Without stop_when_done the run goes on for N + 1 rows; e_t = 0 keeps
     // a lone sensor at rest far from everything.
-    let s = scenario("", false, "", "", "[[sensor]]\npose = [0.0, 0.0, 0.0]");
+    let s = scenario(false, &[ORIGIN], |_| {});
     let (mem, sum) = run(&s);
     assert_eq!(mem.rows.len(), 201);
     assert!(mem.sensors.iter().all(|f| f.x == 0.0 && f.y == 0.0 && f.a == 0.0 && f.omega == 0.0));
@@ -79,9 +82,8 @@ fn zero_targets_complete_at_t0_and_stop_when_done_keeps_one_row() {
 fn targets_measured_at_t0_advance_through_the_sequence_in_one_step() {
     // Both targets are within d_sens of the sensor at t = 0: the team advances
     // twice in step 0, testing the next target from the same state.
-    let targets = "[[target]]\nshape = \"circle\"\ncenter = [0.2, 0.0]\nradius = 0.05\nheight = 0.1\n\
-                   [[target]]\nshape = \"circle\"\ncenter = [-0.2, 0.1]\nradius = 0.05\nheight = 0.1\n";
-    let s = scenario("", true, "", targets, "[[sensor]]\npose = [0.0, 0.0, 0.0]");
+    let targets = vec![circle(0.2, 0.0, 0.05, 0.1), circle(-0.2, 0.1, 0.05, 0.1)];
+    let s = scenario(true, &[ORIGIN], |s| s.targets = targets);
     let (mem, sum) = run(&s);
     let kinds: Vec<_> = mem.events.iter().take_while(|e| e.t == 0.0).map(|e| e.kind).collect();
     assert_eq!(
@@ -101,16 +103,18 @@ fn targets_measured_at_t0_advance_through_the_sequence_in_one_step() {
 #[test]
 fn advance_any_needs_one_sensor() {
     // Sensor 1 starts within d_sens of the target; sensor 2 is far.
-    let targets = "[[target]]\nshape = \"circle\"\ncenter = [0.3, 0.0]\nradius = 0.05\nheight = 0.1\n\
-                   [[target]]\nshape = \"circle\"\ncenter = [1.5, 1.5]\nradius = 0.05\nheight = 0.1\n";
-    let sensors = "[[sensor]]\npose = [0.0, 0.0, 0.0]\n[[sensor]]\npose = [-0.3, -0.3, 0.0]";
-    let s = scenario("", true, "", targets, &format!("advance = \"any\"\n{sensors}"));
+    let targets = vec![circle(0.3, 0.0, 0.05, 0.1), circle(1.5, 1.5, 0.05, 0.1)];
+    let sensors = [ORIGIN, [-0.3, -0.3, 0.0]];
+    let s = scenario(true, &sensors, |s| {
+        s.targets = targets.clone();
+        s.sensors.advance = AdvanceRule::Any;
+    });
     let (mem, _) = run(&s);
     assert_eq!(mem.events[0].kind, EventKind::TargetMeasured { sensor: SensorId(0), target: TargetId(0) });
     assert_eq!(mem.events[1].kind, EventKind::TargetAdvanced { target: TargetId(0), next: Some(TargetId(1)) });
     assert_eq!(mem.rows[0].target, Some(TargetId(1)));
     // With "all" the team waits for sensor 2.
-    let s = scenario("", true, "", targets, sensors);
+    let s = scenario(true, &sensors, |s| s.targets = targets);
     let (mem, _) = run(&s);
     assert_eq!(mem.rows[0].target, Some(TargetId(0)));
     let advanced = mem.events.iter().find(|e| matches!(e.kind, EventKind::TargetAdvanced { .. }));
@@ -120,8 +124,7 @@ fn advance_any_needs_one_sensor() {
 #[test]
 fn uncovered_at_t0_logs_coverage_lost_at_zero() {
     // Router at the origin with delta_r = 1; sensor 2 at 1.2 m.
-    let sensors = "[[sensor]]\npose = [0.5, 0.0, 0.0]\n[[sensor]]\npose = [1.2, 0.0, 0.0]";
-    let s = scenario("", true, "", "", sensors);
+    let s = scenario(true, &[[0.5, 0.0, 0.0], [1.2, 0.0, 0.0]], |_| {});
     let (mem, sum) = run(&s);
     let lost: Vec<_> = mem.events.iter().filter(|e| matches!(e.kind, EventKind::CoverageLost { .. })).collect();
     assert_eq!(lost[0].t, 0.0);
@@ -137,10 +140,8 @@ fn uncovered_at_t0_logs_coverage_lost_at_zero() {
 fn collisions_are_events_when_a_pair_enters_contact() {
     // A sensor driving fast at a wall, and two sensors driving at each other,
     // too fast for the repulsion of eqs. (10) and (12) to stop them.
-    let sensors = "[[sensor]]\npose = [1.85, -0.5, 0.0]\nspeed = 4.0\n\
-                   [[sensor]]\npose = [-0.3, 0.5, 0.0]\nspeed = 4.0\n\
-                   [[sensor]]\npose = [0.0, 0.5, 3.141592653589793]\nspeed = 4.0";
-    let s = scenario("", true, "", "", sensors);
+    let sensors = [[1.85, -0.5, 0.0], [-0.3, 0.5, 0.0], [0.0, 0.5, std::f64::consts::PI]];
+    let s = scenario(true, &sensors, |s| s.sensor_starts.iter_mut().for_each(|start| start.speed = 4.0));
     let (mem, sum) = run(&s);
     let collisions: Vec<_> = mem
         .events
@@ -159,7 +160,7 @@ fn collisions_are_events_when_a_pair_enters_contact() {
 
 #[test]
 fn duration_not_a_multiple_of_dt_rounds_to_nearest_step() {
-    let mut s = scenario("", true, "", "", "[[sensor]]\npose = [0.0, 0.0, 0.0]");
+    let mut s = scenario(true, &[ORIGIN], |_| {});
     s.set_duration(0.0149).unwrap();
     assert_eq!(s.steps(), 1);
     s.set_duration(0.015).unwrap();
@@ -233,11 +234,9 @@ fn all_finite(mem: &MemoryRecorder) -> bool {
     rows && routers && sensors
 }
 
-const TARGET_FAR: &str = "[[target]]\nshape = \"box\"\ncenter = [1.5, 1.5]\nsize = [0.2, 0.2]\nheight = 0.3\n";
-
 #[test]
 fn one_sensor_no_obstacles_walls_off() {
-    let s = scenario("", false, "", TARGET_FAR, "[[sensor]]\npose = [0.0, 0.0, 0.0]");
+    let s = scenario(false, &[ORIGIN], |s| s.targets = vec![target_far()]);
     let (mem, sum) = run(&s);
     assert!(all_finite(&mem));
     assert_eq!(sum.min_obstacle_clearance, None);
@@ -247,9 +246,8 @@ fn one_sensor_no_obstacles_walls_off() {
 
 #[test]
 fn first_target_measured_at_t0_second_later() {
-    let targets = "[[target]]\nshape = \"circle\"\ncenter = [0.2, 0.0]\nradius = 0.05\nheight = 0.3\n\
-                   [[target]]\nshape = \"circle\"\ncenter = [1.0, 0.0]\nradius = 0.05\nheight = 0.3\n";
-    let mut s = scenario("", true, "", targets, "[[sensor]]\npose = [0.0, 0.0, 0.0]");
+    let targets = vec![circle(0.2, 0.0, 0.05, 0.3), circle(1.0, 0.0, 0.05, 0.3)];
+    let mut s = scenario(true, &[ORIGIN], |s| s.targets = targets);
     s.set_duration(20.0).unwrap();
     let (_, sum) = run(&s);
     assert_eq!(sum.target_times[0], Some(0.0));
@@ -263,9 +261,9 @@ fn first_target_measured_at_t0_second_later() {
 /// section 9); both runs stay finite and log the collision.
 #[test]
 fn sensors_at_one_point_stay_finite() {
-    let sensors = "[[sensor]]\npose = [0.0, 0.0, 0.0]\n[[sensor]]\npose = [0.5, 0.0, 3.14159]";
+    let sensors = [ORIGIN, [0.5, 0.0, 3.0]];
     for gap in [0.0, 1e-6] {
-        let mut s = scenario("", true, "", TARGET_FAR, sensors);
+        let mut s = scenario(true, &sensors, |s| s.targets = vec![target_far()]);
         s.sensor_starts[1].position = glam::DVec2::new(gap, 0.0);
         let (mem, sum) = run(&s);
         assert!(all_finite(&mem), "gap {gap}");
@@ -281,9 +279,14 @@ fn sensors_at_one_point_stay_finite() {
 /// model does not stop it at the surface.
 #[test]
 fn a_sensor_driven_into_an_obstacle() {
-    let obstacle = "[[obstacle]]\nshape = \"box\"\ncenter = [0.5, 0.0]\nsize = [0.4, 0.4]\nheight = 0.5\n";
-    let sensors = "v_max = 1.0\na_max = 0.05\nomega_max = 0.01\n[[sensor]]\npose = [-0.5, 0.0, 0.0]\nspeed = 1.0";
-    let s = scenario("", true, obstacle, TARGET_FAR, sensors);
+    let obstacle =
+        Prism { footprint: Shape::Box(OrientedBox::new(DVec2::new(0.5, 0.0), DVec2::splat(0.4), 0.0)), height: 0.5 };
+    let s = scenario(true, &[[-0.5, 0.0, 0.0]], |s| {
+        s.obstacles = vec![obstacle];
+        s.targets = vec![target_far()];
+        s.sensors.limits = ActuatorLimits { v_max: Some(1.0), a_max: Some(0.05), omega_max: Some(0.01) };
+        s.sensor_starts[0].speed = 1.0;
+    });
     let (mem, sum) = run(&s);
     assert!(all_finite(&mem));
     assert!(mem.events.iter().any(|e| matches!(e.kind, EventKind::Collision { with: Contact::Obstacle(_), .. })));
@@ -293,10 +296,9 @@ fn a_sensor_driven_into_an_obstacle() {
 
 #[test]
 fn very_small_and_very_large_steps_stay_finite() {
-    let sensors = "[[sensor]]\npose = [0.0, 0.0, 0.0]\n[[sensor]]\npose = [0.3, 0.3, 1.0]";
+    let sensors = [ORIGIN, [0.3, 0.3, 1.0]];
     for (dt, duration) in [(1e-5, 0.05), (0.5, 30.0), (1.0, 60.0)] {
-        let s = scenario(&format!("# dt {dt}"), true, "", TARGET_FAR, sensors);
-        let mut s = s;
+        let mut s = scenario(true, &sensors, |s| s.targets = vec![target_far()]);
         s.dt = dt;
         s.set_duration(duration).unwrap();
         let (mem, sum) = run(&s);

@@ -37,6 +37,37 @@ pub struct Axis {
 }
 
 /// A grid of normalised Gaussian RBFs (see the module documentation).
+/// Why axes do not make an RBF grid.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum GridError {
+    /// No axis at all.
+    #[error("an RBF grid needs at least one state dimension")]
+    NoAxes,
+    /// An axis with no centres, or too many.
+    #[error("state dimension {dimension} has {centres} centres, expected 1 to {MAX_CENTRES_PER_AXIS}")]
+    Centres {
+        /// 1-based state dimension.
+        dimension: usize,
+        /// Its number of centres.
+        centres: usize,
+    },
+    /// Centres not finite and strictly increasing.
+    #[error("the centres of state dimension {dimension} must be finite and strictly increasing")]
+    Unordered {
+        /// 1-based state dimension.
+        dimension: usize,
+    },
+    /// A width that is not finite and positive.
+    #[error("the width of state dimension {dimension} must be > 0, got {width}")]
+    Width {
+        /// 1-based state dimension.
+        dimension: usize,
+        /// The width given.
+        width: f64,
+    },
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct RbfGrid {
     axes: Vec<Axis>,
@@ -47,23 +78,23 @@ impl RbfGrid {
     /// A grid over `axes.len()` dimensions, checked: at least one axis;
     /// each with 1 to [`MAX_CENTRES_PER_AXIS`] finite, strictly increasing
     /// centres and a finite positive width.
-    pub fn new(axes: Vec<Axis>) -> Result<Self, String> {
+    pub fn new(axes: Vec<Axis>) -> Result<Self, GridError> {
         if axes.is_empty() {
-            return Err("an RBF grid needs at least one state dimension".into());
+            return Err(GridError::NoAxes);
         }
         let mut len = 1usize;
         for (d, axis) in axes.iter().enumerate() {
-            let n = axis.centres.len();
-            if n == 0 || n > MAX_CENTRES_PER_AXIS {
-                return Err(format!("state dimension {} has {n} centres, expected 1 to {MAX_CENTRES_PER_AXIS}", d + 1));
+            let (dimension, centres) = (d + 1, axis.centres.len());
+            if centres == 0 || centres > MAX_CENTRES_PER_AXIS {
+                return Err(GridError::Centres { dimension, centres });
             }
             if axis.centres.iter().any(|c| !c.is_finite()) || axis.centres.windows(2).any(|w| w[0] >= w[1]) {
-                return Err(format!("the centres of state dimension {} must be finite and strictly increasing", d + 1));
+                return Err(GridError::Unordered { dimension });
             }
             if !(axis.width.is_finite() && axis.width > 0.0) {
-                return Err(format!("the width of state dimension {} must be > 0, got {}", d + 1, axis.width));
+                return Err(GridError::Width { dimension, width: axis.width });
             }
-            len *= n;
+            len *= centres;
         }
         Ok(Self { axes, len })
     }

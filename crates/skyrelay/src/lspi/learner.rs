@@ -25,6 +25,16 @@ pub enum Solver {
     Dense,
 }
 
+impl Solver {
+    /// The name used in files (`solver = "..."`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Solver::ShermanMorrison => "sherman-morrison",
+            Solver::Dense => "dense",
+        }
+    }
+}
+
 /// Below this `|1 + v^T B^-1 u|` a Sherman-Morrison update is numerically
 /// unsafe; `B^-1` is recomputed from `B` instead.
 const MIN_PIVOT: f64 = 1e-9;

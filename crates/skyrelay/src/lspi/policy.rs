@@ -56,6 +56,7 @@ pub struct Policy {
 
 /// Why a policy file was refused.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum PolicyError {
     /// It could not be read or written.
     #[error("{}: {error}", path.display())]
@@ -147,7 +148,7 @@ impl Policy {
         if file.features.len() != STATE_DIM {
             return Err(invalid(format!("{} feature axes, expected {STATE_DIM}", file.features.len())));
         }
-        let grid = RbfGrid::new(file.features).map_err(invalid)?;
+        let grid = RbfGrid::new(file.features).map_err(|e| invalid(e.to_string()))?;
         let mdp = RouterMdp {
             decision_period: file.decision_period,
             accel: file.accel,
@@ -157,7 +158,7 @@ impl Policy {
             gamma: file.gamma,
             mirror: file.mirror,
         };
-        check_mdp(&mdp).map_err(invalid)?;
+        check_mdp(&mdp).map_err(|e| invalid(e.to_string()))?;
         if file.theta.len() != mdp.n_features() {
             return Err(invalid(format!(
                 "theta has {} values, expected {} ({} RBFs x {} actions)",
@@ -217,23 +218,44 @@ impl Policy {
 
 /// Range checks of a [`RouterMdp`] read from a file (the scenario
 /// validator makes the same checks with positions in the file).
-pub fn check_mdp(mdp: &RouterMdp) -> Result<(), String> {
+pub fn check_mdp(mdp: &RouterMdp) -> Result<(), MdpError> {
     if !(mdp.decision_period.is_finite() && mdp.decision_period > 0.0) {
-        return Err(format!("decision_period must be > 0 s, got {}", mdp.decision_period));
+        return Err(MdpError::DecisionPeriod(mdp.decision_period));
     }
     if !(mdp.accel.is_finite() && mdp.accel > 0.0) {
-        return Err(format!("accel must be > 0 m/s^2, got {}", mdp.accel));
+        return Err(MdpError::Accel(mdp.accel));
     }
     if !(2..=MAX_LEVELS).contains(&mdp.levels) {
-        return Err(format!("levels must be 2 to {MAX_LEVELS}, got {}", mdp.levels));
+        return Err(MdpError::Levels(mdp.levels));
     }
     if !(0.0..1.0).contains(&mdp.gamma) {
-        return Err(format!("gamma must be in [0, 1), got {}", mdp.gamma));
+        return Err(MdpError::Gamma(mdp.gamma));
     }
     if mdp.n_features() > MAX_FEATURES {
-        return Err(format!("{} features, at most {MAX_FEATURES} are supported", mdp.n_features()));
+        return Err(MdpError::Features(mdp.n_features()));
     }
     Ok(())
+}
+
+/// Why a [`RouterMdp`] is out of range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum MdpError {
+    /// Not a positive, finite time (s).
+    #[error("decision_period must be > 0 s, got {0}")]
+    DecisionPeriod(f64),
+    /// Not a positive, finite acceleration (m/s^2).
+    #[error("accel must be > 0 m/s^2, got {0}")]
+    Accel(f64),
+    /// Fewer than 2 or more than [`MAX_LEVELS`] levels.
+    #[error("levels must be 2 to {MAX_LEVELS}, got {0}")]
+    Levels(usize),
+    /// Outside `[0, 1)`.
+    #[error("gamma must be in [0, 1), got {0}")]
+    Gamma(f64),
+    /// More than [`MAX_FEATURES`] features.
+    #[error("{0} features, at most {MAX_FEATURES} are supported")]
+    Features(usize),
 }
 
 /// The largest policy file read (a policy of [`MAX_FEATURES`] is under

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 /// Why a scenario file could not be used.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ScenarioError {
     /// The file could not be read.
     #[error("{}: cannot read the scenario file: {source}", path.display())]

@@ -9,6 +9,7 @@
 mod error;
 pub mod file;
 mod validate;
+mod write;
 
 pub use error::ScenarioError;
 
@@ -89,18 +90,45 @@ pub const MAX_FILE_BYTES: u64 = 256 << 20;
 /// and fill the disk before it ended.
 pub const MAX_STEPS: f64 = 1e8;
 
+/// Why a duration and a control step do not make a time grid.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TimeGridError {
+    /// The duration is not a positive, finite time.
+    #[error("duration must be a finite number > 0 s, got {0}")]
+    Duration(f64),
+    /// One step is longer than the whole run.
+    #[error("dt = {dt} s is longer than duration = {duration} s, expected dt <= duration")]
+    StepTooLong {
+        /// Control step (s).
+        dt: f64,
+        /// Duration (s).
+        duration: f64,
+    },
+    /// More than [`MAX_STEPS`] steps.
+    #[error(
+        "duration / dt = {duration:e} s / {dt:e} s gives {steps:e} steps, more than the {MAX_STEPS:e} one run may have; expected a larger dt or a shorter duration"
+    )]
+    TooManySteps {
+        /// Duration (s).
+        duration: f64,
+        /// Control step (s).
+        dt: f64,
+        /// `floor(duration / dt + 0.5)`.
+        steps: f64,
+    },
+}
+
 /// Checks the time grid of positive `duration` and `dt` (s): `dt <= duration`
-/// (SPEC section 9) and `N = floor(duration / dt + 0.5)` at most
+/// (docs/model.md §9) and `N = floor(duration / dt + 0.5)` at most
 /// [`MAX_STEPS`].
-fn check_time_grid(duration: f64, dt: f64) -> Result<(), String> {
+fn check_time_grid(duration: f64, dt: f64) -> Result<(), TimeGridError> {
     if dt > duration {
-        return Err(format!("dt = {dt} s is longer than duration = {duration} s, expected dt <= duration"));
+        return Err(TimeGridError::StepTooLong { dt, duration });
     }
     let steps = (duration / dt + 0.5).floor();
     if steps > MAX_STEPS || !steps.is_finite() {
-        return Err(format!(
-            "duration / dt = {duration:e} s / {dt:e} s gives {steps:e} steps, more than the {MAX_STEPS:e} one run may have; expected a larger dt or a shorter duration"
-        ));
+        return Err(TimeGridError::TooManySteps { duration, dt, steps });
     }
     Ok(())
 }
@@ -137,15 +165,46 @@ impl Scenario {
         validate::parse(text, path)
     }
 
+    /// A scenario from typed values: `sensor_starts` in `workspace` with
+    /// `router`; 60 s at `dt = 0.01` s, seed 1, the base station at the
+    /// workspace's lower corner, no obstacles or targets, the paper's
+    /// sensor parameters and reward, the `exact` integrator. Change any
+    /// field, then [`Scenario::validate`] it.
+    pub fn new(name: &str, workspace: Workspace, sensor_starts: Vec<SensorStart>, router: RouterParams) -> Scenario {
+        Scenario {
+            name: name.to_string(),
+            duration: 60.0,
+            dt: 0.01,
+            seed: 1,
+            stop_when_done: false,
+            base_station: workspace.min,
+            workspace,
+            obstacles: Vec::new(),
+            targets: Vec::new(),
+            sensors: SensorParams::PAPER,
+            sensor_starts,
+            router,
+            reward: RewardParams::PAPER,
+            integrator: IntegratorParams::DEFAULT,
+        }
+    }
+
+    /// Checks a scenario built from values exactly as its file would be
+    /// checked ([`Scenario::to_toml`] read back): the validated scenario,
+    /// or the error a file would get, located in that text.
+    pub fn validate(&self) -> Result<Scenario, ScenarioError> {
+        Scenario::from_toml(&self.to_toml(), Path::new(&format!("{}.toml", self.name)))
+    }
+
     /// Number of control steps `N = floor(duration / dt + 0.5)` (SPEC 9).
     pub fn steps(&self) -> usize {
         (self.duration / self.dt + 0.5).floor() as usize
     }
 
     /// Replaces the duration (s), checking it as the file's would be.
-    pub fn set_duration(&mut self, duration: f64) -> Result<(), String> {
+    pub fn set_duration(&mut self, duration: f64) -> Result<(), TimeGridError> {
         if !duration.is_finite() || duration <= 0.0 {
-            return Err(format!("duration must be a finite number > 0 s, got {duration}"));
+            return Err(TimeGridError::Duration(duration));
         }
         check_time_grid(duration, self.dt)?;
         self.duration = duration;

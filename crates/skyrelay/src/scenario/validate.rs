@@ -3,9 +3,9 @@
 
 use super::file::{self, S, ScenarioFile, ShapeKind, ShapeTable};
 use super::*;
-use crate::environment::Prism;
+use crate::environment::{Prism, Target};
 use crate::geometry::Shape;
-use crate::geometry::{ConvexPolygon, OrientedBox, farthest_vertex_pair, wrap_angle};
+use crate::geometry::{ConvexPolygon, OrientedBox, wrap_angle};
 use crate::integrate::Method;
 use crate::lspi::features::RbfGrid;
 use crate::lspi::learner::{Epsilon, LspiConfig, Solver};
@@ -98,8 +98,8 @@ impl Ctx<'_> {
         };
         let duration = self.positive(&sc.duration, "duration (s)")?;
         let dt = self.positive(&sc.dt, "dt (s)")?;
-        if let Err(message) = check_time_grid(duration, dt) {
-            return Err(self.err(sc.dt.span(), message));
+        if let Err(e) = check_time_grid(duration, dt) {
+            return Err(self.err(sc.dt.span(), e.to_string()));
         }
         let seed = match &sc.seed {
             None => 1,
@@ -279,7 +279,7 @@ impl Ctx<'_> {
                 }
                 [a, b]
             }
-            None => default_points(&prism.footprint),
+            None => Target::default_points(&prism.footprint),
         };
         let span = t.points.as_ref().map_or(table.span(), |p| p.span());
         for q in points {
@@ -615,10 +615,10 @@ impl Ctx<'_> {
         }
         let grid_span =
             t.centres.as_ref().map(|c| c.span()).or(t.widths.as_ref().map(|w| w.span())).unwrap_or_default();
-        let grid = RbfGrid::new(axes).map_err(|e| self.err(grid_span.clone(), e))?;
+        let grid = RbfGrid::new(axes).map_err(|e| self.err(grid_span.clone(), e.to_string()))?;
         let mirror = t.mirror.as_ref().map_or(d.mirror, |m| *m.get_ref());
         let mdp = RouterMdp { decision_period, accel, levels, velocity, grid, gamma, mirror };
-        check_mdp(&mdp).map_err(|e| self.err(grid_span, e))?;
+        check_mdp(&mdp).map_err(|e| self.err(grid_span, e.to_string()))?;
         Ok(mdp)
     }
 
@@ -693,20 +693,4 @@ pub(super) fn parse_lspi_config(text: &str, path: &Path, dt: f64) -> Result<Lspi
     reject_non_finite(&cx, document.get_ref())?;
     let raw: file::LspiConfigFile = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
     cx.lspi(Some(&raw.lspi), dt, true)
-}
-
-/// Default reference points `o1, o2` of a target (SPEC sections 1 and 9).
-fn default_points(footprint: &Shape) -> [DVec2; 2] {
-    match footprint {
-        Shape::Box(b) => {
-            let c = b.corners();
-            [c[0], c[2]]
-        }
-        Shape::Circle { center, radius } => [*center - DVec2::new(*radius, 0.0), *center + DVec2::new(*radius, 0.0)],
-        Shape::Polygon(p) => {
-            let (a, b) = farthest_vertex_pair(p.vertices());
-            [a, b]
-        }
-        Shape::HalfPlane { .. } => unreachable!("targets are never half-planes"),
-    }
 }

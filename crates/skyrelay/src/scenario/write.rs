@@ -1,0 +1,198 @@
+//! A validated [`Scenario`] written back as a scenario file (the format of
+//! docs/model.md §7), so that scenarios built from typed values (the
+//! generator, tests, fuzz targets, other programs) become files that
+//! `skyrelay check` and `run` read back to the same scenario, bit for bit.
+//!
+//! Every key is written, defaults included, so a file does not change
+//! meaning when a default does. Numbers are written in the shortest form
+//! that reads back to the same double. A policy file is named by its
+//! absolute path when it exists, so the file can be read from anywhere.
+
+use super::Scenario;
+use crate::environment::Prism;
+use crate::geometry::Shape;
+use crate::lspi::pilot::{LspiSettings, PolicySource};
+use crate::router::registry::RouterSpec;
+use crate::sensor::AdvanceRule;
+use glam::{DVec2, DVec3};
+use std::fmt::Write;
+
+/// A double in the shortest form that reads back to it (`1.0`, `0.1`,
+/// `1e-20`): Rust's `Debug` form, which is also TOML.
+fn num(x: f64) -> String {
+    format!("{x:?}")
+}
+
+fn list(xs: impl IntoIterator<Item = f64>) -> String {
+    let items: Vec<String> = xs.into_iter().map(num).collect();
+    format!("[{}]", items.join(", "))
+}
+
+fn xy(p: DVec2) -> String {
+    list([p.x, p.y])
+}
+
+fn xyz(p: DVec3) -> String {
+    list([p.x, p.y, p.z])
+}
+
+/// A TOML basic string.
+fn string(s: &str) -> String {
+    let mut out = String::with_capacity(s.len() + 2);
+    out.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            c if (c as u32) < 0x20 || c == '\u{7f}' => {
+                let _ = write!(out, "\\u{:04X}", c as u32);
+            }
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+/// The keys of a footprint and its height.
+fn prism(out: &mut String, p: &Prism) {
+    match &p.footprint {
+        Shape::Box(b) => {
+            let _ = writeln!(out, "shape = \"box\"\ncenter = {}\nsize = {}", xy(b.center), xy(b.half * 2.0));
+            let _ = writeln!(out, "yaw = {}", num(b.yaw));
+        }
+        Shape::Circle { center, radius } => {
+            let _ = writeln!(out, "shape = \"circle\"\ncenter = {}\nradius = {}", xy(*center), num(*radius));
+        }
+        Shape::Polygon(poly) => {
+            let vertices: Vec<String> = poly.vertices().iter().map(|v| xy(*v)).collect();
+            let _ = writeln!(out, "shape = \"polygon\"\nvertices = [{}]", vertices.join(", "));
+        }
+        // Walls come from [workspace], never from a prism of the file.
+        Shape::HalfPlane { .. } => unreachable!("a scenario's prisms are boxes, circles or polygons"),
+    }
+    let _ = writeln!(out, "height = {}", num(p.height));
+}
+
+/// `lspi = { ... }`: the policy and learner; the MDP keys only for an
+/// untrained learner (a policy carries its own MDP).
+fn lspi(l: &LspiSettings) -> String {
+    let mut keys = Vec::new();
+    match &l.source {
+        PolicySource::Builtin => keys.push("policy = \"builtin\"".to_string()),
+        PolicySource::Untrained => keys.push("policy = \"none\"".to_string()),
+        PolicySource::File(path) => {
+            let path = std::fs::canonicalize(path).unwrap_or_else(|_| path.clone());
+            keys.push(format!("policy = {}", string(&path.to_string_lossy())));
+        }
+    }
+    keys.push(format!("learn = {}", l.learn));
+    if l.source == PolicySource::Untrained {
+        let m = &l.mdp;
+        keys.push(format!("decision_period = {}", num(m.decision_period)));
+        keys.push(format!("accel = {}", num(m.accel)));
+        keys.push(format!("levels = {}", m.levels));
+        keys.push(format!("velocity = \"{}\"", m.velocity.name()));
+        keys.push(format!("mirror = {}", m.mirror));
+        let centres: Vec<String> = m.grid.axes().iter().map(|a| list(a.centres.iter().copied())).collect();
+        keys.push(format!("centres = [{}]", centres.join(", ")));
+        keys.push(format!("widths = {}", list(m.grid.axes().iter().map(|a| a.width))));
+        keys.push(format!("gamma = {}", num(m.gamma)));
+    }
+    let c = &l.learner;
+    keys.push(format!("k_theta = {}", c.k_theta));
+    keys.push(format!("beta_gamma = {}", num(c.beta_gamma)));
+    let e = c.epsilon;
+    keys.push(format!("epsilon = {{ start = {}, min = {}, decay = {} }}", num(e.start), num(e.min), num(e.decay)));
+    keys.push(format!("solver = \"{}\"", c.solver.name()));
+    format!("lspi = {{ {} }}", keys.join(", "))
+}
+
+impl Scenario {
+    /// The scenario as a scenario file that reads back to an equal
+    /// [`Scenario`] (see the module documentation).
+    pub fn to_toml(&self) -> String {
+        let mut t = String::new();
+        let _ = writeln!(t, "[scenario]\nname = {}", string(&self.name));
+        let _ = writeln!(t, "duration = {}\ndt = {}\nseed = {}", num(self.duration), num(self.dt), self.seed);
+        let _ = writeln!(t, "stop_when_done = {}\n", self.stop_when_done);
+        let w = &self.workspace;
+        let _ = writeln!(t, "[workspace]\nmin = {}\nmax = {}\nwalls = {}\n", xyz(w.min), xyz(w.max), w.walls);
+        let _ = writeln!(t, "[base_station]\nposition = {}\n", xyz(self.base_station));
+        for o in &self.obstacles {
+            t.push_str("[[obstacle]]\n");
+            prism(&mut t, o);
+            t.push('\n');
+        }
+        for target in &self.targets {
+            t.push_str("[[target]]\n");
+            prism(&mut t, &target.prism);
+            let _ = writeln!(t, "points = [{}, {}]\n", xy(target.points[0]), xy(target.points[1]));
+        }
+        let s = &self.sensors;
+        let _ = writeln!(t, "[sensors]\nd_sens = {}\nd_col = {}", num(s.sensing_distance), num(s.collision_distance));
+        let _ = writeln!(t, "d_obj = {}\nbeta = {}", num(s.obstacle_distance), list(s.beta));
+        let _ = writeln!(t, "k0 = {}\nk1 = {}\nbody_radius = {}", num(s.k0), num(s.k1), num(s.body_radius));
+        let _ = writeln!(t, "fov = {{ range = {}, half_angle = {} }}", num(s.fov.range), num(s.fov.half_angle));
+        let advance = match s.advance {
+            AdvanceRule::All => "all",
+            AdvanceRule::Any => "any",
+        };
+        let _ = writeln!(t, "advance = \"{advance}\"");
+        let limits = [("v_max", s.limits.v_max), ("a_max", s.limits.a_max), ("omega_max", s.limits.omega_max)];
+        for (key, value) in limits {
+            if let Some(v) = value {
+                let _ = writeln!(t, "{key} = {}", num(v));
+            }
+        }
+        t.push('\n');
+        for start in &self.sensor_starts {
+            let pose = list([start.position.x, start.position.y, start.heading]);
+            let _ = writeln!(t, "[[sensor]]\npose = {pose}\nspeed = {}\n", num(start.speed));
+        }
+        let r = &self.router;
+        let _ = writeln!(t, "[router]\nposition = {}\nvelocity = {}", xyz(r.position), xyz(r.velocity));
+        let _ = writeln!(t, "coverage_radius = {}\ncontroller = \"{}\"", num(r.coverage_radius), r.controller.name());
+        match &r.controller {
+            RouterSpec::Potential(g) => {
+                let _ = writeln!(t, "potential = {{ eta = {}, k3 = {}, k4 = {} }}", num(g.eta), num(g.k3), num(g.k4));
+            }
+            RouterSpec::Centroid(g) => {
+                let _ = writeln!(t, "centroid = {{ kp = {}, kd = {} }}", num(g.kp), num(g.kd));
+            }
+            RouterSpec::Lspi(l) => {
+                let _ = writeln!(t, "{}", lspi(l));
+            }
+        }
+        let w = &self.reward;
+        let _ = writeln!(t, "\n[reward]\nzeta = {}\ntau = {}\nweights = {}", num(w.zeta), num(w.tau), list(w.weights));
+        let i = &self.integrator;
+        let _ = writeln!(t, "\n[integrator]\nmethod = \"{}\"", i.method.name());
+        let _ = writeln!(t, "rtol = {}\natol = {}", num(i.rtol), num(i.atol));
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    #[test]
+    fn strings_are_escaped() {
+        assert_eq!(string("a \"b\" \\ c\n"), "\"a \\\"b\\\" \\\\ c\\u000A\"");
+    }
+
+    #[test]
+    fn shipped_scenarios_round_trip() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            let s = Scenario::load(&path).unwrap();
+            let text = s.to_toml();
+            let back = Scenario::from_toml(&text, &path).unwrap_or_else(|e| panic!("{e}\n{text}"));
+            assert_eq!(back, s, "{}", path.display());
+            assert_eq!(back.to_toml(), text);
+        }
+    }
+}
