@@ -87,11 +87,6 @@ pub fn is_covered(distance: f64, delta_r: f64) -> bool {
     distance < delta_r
 }
 
-/// Def. 3.1: sensors `i` and `l` can talk iff both are covered.
-pub fn can_talk(covered_i: bool, covered_l: bool) -> bool {
-    covered_i && covered_l
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -107,7 +102,6 @@ mod tests {
 
     #[test]
     fn connectivity_needs_every_sensor() {
-        assert!(can_talk(true, true) && !can_talk(true, false));
         let sensors = [DVec3::new(0.5, 0.0, 0.0), DVec3::new(0.0, 0.99, 0.0), DVec3::new(1.0, 0.0, 0.0)];
         let routers = [DVec3::new(0.0, 0.0, 1.0)];
         let distances: Vec<f64> =

@@ -162,9 +162,6 @@ pub enum Wall {
 }
 
 impl Wall {
-    /// The four walls in the order SPEC section 9 fixes.
-    pub const ALL: [Wall; 4] = [Wall::XMin, Wall::XMax, Wall::YMin, Wall::YMax];
-
     /// The name used in events and messages.
     pub fn name(self) -> &'static str {
         match self {

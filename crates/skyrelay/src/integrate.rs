@@ -247,11 +247,6 @@ impl Integrator {
         Self { method, rtol, atol, next_h: None, y: Vec::new(), work: Vec::new(), accepted: 0, rejected: 0 }
     }
 
-    /// The method.
-    pub fn method(&self) -> Method {
-        self.method
-    }
-
     /// `dopri5`'s accepted and rejected sub-step counts so far.
     pub fn substeps(&self) -> (u64, u64) {
         (self.accepted, self.rejected)

@@ -47,12 +47,6 @@ pub fn effort_cost(u: DVec3, p: &RewardParams) -> f64 {
     a * u.x * u.x + b * u.y * u.y + c * u.z * u.z
 }
 
-/// Eq. (18): `Upsilon(q_r, u_r) = rho_c(q_r) - rho_r(u_r)`, from each
-/// sensor's xy distance to the router (m) and the router's control.
-pub fn reward(distances: impl IntoIterator<Item = f64>, u: DVec3, delta_r: f64, p: &RewardParams) -> Reward {
-    Reward::new(connectivity_reward(distances, delta_r, p), u, p)
-}
-
 impl Reward {
     /// Eq. (18) from `rho_c` (eq. 15, already computed) and the control.
     pub fn new(connectivity: f64, u: DVec3, p: &RewardParams) -> Reward {
@@ -77,7 +71,7 @@ mod tests {
         let sensors = [DVec2::new(1.0, 0.0), DVec2::new(0.0, 1.275)];
         let distances = sensors.map(|s| router_distance(r, s));
         let u = DVec3::new(0.2, -0.4, 0.0);
-        let out = reward(distances, u, 1.0, &PAPER);
+        let out = Reward::new(connectivity_reward(distances, 1.0, &PAPER), u, &PAPER);
         let expected_c = 0.5 + 0.5 * (-1.0f64).exp();
         assert!((out.connectivity - expected_c).abs() < 1e-15);
         assert!((out.effort - 0.5 * (0.04 + 0.16)).abs() < 1e-15);

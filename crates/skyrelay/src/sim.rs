@@ -316,11 +316,6 @@ impl Simulation {
         self.step
     }
 
-    /// The integrator (for its statistics).
-    pub fn integrator(&self) -> &Integrator {
-        &self.integrator
-    }
-
     /// One step `k` at `t_k = k dt`, in docs/model.md §6's order:
     /// 1. update measured targets from the state at `t_k`, advancing (and
     ///    testing the next target from the same state) while the advance rule
