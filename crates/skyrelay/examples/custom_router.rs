@@ -12,7 +12,7 @@
 //! limited to `max_accel`; unlike the centroid, the box centre is not
 //! pulled towards where most sensors bunch.
 
-use glam::{DVec2, DVec3};
+use skyrelay::glam::{DVec2, DVec3};
 use skyrelay::output::{RunOptions, write_simulation};
 use skyrelay::router::{RouterContext, RouterController};
 use skyrelay::{Scenario, Simulation};

@@ -14,6 +14,7 @@
 //! [`crate::sim::Simulation::builder`]. `delta_r` stays a parameter of the
 //! controllers and the reward, where the paper uses it.
 
+use crate::agent::{MobileRouter, MobileSensor};
 use crate::environment::Prism;
 use glam::{DVec2, DVec3};
 use std::fmt::Debug;
@@ -21,10 +22,11 @@ use std::fmt::Debug;
 /// What a communication model sees at one instant.
 #[derive(Debug, Clone, Copy)]
 pub struct NetworkView<'a> {
-    /// Each sensor's position (m); sensors drive on the ground, `z = 0`.
-    pub sensors: &'a [DVec3],
-    /// Each router's position (m).
-    pub routers: &'a [DVec3],
+    /// Each sensor's state; its 3-D position is
+    /// [`MobileSensor::position3`] (on the ground, `z = 0`).
+    pub sensors: &'a [MobileSensor],
+    /// Each router's state (its `position` is 3-D, m).
+    pub routers: &'a [MobileRouter],
     /// Each router's coverage radius `delta_r` (m).
     pub coverage_radii: &'a [f64],
     /// The xy distance `|p_r - p_i|` (m) of sensor `i` to router `r`, at
@@ -64,9 +66,18 @@ impl CommsModel for DiskModel {
         "disk"
     }
 
+    #[inline]
     fn evaluate(&self, view: &NetworkView<'_>, covered: &mut [bool]) -> bool {
-        let l = view.sensors.len();
         let mut connected = true;
+        if let [delta_r] = view.coverage_radii {
+            // One router, as in the paper: one comparison per sensor.
+            for (c, d) in covered.iter_mut().zip(view.distances) {
+                *c = is_covered(*d, *delta_r);
+                connected &= *c;
+            }
+            return connected;
+        }
+        let l = view.sensors.len();
         for (i, c) in covered.iter_mut().enumerate() {
             *c = (0..view.routers.len()).any(|r| is_covered(view.distances[r * l + i], view.coverage_radii[r]));
             connected &= *c;
@@ -102,10 +113,11 @@ mod tests {
 
     #[test]
     fn connectivity_needs_every_sensor() {
-        let sensors = [DVec3::new(0.5, 0.0, 0.0), DVec3::new(0.0, 0.99, 0.0), DVec3::new(1.0, 0.0, 0.0)];
-        let routers = [DVec3::new(0.0, 0.0, 1.0)];
+        let at = |x, y| MobileSensor { position: DVec2::new(x, y), heading: 0.0, speed: 0.0 };
+        let sensors = [at(0.5, 0.0), at(0.0, 0.99), at(1.0, 0.0)];
+        let routers = [MobileRouter { position: DVec3::new(0.0, 0.0, 1.0), velocity: DVec3::ZERO }];
         let distances: Vec<f64> =
-            sensors.iter().map(|s| router_distance(routers[0].truncate(), s.truncate())).collect();
+            sensors.iter().map(|s| router_distance(routers[0].position.truncate(), s.position)).collect();
         let view = NetworkView {
             sensors: &sensors,
             routers: &routers,
@@ -119,5 +131,12 @@ mod tests {
         assert_eq!(covered, [true, true, false]);
         assert!(DiskModel.evaluate(&NetworkView { coverage_radii: &[1.01], ..view }, &mut covered));
         assert_eq!(covered, [true; 3]);
+        // Two routers: covered by either disk.
+        let routers = [routers[0], MobileRouter { position: DVec3::new(1.0, 0.0, 1.0), velocity: DVec3::ZERO }];
+        let mut both = distances.clone();
+        both.extend(sensors.iter().map(|s| router_distance(routers[1].position.truncate(), s.position)));
+        let two = NetworkView { routers: &routers, coverage_radii: &[0.6, 0.1], distances: &both, ..view };
+        assert!(!DiskModel.evaluate(&two, &mut covered));
+        assert_eq!(covered, [true, false, true]);
     }
 }

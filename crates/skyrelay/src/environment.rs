@@ -27,7 +27,7 @@ impl ObstacleId {
     }
 }
 
-/// The workspace box `W` (SPEC section 1).
+/// The workspace box `W` (docs/model.md §1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Workspace {
     /// Lower corner (m); paper: `(-2, -2, 0)`.
@@ -35,7 +35,7 @@ pub struct Workspace {
     /// Upper corner (m); paper: `(2, 2, 1.5)`.
     pub max: DVec3,
     /// Whether the four vertical faces repel sensors like obstacles (default
-    /// true; SPEC section 1).
+    /// true; docs/model.md §1).
     pub walls: bool,
 }
 
@@ -51,7 +51,7 @@ impl Workspace {
     }
 
     /// The four walls as half-planes, in the order `x_min, x_max, y_min,
-    /// y_max` (SPEC section 9), whether or not `walls` is on.
+    /// y_max` (docs/model.md §9), whether or not `walls` is on.
     pub fn wall_shapes(&self) -> [(Wall, Shape); 4] {
         let wall = |wall, bound| (wall, Shape::HalfPlane { wall, bound });
         [
@@ -72,7 +72,7 @@ pub struct Prism {
     pub height: f64,
 }
 
-/// A target `T_j` (SPEC section 1).
+/// A target `T_j` (docs/model.md §1).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Target {
     /// Its footprint and height.

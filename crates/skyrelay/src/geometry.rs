@@ -1,13 +1,13 @@
-//! Planar geometry of footprints (SPEC sections 1 and 9).
+//! Planar geometry of footprints (docs/model.md §1 and §9).
 //!
 //! Obstacles, targets and walls are vertical prisms; everything the
 //! controllers need is planar: the distance `rho_o(p, O_k)` from a point to a
 //! footprint (0 inside), the closest point `c_k`, and, for a point inside, the
-//! outward normal of the nearest edge (SPEC section 9, used by the repulsion
+//! outward normal of the nearest edge (docs/model.md §9, used by the repulsion
 //! singularity guard).
 //!
 //! The geometry is written here rather than taken from a collision library
-//! because SPEC section 9 pins tie rules (nearest-edge order, the circle
+//! because docs/model.md §9 pins tie rules (nearest-edge order, the circle
 //! centre, wall half-planes) that a general library does not promise, and the
 //! trajectories must be reproducible to round-off by an independent
 //! implementation of the same rules.
@@ -15,7 +15,7 @@
 use glam::DVec2;
 use std::f64::consts::{PI, TAU};
 
-/// Wraps an angle to `(-pi, pi]` (SPEC preamble). Angles already in range are
+/// Wraps an angle to `(-pi, pi]` (docs/model.md, conventions). Angles already in range are
 /// returned unchanged, bit for bit.
 pub fn wrap_angle(angle: f64) -> f64 {
     if angle > -PI && angle <= PI {
@@ -105,7 +105,7 @@ impl std::fmt::Display for PolygonError {
 }
 
 impl ConvexPolygon {
-    /// Checks strict convexity and simplicity (SPEC section 9) and builds the
+    /// Checks strict convexity and simplicity (docs/model.md §9) and builds the
     /// polygon.
     pub fn new(vertices: Vec<DVec2>) -> Result<Self, PolygonError> {
         let n = vertices.len();
@@ -147,7 +147,7 @@ impl ConvexPolygon {
     }
 }
 
-/// Which face of the workspace a wall stands on (SPEC section 1).
+/// Which face of the workspace a wall stands on (docs/model.md §1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Wall {
@@ -207,7 +207,7 @@ pub struct Proximity {
 }
 
 impl Shape {
-    /// `rho_o(p, O_k)` and `c_k` (SPEC section 1 and 4).
+    /// `rho_o(p, O_k)` and `c_k` (docs/model.md §1 and §4).
     pub fn proximity(&self, p: DVec2) -> Proximity {
         match self {
             Shape::Box(b) => {
@@ -240,7 +240,7 @@ impl Shape {
     }
 
     /// Outward unit normal of the edge nearest to `p`, for `p` inside or on the
-    /// boundary (SPEC section 9). Ties go to the first edge: box local `-y`,
+    /// boundary (docs/model.md §9). Ties go to the first edge: box local `-y`,
     /// `+x`, `+y`, `-x`; polygon edges in file order; at a circle's exact
     /// centre the normal is `+x`; a wall's normal points into the workspace.
     pub fn escape_normal(&self, p: DVec2) -> DVec2 {
@@ -286,8 +286,8 @@ impl Shape {
         }
     }
 
-    /// Whether two closed footprints intersect; touching counts (SPEC
-    /// section 1: `O ∩ T = ∅`). Defined for boxes, circles and polygons.
+    /// Whether two closed footprints intersect; touching counts (docs/model.md
+    /// §1: `O ∩ T = ∅`). Defined for boxes, circles and polygons.
     pub fn overlaps(&self, other: &Shape) -> bool {
         match (self, other) {
             (Shape::Circle { center: c1, radius: r1 }, Shape::Circle { center: c2, radius: r2 }) => {
@@ -354,7 +354,7 @@ fn polygon_proximity(poly: &ConvexPolygon, p: DVec2) -> Proximity {
 }
 
 /// The two points of a polygon farthest apart: pairs `(i, j)`, `i < j`, in
-/// lexicographic order; the first strictly largest wins (SPEC section 9).
+/// lexicographic order; the first strictly largest wins (docs/model.md §9).
 pub fn farthest_vertex_pair(vertices: &[DVec2]) -> (DVec2, DVec2) {
     let mut best = (vertices[0], vertices[0], -1.0);
     for (i, a) in vertices.iter().enumerate() {

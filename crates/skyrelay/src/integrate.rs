@@ -1,5 +1,5 @@
 //! Time integration of the agents' dynamics over one control step with the
-//! controls held constant (zero-order hold, SPEC section 6).
+//! controls held constant (zero-order hold, docs/model.md §6).
 //!
 //! - [`Method::Exact`]: the closed-form solution of the unicycle (5) and the
 //!   double integrator (6) under constant controls.
@@ -39,7 +39,7 @@ impl Method {
     }
 }
 
-/// Integration settings (SPEC section 6).
+/// Integration settings (docs/model.md §6).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IntegratorParams {
     /// The method.
@@ -52,7 +52,7 @@ pub struct IntegratorParams {
 }
 
 impl IntegratorParams {
-    /// SPEC section 7 defaults: `exact`, `rtol = 1e-6`, `atol = 1e-9`.
+    /// docs/model.md §7 defaults: `exact`, `rtol = 1e-6`, `atol = 1e-9`.
     pub const DEFAULT: IntegratorParams = IntegratorParams { method: Method::Exact, rtol: 1e-6, atol: 1e-9 };
 }
 

@@ -6,28 +6,48 @@
 //! among obstacles under an adaptive potential field (eqs. 7-14 with the gains
 //! of Algorithm 1), while an aerial **mobile router** (a double integrator,
 //! eq. 6) flies over them so that every sensor stays inside its coverage disk
-//! (Definitions 3.1-3.3). `SPEC.md` fixes every equation; `docs/model.md`
-//! explains our reading of the paper.
+//! (Definitions 3.1-3.3). `docs/model.md` is the complete model reference:
+//! every equation, our reading of the paper, the file format, the outputs;
+//! code cites its sections as `docs/model.md §N`.
 //!
-//! The data flow follows the modules:
+//! The modules follow the data flow; none imports one that comes after it
+//! in this list, except that [`scenario`] assembles the parameter types that
+//! live beside the code using them:
 //!
 //! ```text
-//! scenario file --[scenario]--> Scenario --[world]--> agents + repellers
-//!   each step [sim]: targets -> [control] sensors, router -> record -> [integrate]
-//!   each row  --> [record::Recorder]: CSV, events, [metrics] summary, memory
+//! scenario file --[scenario]--> Scenario --[world]--> World (agents, repellers, targets)
+//!   each step [sim]: [mission] targets -> [comms] coverage -> [sensor] controls,
+//!                    [router] controllers -> [reward] -> Recorder -> [integrate]
+//!   each row  --> [record::Recorder] sinks: CSV, events, [metrics] summary, memory
 //! ```
 //!
-//! - [`scenario`]: the TOML format, validation, defaults ([`Scenario`]).
+//! - [`fsio`]: reading inputs and atomic writes (a leaf).
 //! - [`geometry`]: footprints, distances, closest points ([`geometry::Shape`]).
-//! - [`world`]: agent states and typed indices.
-//! - [`comms`]: coverage and connectivity.
-//! - [`control`]: Algorithm 1 and the sensor law, the potential router.
+//! - [`agent`], [`environment`], [`world`]: agent states and ids; the static
+//!   world; the world of one run built from a scenario.
+//! - [`sensor`]: Algorithm 1 and the sensor law (eqs. 7-14); [`mission`]:
+//!   target progress.
+//! - [`router`]: the [`router::RouterController`] trait and the built-in
+//!   routers (potential, eqs. 24-26; centroid; LSPI in [`lspi`]), chosen by
+//!   [`router::registry`].
+//! - [`comms`]: the [`comms::CommsModel`] seam, the disk model of Defs.
+//!   3.1-3.3 by default.
 //! - [`reward`]: eqs. (15)-(18).
 //! - [`integrate`]: `exact`, `rk4`, `dopri5`.
-//! - [`sim`]: the step pipeline ([`Simulation`]).
+//! - [`scenario`]: the TOML format, validation, defaults ([`Scenario`]),
+//!   and writing a scenario back ([`Scenario::to_toml`]).
+//! - [`sim`]: the step pipeline ([`Simulation`], [`sim::SimulationBuilder`]).
 //! - [`record`], [`metrics`], [`output`]: what a run writes.
 //! - [`scene`], [`rundir`]: the static world written beside the trajectory,
 //!   and reading a run directory back (for plots and viewers).
+//! - [`lspi`], [`train`]: online LSPI (Algorithm 2) and its training loop;
+//!   [`generate`]: random scenarios.
+//!
+//! Extending it: a router controller, a communication model or a recorder
+//! of your own is one type implementing [`router::RouterController`],
+//! [`comms::CommsModel`] or [`record::Recorder`], handed to
+//! [`Simulation::builder`] or [`Simulation::run`]; see
+//! `examples/custom_router.rs`.
 //!
 //! ## Quick start
 //!
@@ -68,6 +88,11 @@ pub mod train;
 pub mod world;
 
 pub use scenario::{Scenario, ScenarioError};
+
+/// The vector types of the public API (`glam`'s `DVec2`, `DVec3`),
+/// re-exported so that code implementing the extension traits uses the
+/// same version.
+pub use glam;
 
 /// The README's Rust examples are compiled as doctests, so they stay true.
 #[cfg(doctest)]

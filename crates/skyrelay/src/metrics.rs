@@ -1,4 +1,4 @@
-//! Run metrics: `summary.json` (SPEC section 8), accumulated as a
+//! Run metrics: `summary.json` (docs/model.md §8), accumulated as a
 //! [`Recorder`] while the run goes.
 
 use crate::record::{Event, EventKind, Flow, Frame, RecordError, Recorder};

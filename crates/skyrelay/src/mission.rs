@@ -33,6 +33,7 @@ impl Mission {
     /// the team advances under `rule`, clearing every `measured` flag, and
     /// tests the next target from the same state. Pushes the step's
     /// `target_measured`, `target_advanced` and `mission_complete` events.
+    #[inline]
     pub fn update(
         &mut self,
         t: f64,

@@ -448,12 +448,16 @@ impl Recorder for MemoryRecorder {
         self.events.push(*event);
         Ok(())
     }
+    #[inline]
     fn frame(&mut self, f: &Frame<'_>) -> Result<Flow, RecordError> {
         self.sensors_per_row = f.sensors.len();
         self.routers_per_row = f.routers.len();
         self.rows.push(RowRecord { t: f.t, connected: f.connected, reward: f.reward, target: f.target });
         self.sensors.extend_from_slice(f.sensors);
-        self.routers.extend_from_slice(f.routers);
+        // Usually one router: a push is cheaper than a memcpy call.
+        for r in f.routers {
+            self.routers.push(*r);
+        }
         Ok(Flow::Continue)
     }
 }

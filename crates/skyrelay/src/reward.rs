@@ -1,4 +1,4 @@
-//! The router reward, eqs. (15)-(18) (SPEC section 5).
+//! The router reward, eqs. (15)-(18) (docs/model.md §5).
 
 use glam::DVec3;
 
@@ -14,7 +14,7 @@ pub struct RewardParams {
 }
 
 impl RewardParams {
-    /// The paper's values (Sec. 5; SPEC section 5 and 7 defaults).
+    /// The paper's values (Sec. 5; docs/model.md §5 and §7 defaults).
     pub const PAPER: RewardParams = RewardParams { zeta: 0.5, tau: 0.275, weights: [0.5; 3] };
 }
 

@@ -1,4 +1,4 @@
-//! Reading a run directory back (SPEC section 8, plus `scene.json`), for
+//! Reading a run directory back (docs/model.md §8, plus `scene.json`), for
 //! plots and viewers: [`RunData::read`].
 //!
 //! Every file is checked as it is read; a missing, incomplete or corrupt
@@ -209,7 +209,7 @@ fn next_line(reader: &mut impl BufRead, buf: &mut String, path: &Path, line: usi
     Ok(n > 0)
 }
 
-/// Reads `trajectory.csv`: the header must be SPEC section 8's for the
+/// Reads `trajectory.csv`: the header must be docs/model.md §8's for the
 /// scene's sensor count, every row complete, numbers finite, flags 0 or 1,
 /// time strictly increasing and the target index within the scene's.
 fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError> {
@@ -227,7 +227,7 @@ fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError
         return Err(invalid(
             1,
             column,
-            format!("unexpected header, expected SPEC section 8's for {sensors} sensors: {header}"),
+            format!("unexpected header, expected docs/model.md §8's for {sensors} sensors: {header}"),
         ));
     }
     let columns = header.split(',').count();

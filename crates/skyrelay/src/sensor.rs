@@ -1,13 +1,13 @@
 //! The mobile sensor controller (Sec. 4.1): the potential `U_i = U_t + U_c +
 //! U_o` of eq. (7) with the adaptive gains of Algorithm 1, turned into
-//! unicycle controls by eqs. (13)-(14). SPEC section 4 fixes our reading.
+//! unicycle controls by eqs. (13)-(14). docs/model.md §4 fixes our reading.
 
 use crate::agent::{MobileSensor, SensorInput};
 use crate::environment::Repeller;
 use crate::geometry::wrap_angle;
 use glam::DVec2;
 
-/// When the team moves on to the next target (SPEC section 4).
+/// When the team moves on to the next target (docs/model.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AdvanceRule {
@@ -27,13 +27,13 @@ pub struct FieldOfView {
 }
 
 impl FieldOfView {
-    /// SPEC section 7's default: 0.6 m, and 0.5236 rad as printed there
+    /// docs/model.md §7's default: 0.6 m, and 0.5236 rad as printed there
     /// (30 degrees to four places).
     #[allow(clippy::approx_constant)]
     pub const DEFAULT: FieldOfView = FieldOfView { range: 0.6, half_angle: 0.5236 };
 }
 
-/// Optional actuator limits of a mobile sensor (SPEC section 4).
+/// Optional actuator limits of a mobile sensor (docs/model.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ActuatorLimits {
     /// Maximum speed `|v|` (m/s).
@@ -89,7 +89,7 @@ impl SensorParams {
     };
 }
 
-/// Repulsive terms with `rho` below this use it instead (SPEC section 9).
+/// Repulsive terms with `rho` below this use it instead (docs/model.md §9).
 pub const MIN_REPULSION_DISTANCE: f64 = 1e-9;
 /// `|grad U|` at or below which the heading command of eq. (14) is zero.
 pub const MIN_STEERING_GRADIENT: f64 = 1e-12;
@@ -171,7 +171,7 @@ pub fn target_gradient(p: DVec2, rho_t: f64, o_far: DVec2, d_sens: f64) -> DVec2
 }
 
 /// The repulsive gradient shared by eqs. (10) and (12), divided by its gain:
-/// `-(1/rho - 1/d) (p - c) / rho^3`, with the guard of SPEC section 9 for
+/// `-(1/rho - 1/d) (p - c) / rho^3`, with the guard of docs/model.md §9 for
 /// `rho < 1e-9`: `rho = 1e-9` and `(p - c)/rho` replaced by the unit
 /// direction `direction`.
 fn repulsion(offset: DVec2, rho: f64, d: f64, direction: impl FnOnce() -> DVec2) -> DVec2 {
@@ -185,7 +185,7 @@ fn repulsion(offset: DVec2, rho: f64, d: f64, direction: impl FnOnce() -> DVec2)
 
 /// Gradient of eq. (10) for one other sensor, divided by `eta_c`. `offset =
 /// p_i - p_l`, `rho_s = |offset|`. Two sensors at exactly the same point
-/// exert no force on each other (SPEC section 9).
+/// exert no force on each other (docs/model.md §9).
 pub fn pair_gradient(offset: DVec2, rho_s: f64, delta_r: f64, d_col: f64) -> DVec2 {
     if rho_s > delta_r / 2.0 {
         offset
@@ -201,7 +201,7 @@ pub fn pair_gradient(offset: DVec2, rho_s: f64, delta_r: f64, d_col: f64) -> DVe
 
 /// Gradient of eq. (12) for one obstacle or wall, divided by `eta_o`. Inside
 /// the region (`rho_o = 0`) the direction is the outward normal of its
-/// nearest edge (SPEC section 9).
+/// nearest edge (docs/model.md §9).
 pub fn obstacle_gradient(p: DVec2, repeller: &Repeller, rho_o: f64, closest: DVec2, d_obj: f64) -> DVec2 {
     if rho_o > d_obj {
         return DVec2::ZERO;
@@ -213,7 +213,7 @@ pub fn obstacle_gradient(p: DVec2, repeller: &Repeller, rho_o: f64, closest: DVe
     })
 }
 
-/// Eqs. (13)-(14) with SPEC section 4's reading of (14) (steer toward `-grad
+/// Eqs. (13)-(14) with docs/model.md §4's reading of (14) (steer toward `-grad
 /// U`): `a = -(cos theta g_x + sin theta g_y) - k0 v`, `omega = k1
 /// wrap(atan2(-g_y, -g_x) - theta)` when `|g| > 1e-12`, else 0.
 /// `heading_trig` is `(sin theta, cos theta)`.
@@ -224,7 +224,7 @@ pub fn control_law(g: DVec2, heading: f64, heading_trig: (f64, f64), speed: f64,
     SensorInput { accel, omega }
 }
 
-/// Optional actuator limits (SPEC section 4): `omega` and `a` clipped to
+/// Optional actuator limits (docs/model.md §4): `omega` and `a` clipped to
 /// their limits, then `a` clipped so that `|v| <= v_max` holds through the
 /// step (speed is linear in time under constant `a`).
 pub fn apply_limits(u: SensorInput, speed: f64, limits: &ActuatorLimits, dt: f64) -> SensorInput {

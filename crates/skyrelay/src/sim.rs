@@ -142,8 +142,18 @@ impl SimulationBuilder<'_> {
     pub fn build(self) -> Simulation {
         let scenario = self.scenario;
         let controllers = self.controllers.unwrap_or_else(|| vec![scenario.router.controller.build(scenario.seed)]);
-        Simulation::assemble(scenario, controllers, self.comms.unwrap_or_else(|| Box::new(DiskModel)))
+        let comms = self.comms.map_or(Comms::Disk(DiskModel), Comms::Custom);
+        Simulation::assemble(scenario, controllers, comms)
     }
+}
+
+/// The communication model of a run: the default disk model is called
+/// directly (it runs every step of every run), any other through its trait
+/// object.
+#[derive(Debug)]
+enum Comms {
+    Disk(DiskModel),
+    Custom(Box<dyn CommsModel>),
 }
 
 /// A run in progress: the scenario, the world, the controllers and the
@@ -155,7 +165,7 @@ pub struct Simulation {
     world: World,
     mission: Mission,
     controllers: Vec<Box<dyn RouterController>>,
-    comms: Box<dyn CommsModel>,
+    comms: Comms,
     integrator: Integrator,
     layout: RunLayout,
     step: usize,
@@ -195,9 +205,6 @@ pub struct Simulation {
     router_inputs: Vec<DVec3>,
     /// Each router's `Upsilon_k`, eq. (18).
     router_rewards: Vec<f64>,
-    /// Scratch: agents' 3-D positions for the communication model (m).
-    sensor_points: Vec<DVec3>,
-    router_points: Vec<DVec3>,
     frames: Vec<SensorFrame>,
     router_frames: Vec<RouterFrame>,
     events: Vec<Event>,
@@ -215,11 +222,7 @@ impl Simulation {
         SimulationBuilder { scenario, controllers: None, comms: None }
     }
 
-    fn assemble(
-        scenario: &Scenario,
-        mut controllers: Vec<Box<dyn RouterController>>,
-        comms: Box<dyn CommsModel>,
-    ) -> Self {
+    fn assemble(scenario: &Scenario, mut controllers: Vec<Box<dyn RouterController>>, comms: Comms) -> Self {
         for c in &mut controllers {
             c.begin(scenario.dt);
         }
@@ -260,10 +263,8 @@ impl Simulation {
             coverage_radii: vec![scenario.router.coverage_radius; k],
             router_inputs: vec![DVec3::ZERO; k],
             router_rewards: vec![0.0; k],
-            sensor_points: Vec::with_capacity(l),
-            router_points: Vec::with_capacity(k),
             frames: vec![SensorFrame::default(); l],
-            router_frames: Vec::with_capacity(k),
+            router_frames: vec![RouterFrame { position: DVec3::ZERO, velocity: DVec3::ZERO, input: DVec3::ZERO }; k],
             events: Vec::new(),
             scenario: scenario.clone(),
             world,
@@ -378,9 +379,8 @@ impl Simulation {
                 covered: *c,
             };
         }
-        self.router_frames.clear();
-        for (r, u) in self.world.routers.iter().zip(&self.router_inputs) {
-            self.router_frames.push(RouterFrame { position: r.position, velocity: r.velocity, input: *u });
+        for ((frame, r), u) in self.router_frames.iter_mut().zip(&self.world.routers).zip(&self.router_inputs) {
+            *frame = RouterFrame { position: r.position, velocity: r.velocity, input: *u };
         }
         if let Some((what, value)) = first_non_finite(&self.frames, &self.router_frames, upsilon) {
             self.finished = true;
@@ -469,6 +469,7 @@ impl Simulation {
     /// the router controllers and the reward use, and coverage and
     /// connectivity (the communication model; Defs. 3.1-3.3 by default),
     /// with the coverage events. Returns whether the network is connected.
+    #[inline(always)]
     fn coverage(&mut self, t: f64) -> bool {
         let l = self.world.sensors.len();
         for (r, router) in self.world.routers.iter().enumerate() {
@@ -477,20 +478,19 @@ impl Simulation {
                 *d = router_distance(xy, s.position);
             }
         }
-        self.sensor_points.clear();
-        self.sensor_points.extend(self.world.sensors.iter().map(MobileSensor::position3));
-        self.router_points.clear();
-        self.router_points.extend(self.world.routers.iter().map(|r| r.position));
         let obstacles: &[Prism] = &self.scenario.obstacles;
         let view = NetworkView {
-            sensors: &self.sensor_points,
-            routers: &self.router_points,
+            sensors: &self.world.sensors,
+            routers: &self.world.routers,
             coverage_radii: &self.coverage_radii,
             distances: &self.router_distances,
             base_station: self.world.base_station,
             obstacles,
         };
-        let connected = self.comms.evaluate(&view, &mut self.covered_now);
+        let connected = match &self.comms {
+            Comms::Disk(disk) => disk.evaluate(&view, &mut self.covered_now),
+            Comms::Custom(model) => model.evaluate(&view, &mut self.covered_now),
+        };
         for (i, (&now, before)) in self.covered_now.iter().zip(self.covered.iter_mut()).enumerate() {
             if now != *before {
                 let sensor = SensorId(i);
@@ -506,6 +506,7 @@ impl Simulation {
     /// Stage 2b: every sensor's command (Algorithm 1, eqs. 7-14), held over
     /// the step; also the row's sensor-repeller contacts and clearance for
     /// stage 3.
+    #[inline(always)]
     fn sensor_controls(&mut self) {
         let sc = &self.scenario;
         let cx = SensorContext {
@@ -518,25 +519,28 @@ impl Simulation {
         let body = sc.sensors.body_radius;
         self.gains.clear();
         self.repeller_contact_now.clear();
-        self.min_repeller_distance = f64::INFINITY;
+        // Kept in a local: a field would be stored on every comparison.
+        let mut min_distance = f64::INFINITY;
         for i in 0..self.world.sensors.len() {
             let cmd = sensor_control(i, &self.world.sensors, &cx, &mut self.distances);
             self.inputs[i] = cmd.input;
             self.heading_trig[i] = cmd.heading_trig;
             self.gains.push(cmd.gains);
             for (k, &rho_o) in self.distances.iter().enumerate() {
-                if rho_o < self.min_repeller_distance {
-                    self.min_repeller_distance = rho_o;
+                if rho_o < min_distance {
+                    min_distance = rho_o;
                 }
                 if rho_o < body {
                     self.repeller_contact_now.push((i, k));
                 }
             }
         }
+        self.min_repeller_distance = min_distance;
     }
 
     /// Stage 2c: each router's control from its controller, and its reward
     /// `Upsilon_k = rho_c(t_k) - u_r,k^T R u_r,k` (eqs. 15-18).
+    #[inline(always)]
     fn router_controls(&mut self, k: usize, t: f64) {
         let sc = &self.scenario;
         let l = self.world.sensors.len();
@@ -565,6 +569,7 @@ impl Simulation {
 
     /// Stage 3, before recording: collisions with their events; returns
     /// the row's minimum clearance and separation.
+    #[inline(always)]
     fn contacts(&mut self, t: f64) -> (Option<f64>, Option<f64>) {
         let body = self.scenario.sensors.body_radius;
         let sensors = &self.world.sensors;

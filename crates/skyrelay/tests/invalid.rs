@@ -1,5 +1,5 @@
 //! Every kind of invalid scenario gets a `FILE:LINE:COL: message` error that
-//! points at the offending line (SPEC sections 7 and 9).
+//! points at the offending line (docs/model.md §7 and §9).
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! Behaviour of the step pipeline (SPEC sections 4, 6, 8 and 9) on small
+//! Behaviour of the step pipeline (docs/model.md §4, §6, §8 and §9) on small
 //! hand-built scenarios.
 
 mod common;
@@ -257,8 +257,8 @@ fn first_target_measured_at_t0_second_later() {
 
 /// Two sensors at exactly one point (a state no file may start in, set
 /// here directly), and two 1 um apart: the pair term is at or near its
-/// singularity. Coincident sensors exert no force on each other (SPEC
-/// section 9); both runs stay finite and log the collision.
+/// singularity. Coincident sensors exert no force on each other (docs/model.md
+/// §9); both runs stay finite and log the collision.
 #[test]
 fn sensors_at_one_point_stay_finite() {
     let sensors = [ORIGIN, [0.5, 0.0, 3.0]];
@@ -275,7 +275,7 @@ fn sensors_at_one_point_stay_finite() {
 /// A sensor that can neither brake nor turn (a_max = 0.05 m/s^2 at 1 m/s,
 /// omega_max = 0.01 rad/s) is driven into
 /// an obstacle: a collision event, the repulsion clamped at its singularity
-/// (SPEC section 9), and no NaN or infinity. Physically it has crashed: the
+/// (docs/model.md §9), and no NaN or infinity. Physically it has crashed: the
 /// model does not stop it at the surface.
 #[test]
 fn a_sensor_driven_into_an_obstacle() {

@@ -1,5 +1,5 @@
 //! The learning router: online least-squares policy iteration (Sec. 4.2,
-//! Algorithm 2, SPEC section 5), which the paper proposed and did not
+//! Algorithm 2, docs/model.md §5), which the paper proposed and did not
 //! implement.
 //!
 //! - [`features`]: normalised Gaussian RBFs over the learner's state.
@@ -60,7 +60,7 @@ impl VelocityFrame {
 }
 
 /// The router's decision problem as the learner sees it: everything needed
-/// to rebuild the features and actions of a policy (SPEC section 5).
+/// to rebuild the features and actions of a policy (docs/model.md §5).
 ///
 /// - State `x = [e_x, e_y, w_x, w_y]`, with `e = p_r - mean_i p_i` (m) and
 ///   `w` the router's xy velocity, relative to the team's mean velocity
@@ -96,7 +96,7 @@ pub struct RouterMdp {
 }
 
 impl RouterMdp {
-    /// Default decision period (s), SPEC section 5.
+    /// Default decision period (s), docs/model.md §5.
     pub const DECISION_PERIOD: f64 = 0.1;
     /// Default largest acceleration (m/s^2).
     pub const ACCEL: f64 = 1.0;

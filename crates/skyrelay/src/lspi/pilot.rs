@@ -1,5 +1,5 @@
 //! The LSPI router inside a simulation: a decision every
-//! `decision_period`, the action held in between (SPEC section 5), and,
+//! `decision_period`, the action held in between (docs/model.md §5), and,
 //! when learning, one Algorithm 2 transition per decision interval.
 //!
 //! At the decision step `k`, the pilot

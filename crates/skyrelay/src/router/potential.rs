@@ -11,12 +11,12 @@ pub struct PotentialGains {
     pub eta: f64,
     /// `k3`; paper 0.95.
     pub k3: f64,
-    /// `k4` (1/s), velocity damping (SPEC section 5 reading); paper 0.85.
+    /// `k4` (1/s), velocity damping (docs/model.md §5 reading); paper 0.85.
     pub k4: f64,
 }
 
 impl PotentialGains {
-    /// The paper's gains (Sec. 5; SPEC section 7 defaults).
+    /// The paper's gains (Sec. 5; docs/model.md §7 defaults).
     pub const PAPER: PotentialGains = PotentialGains { eta: 0.425, k3: 0.95, k4: 0.85 };
 }
 
@@ -52,7 +52,7 @@ pub fn router_potential_gradient(
     sensors.into_iter().filter(|(_, rho_rs)| *rho_rs >= delta_r / 2.0).map(|(s, _)| (router - s) * eta).sum()
 }
 
-/// Eqs. (25)-(26) as SPEC section 5 reads them:
+/// Eqs. (25)-(26) as docs/model.md §5 reads them:
 /// `u_r = -k3 [dU_r/dx, dU_r/dy, 0] - k4 q_r'` (velocity damping; the paper's
 /// `+ k4 u_r''` is not realisable).
 pub fn potential_router_control(

@@ -1,4 +1,4 @@
-//! The scenario file as written (SPEC section 7): plain structs that mirror
+//! The scenario file as written (docs/model.md §7): plain structs that mirror
 //! the TOML layout, every value kept with its byte span so that validation
 //! can point at the offending line and column. Nothing here is checked beyond
 //! TOML syntax, types and unknown keys; validation turns it into a

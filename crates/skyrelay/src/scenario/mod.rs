@@ -1,4 +1,4 @@
-//! Scenario files (SPEC sections 7 and 9): parsing, validation, defaults.
+//! Scenario files (docs/model.md §7 and §9): parsing, validation, defaults.
 //!
 //! A file is read in three passes: TOML syntax plus a scan for non-finite
 //! numbers anywhere, deserialisation into
@@ -25,7 +25,7 @@ use std::path::Path;
 /// A validated scenario: everything one run needs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
-    /// Run name; defaults to the file's stem (SPEC section 9).
+    /// Run name; defaults to the file's stem (docs/model.md §9).
     pub name: String,
     /// Simulated duration (s).
     pub duration: f64,
@@ -67,7 +67,7 @@ pub struct SensorStart {
     pub speed: f64,
 }
 
-/// The mobile router (SPEC section 2).
+/// The mobile router (docs/model.md §2).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RouterParams {
     /// Initial position (m); its z is the flight altitude.
@@ -196,7 +196,7 @@ impl Scenario {
         Scenario::from_toml(&self.to_toml(), Path::new(&format!("{}.toml", self.name)))
     }
 
-    /// Number of control steps `N = floor(duration / dt + 0.5)` (SPEC 9).
+    /// Number of control steps `N = floor(duration / dt + 0.5)` (docs/model.md §9).
     pub fn steps(&self) -> usize {
         (self.duration / self.dt + 0.5).floor() as usize
     }

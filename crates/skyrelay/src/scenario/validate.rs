@@ -1,4 +1,4 @@
-//! Raw file -> validated [`Scenario`] (SPEC section 9: validation and
+//! Raw file -> validated [`Scenario`] (docs/model.md §9: validation and
 //! defaults). Each check names the value it rejects by its span.
 
 use super::file::{self, S, ScenarioFile, ShapeKind, ShapeTable};
@@ -18,7 +18,7 @@ use crate::sensor::{ActuatorLimits, AdvanceRule, FieldOfView};
 use std::ops::Range;
 use toml::de::{DeTable, DeValue};
 
-/// Slack (m) for explicit target points lying inside their target (SPEC 9).
+/// Slack (m) for explicit target points lying inside their target (docs/model.md §9).
 const POINT_SLACK: f64 = 1e-9;
 
 /// Parses and validates scenario text.
@@ -38,7 +38,7 @@ struct Ctx<'a> {
 
 type Result<T, E = ScenarioError> = std::result::Result<T, E>;
 
-/// SPEC section 9: non-finite numbers are rejected anywhere, including tables
+/// docs/model.md §9: non-finite numbers are rejected anywhere, including tables
 /// the simulator does not read.
 fn reject_non_finite(cx: &Ctx<'_>, table: &DeTable<'_>) -> Result<()> {
     fn walk(cx: &Ctx<'_>, value: &S<DeValue<'_>>) -> Result<()> {
