@@ -76,11 +76,14 @@ pub fn describe(path: &Path, s: &Scenario) -> String {
     let b = s.base_station;
     let _ = writeln!(out, "  base:       ({}, {}, {})", b.x, b.y, b.z);
     let r = &s.router;
-    let controller = match &r.controller {
-        RouterSpec::Potential(g) => format!("potential controller (eta {}, k3 {}, k4 {})", g.eta, g.k3, g.k4),
-        RouterSpec::Centroid(g) => format!("centroid controller (kp {}, kd {})", g.kp, g.kd),
-        RouterSpec::Lspi(l) => lspi_description(l),
-        other => format!("{} controller", other.name()),
+    let controller = match (&r.controller, r.controller.gains()) {
+        (RouterSpec::Lspi(l), _) => lspi_description(l),
+        (spec, Some(values)) => {
+            let keys = RouterSpec::gain_keys(spec.name()).unwrap_or_default();
+            let gains: Vec<String> = keys.iter().zip(values).map(|(g, v)| format!("{} {v}", g.key)).collect();
+            format!("{} controller ({})", spec.name(), gains.join(", "))
+        }
+        (spec, None) => format!("{} controller", spec.name()),
     };
     let _ = writeln!(
         out,

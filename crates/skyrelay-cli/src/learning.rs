@@ -11,8 +11,6 @@ use skyrelay::lspi::pilot::{LspiSettings, PolicySource};
 use skyrelay::lspi::policy::Policy;
 use skyrelay::metrics::Summary;
 use skyrelay::output::{OutputError, prepare_run_dir};
-use skyrelay::router::centroid::CentroidGains;
-use skyrelay::router::potential::PotentialGains;
 use skyrelay::router::registry::RouterSpec;
 use skyrelay::sim::Simulation;
 use skyrelay::train;
@@ -202,22 +200,20 @@ pub struct RouterChoice {
 
 #[derive(Debug, Clone)]
 enum Choice {
-    Potential,
-    Centroid,
+    /// A built-in router flown with gains, by name.
+    Gains(&'static str),
     Lspi(Box<LspiSettings>),
 }
 
 impl RouterChoice {
-    /// The controller for `scenario`: the potential and centroid routers
-    /// with the scenario's gains when it flies that controller (the
-    /// defaults otherwise), an LSPI router as chosen.
+    /// The controller for `scenario`: a router flown with gains takes the
+    /// scenario's when it flies that controller (the defaults otherwise), an
+    /// LSPI router as chosen.
     fn spec(&self, scenario: &Scenario) -> RouterSpec {
-        match (&self.kind, &scenario.router.controller) {
-            (Choice::Potential, RouterSpec::Potential(g)) => RouterSpec::Potential(*g),
-            (Choice::Potential, _) => RouterSpec::Potential(PotentialGains::PAPER),
-            (Choice::Centroid, RouterSpec::Centroid(g)) => RouterSpec::Centroid(*g),
-            (Choice::Centroid, _) => RouterSpec::Centroid(CentroidGains::DEFAULT),
-            (Choice::Lspi(l), _) => RouterSpec::Lspi(l.clone()),
+        match &self.kind {
+            Choice::Gains(name) if scenario.router.controller.name() == *name => scenario.router.controller.clone(),
+            Choice::Gains(name) => RouterSpec::with_default_gains(name).expect("a registered router"),
+            Choice::Lspi(l) => RouterSpec::Lspi(l.clone()),
         }
     }
 }
@@ -232,8 +228,9 @@ pub fn parse_router(text: &str) -> Result<RouterChoice, String> {
     };
     let policy = |f: &Path| Policy::load(f).map_err(|e| e.to_string());
     let kind = match (name, file) {
-        ("potential", None) => Choice::Potential,
-        ("centroid", None) => Choice::Centroid,
+        (name, None) if RouterSpec::gain_keys(name).is_some() => {
+            Choice::Gains(RouterSpec::NAMES.into_iter().find(|n| *n == name).expect("a registered name"))
+        }
         ("lspi", None) => {
             Choice::Lspi(Box::new(LspiSettings::from_policy(Policy::builtin(), PolicySource::Builtin, false)))
         }
@@ -245,8 +242,11 @@ pub fn parse_router(text: &str) -> Result<RouterChoice, String> {
             Choice::Lspi(Box::new(LspiSettings::from_policy(&policy(&f)?, PolicySource::File(f), true)))
         }
         _ => {
+            let gains: Vec<&str> =
+                RouterSpec::NAMES.into_iter().filter(|n| RouterSpec::gain_keys(n).is_some()).collect();
             return Err(format!(
-                "unknown router `{text}`, expected potential, centroid, lspi, lspi:POLICY, lspi-online or lspi-online:POLICY"
+                "unknown router `{text}`, expected {}, lspi, lspi:POLICY, lspi-online or lspi-online:POLICY",
+                gains.join(", ")
             ));
         }
     };

@@ -153,7 +153,10 @@ fn the_centroid_router_from_a_scenario_file() {
     let unknown = common::paper_text().replace("controller = \"potential\"", "controller = \"nearest\"");
     let e = Scenario::from_toml(&unknown, Path::new("bad.toml")).unwrap_err();
     assert!(
-        e.to_string().contains("unknown variant `nearest`, expected one of `potential`, `centroid`, `lspi`"),
+        e.to_string().contains("unknown controller `nearest`, expected one of `potential`, `centroid`, `lspi`"),
         "{e}"
     );
+    let typo = common::paper_text().replace("k3 = 0.95", "k_3 = 0.95");
+    let e = Scenario::from_toml(&typo, Path::new("bad.toml")).unwrap_err();
+    assert!(e.to_string().contains("unknown key `k_3` in `potential`, expected one of `eta`, `k3`, `k4`"), "{e}");
 }

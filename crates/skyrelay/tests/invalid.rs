@@ -65,7 +65,11 @@ fn wrong_types_and_enum_values() {
     case("center = [-0.5, 0.6]", "center = [-0.5]", "length 1");
     case("shape = \"box\"", "shape = \"triangle\"", "unknown variant `triangle`");
     case("method = \"exact\"", "method = \"euler\"", "unknown variant `euler`");
-    case("controller = \"potential\"", "controller = \"learned\"", "unknown variant `learned`");
+    case(
+        "controller = \"potential\"",
+        "controller = \"learned\"",
+        "unknown controller `learned`, expected one of `potential`, `centroid`, `lspi`",
+    );
 }
 
 /// The paper scenario flown by the LSPI router with `lspi` as its table.

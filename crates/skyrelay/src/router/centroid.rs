@@ -7,7 +7,7 @@
 //! `c' = mean_i v_i (cos theta_i, sin theta_i)`,
 //! `u_r = [k_p (c - p_r) + k_d (c' - p_r'), 0]` in the xy plane, `u_z = 0`.
 
-use super::{RouterContext, RouterController};
+use super::{Gain, RouterContext, RouterController};
 use crate::agent::MobileSensor;
 use glam::{DVec2, DVec3};
 
@@ -25,6 +25,19 @@ pub struct CentroidGains {
 impl CentroidGains {
     /// The defaults: `k_p = 1`, `k_d = 2`.
     pub const DEFAULT: CentroidGains = CentroidGains { kp: 1.0, kd: 2.0 };
+
+    /// The keys of `centroid = { ... }`, defaulting to [`Self::DEFAULT`].
+    pub const KEYS: [Gain; 2] = [Gain { key: "kp", default: 1.0 }, Gain { key: "kd", default: 2.0 }];
+
+    /// The gains from their values in the order of [`Self::KEYS`].
+    pub fn from_values([kp, kd]: [f64; 2]) -> Self {
+        CentroidGains { kp, kd }
+    }
+
+    /// The values in the order of [`Self::KEYS`].
+    pub fn values(&self) -> [f64; 2] {
+        [self.kp, self.kd]
+    }
 }
 
 /// The centroid `c` (m) and its velocity `c'` (m/s) of a non-empty team.

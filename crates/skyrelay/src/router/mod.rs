@@ -27,6 +27,17 @@ use glam::DVec3;
 use std::any::Any;
 use std::fmt::Debug;
 
+/// One gain of a built-in router's parameter table (`potential = { eta =
+/// ..., k3 = ..., k4 = ... }`): its key in the scenario file and its
+/// default. Every gain must be a finite number > 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gain {
+    /// The key, e.g. `"eta"`.
+    pub key: &'static str,
+    /// The value when the key is missing.
+    pub default: f64,
+}
+
 /// What a router controller sees at step `k`: the state at `t_k = k dt` and
 /// the scenario's parameters a controller may use. Coverage is the
 /// communication model's decision at `t_k` (Defs. 3.1-3.3 for the default

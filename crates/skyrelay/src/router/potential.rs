@@ -1,7 +1,7 @@
 //! The potential router, eqs. (24)-(26), the controller the paper simulated
 //! (docs/model.md §5): `controller = "potential"`.
 
-use super::{RouterContext, RouterController};
+use super::{Gain, RouterContext, RouterController};
 use glam::{DVec2, DVec3};
 
 /// Gains of the potential router, eqs. (24)-(26).
@@ -18,6 +18,20 @@ pub struct PotentialGains {
 impl PotentialGains {
     /// The paper's gains (Sec. 5; docs/model.md §7 defaults).
     pub const PAPER: PotentialGains = PotentialGains { eta: 0.425, k3: 0.95, k4: 0.85 };
+
+    /// The keys of `potential = { ... }`, defaulting to [`Self::PAPER`].
+    pub const KEYS: [Gain; 3] =
+        [Gain { key: "eta", default: 0.425 }, Gain { key: "k3", default: 0.95 }, Gain { key: "k4", default: 0.85 }];
+
+    /// The gains from their values in the order of [`Self::KEYS`].
+    pub fn from_values([eta, k3, k4]: [f64; 3]) -> Self {
+        PotentialGains { eta, k3, k4 }
+    }
+
+    /// The values in the order of [`Self::KEYS`].
+    pub fn values(&self) -> [f64; 3] {
+        [self.eta, self.k3, self.k4]
+    }
 }
 
 /// The potential router as a [`RouterController`].

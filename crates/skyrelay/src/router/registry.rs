@@ -2,13 +2,16 @@
 //! controller: [`RouterSpec`] is what the scenario file asks for, with the
 //! controller's parameters, and [`RouterSpec::build`] makes it.
 //!
-//! Adding a built-in router: its file under `router/`, a variant here (with
-//! its name and its `build` arm), and its parameter table in the scenario
-//! reader.
+//! Adding a built-in router flown with a table of gains: its file under
+//! `router/` (the controller, its gains with their [`Gain`] keys), and its
+//! registration: a variant here with its arms below, and its table's field
+//! in [`crate::scenario::file::RouterTable`]. Reading, checking and writing
+//! the table, `skyrelay check` and `compare --router NAME` then follow from
+//! the registry.
 
-use super::RouterController;
 use super::centroid::{CentroidGains, CentroidRouter};
 use super::potential::{PotentialGains, PotentialRouter};
+use super::{Gain, RouterController};
 use crate::lspi::pilot::{LspiPilot, LspiSettings};
 
 /// Which controller flies a router, with its parameters.
@@ -33,6 +36,43 @@ impl RouterSpec {
             RouterSpec::Potential(_) => "potential",
             RouterSpec::Centroid(_) => "centroid",
             RouterSpec::Lspi(_) => "lspi",
+        }
+    }
+
+    /// The keys of the gain table of the router named `name`, with their
+    /// defaults; `None` for LSPI (its table is its own, docs/lspi.md) and
+    /// unknown names.
+    pub fn gain_keys(name: &str) -> Option<&'static [Gain]> {
+        match name {
+            "potential" => Some(&PotentialGains::KEYS),
+            "centroid" => Some(&CentroidGains::KEYS),
+            _ => None,
+        }
+    }
+
+    /// The router `name` flown with `values`, in the order of
+    /// [`Self::gain_keys`]; `None` for other names or a wrong count.
+    pub fn with_gains(name: &str, values: &[f64]) -> Option<RouterSpec> {
+        match name {
+            "potential" => Some(RouterSpec::Potential(PotentialGains::from_values(values.try_into().ok()?))),
+            "centroid" => Some(RouterSpec::Centroid(CentroidGains::from_values(values.try_into().ok()?))),
+            _ => None,
+        }
+    }
+
+    /// The router `name` with its default gains.
+    pub fn with_default_gains(name: &str) -> Option<RouterSpec> {
+        let values: Vec<f64> = Self::gain_keys(name)?.iter().map(|g| g.default).collect();
+        Self::with_gains(name, &values)
+    }
+
+    /// This router's gains in the order of [`Self::gain_keys`]; `None` for
+    /// LSPI.
+    pub fn gains(&self) -> Option<Vec<f64>> {
+        match self {
+            RouterSpec::Potential(g) => Some(g.values().to_vec()),
+            RouterSpec::Centroid(g) => Some(g.values().to_vec()),
+            RouterSpec::Lspi(_) => None,
         }
     }
 
@@ -61,6 +101,13 @@ mod tests {
         for (spec, name) in specs.iter().zip(RouterSpec::NAMES) {
             assert_eq!(spec.name(), name);
             assert_eq!(spec.build(1).name(), name);
+            // The gains round-trip through their table.
+            if let Some(values) = spec.gains() {
+                assert_eq!(values.len(), RouterSpec::gain_keys(name).unwrap().len());
+                assert_eq!(RouterSpec::with_gains(name, &values).as_ref(), Some(spec));
+                assert_eq!(RouterSpec::with_default_gains(name).as_ref(), Some(spec), "the defaults");
+            }
         }
+        assert!(RouterSpec::gain_keys("lspi").is_none() && RouterSpec::with_gains("potential", &[1.0]).is_none());
     }
 }

@@ -9,6 +9,7 @@ use crate::lspi::VelocityFrame;
 use crate::lspi::learner::Solver;
 use crate::sensor::AdvanceRule;
 use serde::Deserialize;
+use std::collections::BTreeMap;
 use toml::Spanned;
 
 /// A value with its location in the file.
@@ -119,15 +120,9 @@ pub struct SensorTable {
     pub speed: Option<S<f64>>,
 }
 
-/// `controller = "potential" | "centroid" | "lspi"` (the names of
-/// [`crate::router::registry::RouterSpec::NAMES`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ControllerKind {
-    Potential,
-    Centroid,
-    Lspi,
-}
+/// A built-in router's table of gains, `{ key = value, ... }`; its keys
+/// are checked against [`crate::router::registry::RouterSpec::gain_keys`].
+pub type GainTable = BTreeMap<String, S<f64>>;
 
 /// `[router]`.
 #[derive(Debug, Deserialize)]
@@ -136,10 +131,22 @@ pub struct RouterTable {
     pub position: S<[f64; 3]>,
     pub velocity: Option<S<[f64; 3]>>,
     pub coverage_radius: S<f64>,
-    pub controller: Option<S<ControllerKind>>,
-    pub potential: Option<S<PotentialTable>>,
-    pub centroid: Option<S<CentroidTable>>,
+    /// One of [`crate::router::registry::RouterSpec::NAMES`].
+    pub controller: Option<S<String>>,
+    pub potential: Option<S<GainTable>>,
+    pub centroid: Option<S<GainTable>>,
     pub lspi: Option<S<LspiTable>>,
+}
+
+impl RouterTable {
+    /// The gain table of the built-in router `name`, if the file has one.
+    pub fn gain_table(&self, name: &str) -> Option<&S<GainTable>> {
+        match name {
+            "potential" => self.potential.as_ref(),
+            "centroid" => self.centroid.as_ref(),
+            _ => None,
+        }
+    }
 }
 
 /// `lspi = { ... }` or `[router.lspi]`: the learning router (docs/lspi.md).
@@ -177,23 +184,6 @@ pub struct EpsilonTable {
 #[serde(deny_unknown_fields)]
 pub struct LspiConfigFile {
     pub lspi: S<LspiTable>,
-}
-
-/// `potential = { eta, k3, k4 }`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PotentialTable {
-    pub eta: Option<S<f64>>,
-    pub k3: Option<S<f64>>,
-    pub k4: Option<S<f64>>,
-}
-
-/// `centroid = { kp, kd }`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CentroidTable {
-    pub kp: Option<S<f64>>,
-    pub kd: Option<S<f64>>,
 }
 
 /// `[reward]`.

@@ -12,8 +12,7 @@ use crate::lspi::learner::{Epsilon, LspiConfig, Solver};
 use crate::lspi::pilot::PolicySource;
 use crate::lspi::policy::{MAX_LEVELS, Policy, check_mdp};
 use crate::lspi::{RouterMdp, STATE_DIM, steps_per_decision};
-use crate::router::centroid::CentroidGains;
-use crate::router::potential::PotentialGains;
+use crate::router::Gain;
 use crate::sensor::{ActuatorLimits, AdvanceRule, FieldOfView};
 use std::ops::Range;
 use toml::de::{DeTable, DeValue};
@@ -429,37 +428,48 @@ impl Ctx<'_> {
                 format!("router vertical speed must be 0 (it flies at its initial altitude), got {}", velocity.z),
             ));
         }
-        let controller = match r.controller.as_ref().map_or(file::ControllerKind::Potential, |c| *c.get_ref()) {
-            file::ControllerKind::Lspi => RouterSpec::Lspi(Box::new(self.lspi(r.lspi.as_ref(), dt, false)?)),
-            file::ControllerKind::Centroid => {
-                let d = CentroidGains::DEFAULT;
-                RouterSpec::Centroid(match &r.centroid {
-                    None => d,
-                    Some(c) => {
-                        let c = c.get_ref();
-                        CentroidGains {
-                            kp: self.positive_or(&c.kp, "centroid kp", d.kp)?,
-                            kd: self.positive_or(&c.kd, "centroid kd", d.kd)?,
-                        }
-                    }
-                })
+        // Every gain table in the file is checked for unknown keys, the
+        // flown router's values too.
+        for name in RouterSpec::NAMES {
+            if let (Some(keys), Some(table)) = (RouterSpec::gain_keys(name), r.gain_table(name)) {
+                self.gains(name, keys, table)?;
             }
-            file::ControllerKind::Potential => {
-                let d = PotentialGains::PAPER;
-                RouterSpec::Potential(match &r.potential {
-                    None => d,
-                    Some(p) => {
-                        let p = p.get_ref();
-                        PotentialGains {
-                            eta: self.positive_or(&p.eta, "potential eta", d.eta)?,
-                            k3: self.positive_or(&p.k3, "potential k3", d.k3)?,
-                            k4: self.positive_or(&p.k4, "potential k4", d.k4)?,
-                        }
-                    }
-                })
-            }
+        }
+        let (name, name_span) = r.controller.as_ref().map_or(("potential", 0..0), |c| (c.get_ref().as_str(), c.span()));
+        let controller = match name {
+            "lspi" => RouterSpec::Lspi(Box::new(self.lspi(r.lspi.as_ref(), dt, false)?)),
+            _ => match RouterSpec::gain_keys(name) {
+                Some(keys) => {
+                    let values = match r.gain_table(name) {
+                        Some(table) => self.gains(name, keys, table)?,
+                        None => keys.iter().map(|g| g.default).collect(),
+                    };
+                    RouterSpec::with_gains(name, &values).expect("a registered router takes its own gains")
+                }
+                None => {
+                    let names: Vec<String> = RouterSpec::NAMES.iter().map(|n| format!("`{n}`")).collect();
+                    return Err(self
+                        .err(name_span, format!("unknown controller `{name}`, expected one of {}", names.join(", "))));
+                }
+            },
         };
         Ok(RouterParams { position, velocity, coverage_radius, controller })
+    }
+
+    /// The gain table `name = { ... }` of a built-in router: every key one
+    /// of `keys`, every value > 0; missing keys take their defaults. The
+    /// values come back in the order of `keys`.
+    fn gains(&self, name: &str, keys: &[Gain], table: &S<file::GainTable>) -> Result<Vec<f64>> {
+        if let Some((key, value)) = table.get_ref().iter().find(|(k, _)| keys.iter().all(|g| g.key != k.as_str())) {
+            let expected: Vec<String> = keys.iter().map(|g| format!("`{}`", g.key)).collect();
+            return Err(self.err(
+                value.span(),
+                format!("unknown key `{key}` in `{name}`, expected one of {}", expected.join(", ")),
+            ));
+        }
+        keys.iter()
+            .map(|g| self.positive_or(&table.get_ref().get(g.key).cloned(), &format!("{name} {}", g.key), g.default))
+            .collect()
     }
 
     /// `[router.lspi]` (docs/lspi.md): the starting policy, the MDP (taken

@@ -153,16 +153,18 @@ impl Scenario {
         let r = &self.router;
         let _ = writeln!(t, "[router]\nposition = {}\nvelocity = {}", xyz(r.position), xyz(r.velocity));
         let _ = writeln!(t, "coverage_radius = {}\ncontroller = \"{}\"", num(r.coverage_radius), r.controller.name());
-        match &r.controller {
-            RouterSpec::Potential(g) => {
-                let _ = writeln!(t, "potential = {{ eta = {}, k3 = {}, k4 = {} }}", num(g.eta), num(g.k3), num(g.k4));
-            }
-            RouterSpec::Centroid(g) => {
-                let _ = writeln!(t, "centroid = {{ kp = {}, kd = {} }}", num(g.kp), num(g.kd));
-            }
-            RouterSpec::Lspi(l) => {
+        match (&r.controller, r.controller.gains()) {
+            (RouterSpec::Lspi(l), _) => {
                 let _ = writeln!(t, "{}", lspi(l));
             }
+            (spec, Some(values)) => {
+                let name = spec.name();
+                let keys = RouterSpec::gain_keys(name).expect("a router with gains has their keys");
+                let pairs: Vec<String> =
+                    keys.iter().zip(values).map(|(g, v)| format!("{} = {}", g.key, num(v))).collect();
+                let _ = writeln!(t, "{name} = {{ {} }}", pairs.join(", "));
+            }
+            (spec, None) => unreachable!("every router but LSPI has gains: {}", spec.name()),
         }
         let w = &self.reward;
         let _ = writeln!(t, "\n[reward]\nzeta = {}\ntau = {}\nweights = {}", num(w.zeta), num(w.tau), list(w.weights));
