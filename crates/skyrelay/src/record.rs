@@ -91,6 +91,27 @@ impl TrajectoryLayout {
         cols
     }
 
+    /// The index of sensor `i`'s (0-based) column `name` (one of
+    /// [`Self::SENSOR_COLUMNS`]).
+    pub fn sensor_column(&self, i: usize, name: &str) -> usize {
+        let c = Self::SENSOR_COLUMNS.iter().position(|n| *n == name).expect("a sensor column");
+        1 + Self::SENSOR_COLUMNS.len() * i + c
+    }
+
+    /// The index of router `k`'s (0-based) column `name` (one of
+    /// [`Self::ROUTER_COLUMNS`]).
+    pub fn router_column(&self, k: usize, name: &str) -> usize {
+        let c = Self::ROUTER_COLUMNS.iter().position(|n| *n == name).expect("a router column");
+        1 + Self::SENSOR_COLUMNS.len() * self.sensors + Self::ROUTER_COLUMNS.len() * k + c
+    }
+
+    /// The index of the column `name` after the routers' (one of
+    /// [`Self::TAIL_COLUMNS`]).
+    pub fn tail_column(&self, name: &str) -> usize {
+        let c = Self::TAIL_COLUMNS.iter().position(|n| *n == name).expect("a tail column");
+        1 + Self::SENSOR_COLUMNS.len() * self.sensors + Self::ROUTER_COLUMNS.len() * self.routers + c
+    }
+
     /// The header line (without its newline).
     pub fn header(&self) -> String {
         self.columns().join(",")
@@ -581,7 +602,13 @@ mod tests {
         let h = TrajectoryLayout { sensors: 2, routers: 1 }.header();
         let cols: Vec<&str> = h.split(',').collect();
         assert_eq!(cols.len(), 1 + 2 * 10 + 12);
-        assert_eq!(TrajectoryLayout { sensors: 2, routers: 1 }.width(), cols.len());
+        let layout = TrajectoryLayout { sensors: 2, routers: 1 };
+        assert_eq!(layout.width(), cols.len());
+        assert_eq!(cols[layout.sensor_column(1, "theta")], "s2_theta");
+        assert_eq!(cols[layout.router_column(0, "uy")], "r_uy");
+        assert_eq!(cols[layout.tail_column("target")], "target");
+        let two = TrajectoryLayout { sensors: 1, routers: 2 }.columns();
+        assert_eq!(two[TrajectoryLayout { sensors: 1, routers: 2 }.router_column(1, "x")], "r2_x");
         assert_eq!(&cols[..3], ["t", "s1_x", "s1_y"]);
         assert_eq!(cols[10], "s1_covered");
         assert_eq!(cols[11], "s2_x");

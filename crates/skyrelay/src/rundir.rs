@@ -221,7 +221,8 @@ fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError
     if !next_line(&mut reader, &mut buf, path, 1)? {
         return Err(invalid(1, 1, "the file is empty, expected the header row".into()));
     }
-    let header = TrajectoryLayout { sensors, routers: 1 }.header();
+    let layout = TrajectoryLayout { sensors, routers: 1 };
+    let header = layout.header();
     if buf != header {
         let column = buf.chars().zip(header.chars()).take_while(|(a, b)| a == b).count() + 1;
         return Err(invalid(
@@ -230,7 +231,14 @@ fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError
             format!("unexpected header, expected docs/model.md §8's for {sensors} sensors: {header}"),
         ));
     }
-    let columns = header.split(',').count();
+    let columns = layout.width();
+    // Column indices, from the one definition of the layout: sensor `i`'s
+    // are its first column plus these offsets.
+    let offset = |name| layout.sensor_column(0, name) - layout.sensor_column(0, "x");
+    let (y_offset, theta_offset, covered_offset) = (offset("y"), offset("theta"), offset("covered"));
+    let router_columns = ["x", "y", "z"].map(|c| layout.router_column(0, c));
+    let (connected, reward, target_column) =
+        (layout.tail_column("connected"), layout.tail_column("reward"), layout.tail_column("target"));
     let mut tr = Trajectory { sensors: vec![SensorTrack::default(); sensors], ..Trajectory::default() };
     let mut values = Vec::with_capacity(columns);
     let mut line = 1;
@@ -260,19 +268,18 @@ fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError
         }
         tr.t.push(t);
         for (i, s) in tr.sensors.iter_mut().enumerate() {
-            let base = 1 + 10 * i;
+            let base = layout.sensor_column(i, "x");
             s.x.push(values[base].0);
-            s.y.push(values[base + 1].0);
-            s.theta.push(values[base + 2].0);
-            s.covered.push(flag(base + 9)?);
+            s.y.push(values[base + y_offset].0);
+            s.theta.push(values[base + theta_offset].0);
+            s.covered.push(flag(base + covered_offset)?);
         }
-        let r = 1 + 10 * sensors;
-        for (k, axis) in tr.router.iter_mut().enumerate() {
-            axis.push(values[r + k].0);
+        for (axis, &c) in tr.router.iter_mut().zip(&router_columns) {
+            axis.push(values[c].0);
         }
-        tr.connected.push(flag(r + 9)?);
-        tr.reward.push(values[r + 10].0);
-        let (target, col) = values[r + 11];
+        tr.connected.push(flag(connected)?);
+        tr.reward.push(values[reward].0);
+        let (target, col) = values[target_column];
         if target.fract() != 0.0 || target < 0.0 || target > scene.targets.len() as f64 {
             return Err(invalid(line, col, format!("target {target}, expected 0 to {}", scene.targets.len())));
         }
