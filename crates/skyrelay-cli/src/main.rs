@@ -17,6 +17,7 @@ use skyrelay::{Scenario, ScenarioError};
 use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Simulate a team of ground mobile sensors and an aerial mobile router that
@@ -358,12 +359,13 @@ fn run(args: RunArgs) -> Result<(), Failure> {
     check_trajectory_size(&scenario, args.record_every)?;
     // Ctrl-C (SIGINT) and SIGTERM stop the run at the next step; the run
     // directory is then marked incomplete (see output::write_run_with).
-    static CANCEL: AtomicBool = AtomicBool::new(false);
-    let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::Relaxed));
+    let cancel = Arc::new(AtomicBool::new(false));
+    let flag = cancel.clone();
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
     let options = output::RunOptions {
         overwrite: args.force,
         record_every: usize::try_from(args.record_every).unwrap_or(usize::MAX),
-        cancel: Some(&CANCEL),
+        cancel: Some(cancel),
     };
     let summary = output::write_run_with(&scenario, &out, &options).map_err(|e| match e {
         OutputError::NotEmpty(_) | OutputError::NotADirectory(_) => Failure::BadInput(e.into()),

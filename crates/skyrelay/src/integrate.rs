@@ -14,6 +14,8 @@
 use crate::agent::{MobileRouter, MobileSensor, SensorInput};
 use crate::geometry::wrap_angle;
 use glam::{DVec2, DVec3};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Integration method (`[integrator].method`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
@@ -225,12 +227,43 @@ pub struct HeldControls<'a> {
     pub routers: &'a [DVec3],
 }
 
+/// Why a control step could not be integrated.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum IntegrateError {
+    /// The cancellation flag was raised during the step.
+    #[error("cancelled during an integration step")]
+    Cancelled,
+    /// `dopri5` needed more than [`MAX_SUBSTEPS`] sub-steps for one control
+    /// step: the tolerances cannot be met in double precision, or the team
+    /// is too stiff for them.
+    #[error("dopri5 took more than {MAX_SUBSTEPS} sub-steps over one control step; loosen rtol and atol, or use exact")]
+    TooManySubsteps,
+}
+
+/// The most `dopri5` sub-steps (accepted and rejected) over one control
+/// step. The paper scenario takes 1 to 3 at the default tolerances; a step
+/// that needs 100,000 is one whose tolerances double precision cannot meet,
+/// and it would otherwise run for hours.
+pub const MAX_SUBSTEPS: u64 = 100_000;
+
+/// The smallest `rtol` a scenario may ask for: 1e-13, about 450 times the
+/// machine epsilon. Below it the error estimate of a step is round-off, and
+/// the step size collapses.
+pub const MIN_RTOL: f64 = 1e-13;
+
+/// The smallest `atol` a scenario may ask for: 1e-15 (m, m/s, rad), the
+/// round-off of the team's O(1) states.
+pub const MIN_ATOL: f64 = 1e-15;
+
 /// Integrates the team over one control step with the chosen method.
 #[derive(Debug, Clone)]
 pub struct Integrator {
     method: Method,
     rtol: f64,
     atol: f64,
+    /// Polled between `dopri5` sub-steps: raised, the step stops.
+    cancel: Option<Arc<AtomicBool>>,
     /// `dopri5`: the step size suggested by the last accepted sub-step (s).
     next_h: Option<f64>,
     /// Scratch space: the joint state and the stages.
@@ -244,7 +277,22 @@ pub struct Integrator {
 impl Integrator {
     /// An integrator for `method` with `dopri5`'s tolerances.
     pub fn new(method: Method, rtol: f64, atol: f64) -> Self {
-        Self { method, rtol, atol, next_h: None, y: Vec::new(), work: Vec::new(), accepted: 0, rejected: 0 }
+        Self {
+            method,
+            rtol,
+            atol,
+            cancel: None,
+            next_h: None,
+            y: Vec::new(),
+            work: Vec::new(),
+            accepted: 0,
+            rejected: 0,
+        }
+    }
+
+    /// Stops a step between `dopri5` sub-steps once `flag` is raised.
+    pub fn set_cancel(&mut self, flag: Option<Arc<AtomicBool>>) {
+        self.cancel = flag;
     }
 
     /// `dopri5`'s accepted and rejected sub-step counts so far.
@@ -259,7 +307,7 @@ impl Integrator {
         routers: &mut [MobileRouter],
         controls: &HeldControls<'_>,
         dt: f64,
-    ) {
+    ) -> Result<(), IntegrateError> {
         let (inputs, router_inputs) = (controls.sensors, controls.routers);
         match self.method {
             Method::Exact => {
@@ -292,18 +340,23 @@ impl Integrator {
                 let mut y = std::mem::take(&mut self.y);
                 pack(sensors, routers, &mut y);
                 let rhs = TeamRhs { inputs, router_inputs };
-                self.dopri5(&rhs, &mut y, dt);
+                let done = self.dopri5(&rhs, &mut y, dt);
                 unpack(&y, sensors, routers);
                 self.y = y;
+                return done;
             }
         }
+        Ok(())
     }
 
     /// Dormand-Prince 5(4) from 0 to `dt`, adaptive, ending exactly at `dt`.
     /// Error per component is scaled by `atol + rtol max(|y|, |y_new|)` and
     /// the max norm must not exceed 1; the step controller is the standard
-    /// `h * clamp(0.9 err^(-1/5), 0.2, 5)`.
-    fn dopri5(&mut self, rhs: &TeamRhs<'_>, y: &mut [f64], dt: f64) {
+    /// `h * clamp(0.9 err^(-1/5), 0.2, 5)`. A sub-step is never shorter than
+    /// `dt * 1e-12` (one that short is accepted whatever its error, and the
+    /// next is no shorter), and a control step takes at most
+    /// [`MAX_SUBSTEPS`] of them.
+    fn dopri5(&mut self, rhs: &TeamRhs<'_>, y: &mut [f64], dt: f64) -> Result<(), IntegrateError> {
         let n = y.len();
         self.work.resize(9 * n, 0.0);
         let (k, rest) = self.work.split_at_mut(7 * n);
@@ -312,7 +365,15 @@ impl Integrator {
         let mut t = 0.0;
         let mut h = self.next_h.unwrap_or(dt).min(dt);
         rhs.eval(y, &mut k[..n]);
+        let mut substeps = 0u64;
         loop {
+            substeps += 1;
+            if substeps > MAX_SUBSTEPS {
+                return Err(IntegrateError::TooManySubsteps);
+            }
+            if self.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed)) {
+                return Err(IntegrateError::Cancelled);
+            }
             let last = t + h >= dt;
             if last {
                 h = dt - t;
@@ -345,12 +406,14 @@ impl Integrator {
                 y.copy_from_slice(y_new);
                 let (first, seventh) = k.split_at_mut(6 * n);
                 first[..n].copy_from_slice(&seventh[..n]);
-                self.next_h = Some((h * factor).min(dt));
+                // A step accepted at the floor (its error above 1) must not
+                // shrink the next below it, or the end is never reached.
+                self.next_h = Some((h * factor).max(min_h).min(dt));
                 if last {
-                    return;
+                    return Ok(());
                 }
                 t += h;
-                h *= factor;
+                h = (h * factor).max(min_h);
             } else {
                 self.rejected += 1;
                 h *= factor;
@@ -488,10 +551,10 @@ mod tests {
         let mut exact_s = sensors.clone();
         let mut exact_r = router;
         let held = HeldControls { sensors: &inputs, heading_trig: None, routers: &u_r };
-        Integrator::new(Method::Exact, 1e-6, 1e-9).advance(&mut exact_s, &mut exact_r, &held, 0.05);
+        Integrator::new(Method::Exact, 1e-6, 1e-9).advance(&mut exact_s, &mut exact_r, &held, 0.05).unwrap();
         for method in [Method::Rk4, Method::Dopri5] {
             let (mut s, mut r) = (sensors.clone(), router);
-            Integrator::new(method, 1e-10, 1e-12).advance(&mut s, &mut r, &held, 0.05);
+            Integrator::new(method, 1e-10, 1e-12).advance(&mut s, &mut r, &held, 0.05).unwrap();
             for (a, b) in s.iter().zip(&exact_s) {
                 assert!((a.position - b.position).length() < 1e-9, "{method:?}");
                 assert!((a.heading - b.heading).abs() < 1e-12);
@@ -501,7 +564,7 @@ mod tests {
         }
         // Heading wraps across pi.
         sensors[0].heading = 3.1;
-        Integrator::new(Method::Exact, 1e-6, 1e-9).advance(&mut sensors, &mut router, &held, 0.1);
+        Integrator::new(Method::Exact, 1e-6, 1e-9).advance(&mut sensors, &mut router, &held, 0.1).unwrap();
         assert!(sensors[0].heading < 0.0);
     }
 
@@ -514,9 +577,40 @@ mod tests {
         let mut exact_r = router;
         let mut integ = Integrator::new(Method::Dopri5, 1e-9, 1e-12);
         let held = HeldControls { sensors: &inputs, heading_trig: None, routers: &[DVec3::ZERO] };
-        integ.advance(&mut sensors, &mut router, &held, 2.0);
-        Integrator::new(Method::Exact, 0.0, 0.0).advance(&mut exact, &mut exact_r, &held, 2.0);
+        integ.advance(&mut sensors, &mut router, &held, 2.0).unwrap();
+        Integrator::new(Method::Exact, 0.0, 0.0).advance(&mut exact, &mut exact_r, &held, 2.0).unwrap();
         assert!(integ.substeps().0 > 5);
         assert!((sensors[0].position - exact[0].position).length() < 1e-7);
+    }
+
+    /// Found by the robustness audit: tolerances far below round-off made
+    /// steps accepted at the smallest size shrink the next one, so the end
+    /// of the control step was never reached. Now the step ends, or fails
+    /// after MAX_SUBSTEPS.
+    #[test]
+    fn dopri5_with_impossible_tolerances_stops() {
+        let mut sensors = vec![MobileSensor { position: DVec2::new(0.3, -0.2), heading: 0.5, speed: 1.0 }];
+        let inputs = [SensorInput { accel: 0.1, omega: 3.0 }];
+        let mut router = [MobileRouter { position: DVec3::ZERO, velocity: DVec3::X }];
+        let held = HeldControls { sensors: &inputs, heading_trig: None, routers: &[DVec3::Y] };
+        let mut integ = Integrator::new(Method::Dopri5, 1e-30, 5e-324);
+        let out = integ.advance(&mut sensors, &mut router, &held, 1e-2);
+        assert_eq!(out, Err(IntegrateError::TooManySubsteps));
+        assert!(integ.substeps().0 + integ.substeps().1 <= MAX_SUBSTEPS);
+        // At the floor of the tolerances the step still ends.
+        let mut integ = Integrator::new(Method::Dopri5, MIN_RTOL, MIN_ATOL);
+        integ.advance(&mut sensors, &mut router, &held, 1e-2).unwrap();
+        assert!(sensors[0].position.is_finite());
+    }
+
+    #[test]
+    fn a_raised_flag_stops_dopri5() {
+        let mut sensors = vec![MobileSensor { position: DVec2::ZERO, heading: 0.0, speed: 1.0 }];
+        let inputs = [SensorInput { accel: 0.0, omega: 3.0 }];
+        let mut router = [MobileRouter { position: DVec3::ZERO, velocity: DVec3::ZERO }];
+        let held = HeldControls { sensors: &inputs, heading_trig: None, routers: &[DVec3::ZERO] };
+        let mut integ = Integrator::new(Method::Dopri5, 1e-6, 1e-9);
+        integ.set_cancel(Some(Arc::new(AtomicBool::new(true))));
+        assert_eq!(integ.advance(&mut sensors, &mut router, &held, 0.01), Err(IntegrateError::Cancelled));
     }
 }

@@ -21,7 +21,8 @@ use crate::sim::{SimError, Simulation, StepStatus, finite_summary};
 use std::fs;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 pub use crate::record::{EVENTS_FILE, INCOMPLETE_FILE, SCENE_FILE, SUMMARY_FILE, TRAJECTORY_FILE};
@@ -89,16 +90,16 @@ pub fn prepare_run_dir(dir: &Path, overwrite: bool) -> Result<bool, OutputError>
 }
 
 /// How [`write_run_with`] writes a run.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct RunOptions<'a> {
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
     /// Replace the results in a non-empty directory.
     pub overwrite: bool,
     /// Keep every K-th row of `trajectory.csv` (and the last); 0 or 1 keeps
     /// all. Events and the summary always see every row.
     pub record_every: usize,
-    /// Checked every step: when it becomes true the run stops with
-    /// [`OutputError::Interrupted`].
-    pub cancel: Option<&'a AtomicBool>,
+    /// When it becomes true the run stops soon (see
+    /// [`Simulation::set_cancel`]) with [`OutputError::Interrupted`].
+    pub cancel: Option<Arc<AtomicBool>>,
 }
 
 /// Runs `scenario` and writes its run directory `dir` (see
@@ -109,7 +110,7 @@ pub fn write_run(scenario: &Scenario, dir: &Path, overwrite: bool) -> Result<Sum
 
 /// [`write_run`] with [`RunOptions`]; see the module documentation for what
 /// the directory holds if the run fails or is interrupted.
-pub fn write_run_with(scenario: &Scenario, dir: &Path, options: &RunOptions<'_>) -> Result<Summary, OutputError> {
+pub fn write_run_with(scenario: &Scenario, dir: &Path, options: &RunOptions) -> Result<Summary, OutputError> {
     write_simulation(Simulation::new(scenario), dir, options)
 }
 
@@ -117,7 +118,7 @@ pub fn write_run_with(scenario: &Scenario, dir: &Path, options: &RunOptions<'_>)
 /// model of your own, see [`Simulation::builder`]) to its end and writes
 /// its run directory `dir`, as [`write_run_with`] does. `scene.json` names
 /// the router by its controller's [`crate::router::RouterController::name`].
-pub fn write_simulation(sim: Simulation, dir: &Path, options: &RunOptions<'_>) -> Result<Summary, OutputError> {
+pub fn write_simulation(sim: Simulation, dir: &Path, options: &RunOptions) -> Result<Summary, OutputError> {
     let earlier_complete = prepare_run_dir(dir, options.overwrite)?;
     let marker = dir.join(INCOMPLETE_FILE);
     write_atomic(
@@ -145,7 +146,7 @@ pub fn write_simulation(sim: Simulation, dir: &Path, options: &RunOptions<'_>) -
 fn write_files(
     mut sim: Simulation,
     dir: &Path,
-    options: &RunOptions<'_>,
+    options: &RunOptions,
     renamed: &mut bool,
 ) -> Result<Summary, OutputError> {
     let scenario = sim.scenario().clone();
@@ -160,13 +161,13 @@ fn write_files(
     let recorded = |e: RecordError| OutputError::Io { path: dir.join(&e.sink), error: e.error };
     let simulation = |e| match e {
         SimError::Record(e) => recorded(e),
+        SimError::Cancelled { t } => OutputError::Interrupted { t },
         other => OutputError::Simulation(other),
     };
-    while sim.step(&mut recorders).map_err(simulation)? == StepStatus::Running {
-        if options.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-            return Err(OutputError::Interrupted { t: sim.step_index() as f64 * scenario.dt });
-        }
+    if let Some(flag) = &options.cancel {
+        sim.set_cancel(flag.clone());
     }
+    while sim.step(&mut recorders).map_err(simulation)? == StepStatus::Running {}
     let wall_time = started.elapsed().as_secs_f64();
     let (csv, log, summary) = recorders;
     csv.inner.finish().map_err(recorded)?;

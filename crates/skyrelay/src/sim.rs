@@ -7,7 +7,7 @@
 use crate::agent::{MobileRouter, MobileSensor, RouterId, SensorId, SensorInput};
 use crate::comms::{CommsModel, DiskModel, NetworkView, router_distance};
 use crate::environment::{Prism, RepellerId};
-use crate::integrate::{HeldControls, Integrator};
+use crate::integrate::{HeldControls, IntegrateError, Integrator};
 use crate::metrics::{Summary, SummaryRecorder};
 use crate::mission::Mission;
 use crate::record::{
@@ -21,6 +21,8 @@ use crate::sensor::{Gains, SensorContext, sensor_control};
 use crate::world::World;
 use glam::DVec3;
 use std::any::Any;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// Why a run stopped before its end.
@@ -30,6 +32,21 @@ pub enum SimError {
     /// A recorder failed.
     #[error("recording the run failed: {0}")]
     Record(#[from] RecordError),
+    /// The cancellation flag ([`Simulation::set_cancel`]) was raised; the
+    /// run stopped before recording the row at `t` (s).
+    #[error("cancelled at t = {t} s")]
+    Cancelled {
+        /// Time of the row that was not recorded (s).
+        t: f64,
+    },
+    /// The integrator could not complete a step (see [`IntegrateError`]).
+    #[error("at t = {t} s: {error}")]
+    Integrate {
+        /// Start of the step (s).
+        t: f64,
+        /// Why.
+        error: IntegrateError,
+    },
     /// A state, control or reward overflowed to infinity or NaN: the
     /// scenario's magnitudes (speeds, gains, distances) exceed what double
     /// precision can carry. Nothing non-finite is ever recorded.
@@ -91,6 +108,10 @@ pub fn finite_summary(summary: Summary) -> Result<Summary, SimError> {
         }
     }
 }
+
+/// How many sensors (in the controllers) or sensor rows (in the pair
+/// checks) go between two polls of the cancellation flag.
+pub const CANCEL_POLL: usize = 256;
 
 /// Whether the run goes on after a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -168,6 +189,8 @@ pub struct Simulation {
     comms: Comms,
     integrator: Integrator,
     layout: RunLayout,
+    /// Raised, the run stops at the next poll ([`Simulation::set_cancel`]).
+    cancel: Option<Arc<AtomicBool>>,
     step: usize,
     last_step: usize,
     begun: bool,
@@ -242,6 +265,7 @@ impl Simulation {
             integrator: Integrator::new(i.method, i.rtol, i.atol),
             mission: Mission::new(scenario.targets.len(), l),
             layout,
+            cancel: None,
             step: 0,
             last_step: scenario.steps(),
             begun: false,
@@ -269,6 +293,19 @@ impl Simulation {
             scenario: scenario.clone(),
             world,
         }
+    }
+
+    /// Stops the run soon after `flag` is raised (e.g. by Ctrl-C): it is
+    /// polled before each step, every [`CANCEL_POLL`] sensors and sensor
+    /// rows within one, and between `dopri5` sub-steps, so even a step of a
+    /// huge team or a stiff one ends promptly with [`SimError::Cancelled`].
+    pub fn set_cancel(&mut self, flag: Arc<AtomicBool>) {
+        self.integrator.set_cancel(Some(flag.clone()));
+        self.cancel = Some(flag);
+    }
+
+    fn cancelled(&self) -> bool {
+        self.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed))
     }
 
     /// The scenario being run.
@@ -345,6 +382,10 @@ impl Simulation {
         let k = self.step;
         let dt = self.scenario.dt;
         let t = k as f64 * dt;
+        if self.cancelled() {
+            self.finished = true;
+            return Err(SimError::Cancelled { t });
+        }
         self.events.clear();
 
         let sensors = &self.scenario.sensors;
@@ -360,6 +401,11 @@ impl Simulation {
         self.sensor_controls();
         self.router_controls(k, t);
         let (min_clearance, min_separation) = self.contacts(t);
+        if self.cancelled() {
+            // Raised during the stages above, which stopped early.
+            self.finished = true;
+            return Err(SimError::Cancelled { t });
+        }
         // Eq. (18) per router, summed over the routers in order.
         let upsilon = self.router_rewards[1..].iter().fold(self.router_rewards[0], |a, b| a + b);
 
@@ -416,7 +462,13 @@ impl Simulation {
             heading_trig: Some(&self.heading_trig),
             routers: &self.router_inputs,
         };
-        self.integrator.advance(&mut self.world.sensors, &mut self.world.routers, &held, dt);
+        if let Err(error) = self.integrator.advance(&mut self.world.sensors, &mut self.world.routers, &held, dt) {
+            self.finished = true;
+            return Err(match error {
+                IntegrateError::Cancelled => SimError::Cancelled { t: t + dt },
+                error => SimError::Integrate { t, error },
+            });
+        }
         self.step += 1;
         Ok(StepStatus::Running)
     }
@@ -522,6 +574,9 @@ impl Simulation {
         // Kept in a local: a field would be stored on every comparison.
         let mut min_distance = f64::INFINITY;
         for i in 0..self.world.sensors.len() {
+            if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed)) {
+                return;
+            }
             let cmd = sensor_control(i, &self.world.sensors, &cx, &mut self.distances);
             self.inputs[i] = cmd.input;
             self.heading_trig[i] = cmd.heading_trig;
@@ -582,6 +637,9 @@ impl Simulation {
         let mut previous_rep = self.repeller_contact.iter().copied().peekable();
         let mut now_rep = self.repeller_contact_now.iter().copied().peekable();
         for i in 0..l {
+            if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed)) {
+                break;
+            }
             let sensor = SensorId(i);
             while let Some((_, k)) = now_rep.next_if(|c| c.0 == i) {
                 while previous_rep.next_if(|c| *c < (i, k)).is_some() {}

@@ -227,8 +227,15 @@ fn router_and_world() {
     case("tau = 0.275", "tau = 0.0", "tau (m) must be > 0");
     case("zeta = 0.5", "zeta = -0.5", "zeta must be > 0");
     case("weights = [0.5, 0.5, 0.5]", "weights = [0.5, -0.5, 0.5]", "weights must be >= 0");
-    case("rtol = 1e-6", "rtol = 0.0", "rtol must be > 0");
-    case("atol = 1e-9", "atol = -1e-9", "atol must be > 0");
+    case("rtol = 1e-6", "rtol = 0.0", "rtol = 0e0 is below 1e-13");
+    case("atol = 1e-9", "atol = -1e-9", "atol = -1e-9 is below 1e-15");
+    // Tolerances double precision cannot meet made dopri5 run forever.
+    case(
+        "rtol = 1e-6",
+        "rtol = 1e-30",
+        "integrator rtol = 1e-30 is below 1e-13, the smallest double precision can meet",
+    );
+    case("atol = 1e-9", "atol = 5e-324", "integrator atol = 5e-324 is below 1e-15");
 }
 
 #[test]

@@ -306,3 +306,39 @@ fn very_small_and_very_large_steps_stay_finite() {
         assert_eq!(mem.rows.len(), sum.steps + 1);
     }
 }
+
+/// A step of a huge team takes seconds; a raised cancellation flag stops it
+/// within a few hundred sensors, not at the end of the step (found by the
+/// robustness audit: Ctrl-C waited 31 s with 10^5 sensors).
+#[test]
+fn cancelling_stops_a_long_step_promptly() {
+    use skyrelay::sim::SimError;
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let side = 120; // 14,400 sensors on a 0.5 m grid
+    let poses: Vec<[f64; 3]> =
+        (0..side * side).map(|i| [(i % side) as f64 * 0.5 - 30.0, (i / side) as f64 * 0.5 - 30.0, 0.0]).collect();
+    // Built directly (a valid team by construction): validating it is the
+    // quadratic part this test is not about.
+    let mut s = scenario(true, &[ORIGIN], |_| {});
+    s.workspace = Workspace { min: DVec3::new(-31.0, -31.0, 0.0), max: DVec3::new(31.0, 31.0, 1.5), walls: true };
+    s.sensor_starts =
+        poses.iter().map(|p| SensorStart { position: DVec2::new(p[0], p[1]), heading: p[2], speed: 0.0 }).collect();
+    s.router.coverage_radius = 100.0;
+    let mut sim = Simulation::new(&s);
+    let flag = Arc::new(AtomicBool::new(false));
+    sim.set_cancel(flag.clone());
+    let raiser = std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        flag.store(true, Ordering::Relaxed);
+        std::time::Instant::now()
+    });
+    let mut mem = MemoryRecorder::default();
+    let out = sim.run(&mut mem);
+    let stopped = std::time::Instant::now();
+    let raised = raiser.join().unwrap();
+    assert!(matches!(out, Err(SimError::Cancelled { t: 0.0 })), "{out:?}");
+    assert!(mem.rows.is_empty(), "no row of the cancelled step is recorded");
+    let waited = stopped.duration_since(raised);
+    assert!(waited < std::time::Duration::from_secs(2), "stopped {waited:?} after the flag");
+}

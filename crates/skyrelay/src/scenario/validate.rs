@@ -6,7 +6,7 @@ use super::*;
 use crate::environment::{Prism, Target};
 use crate::geometry::Shape;
 use crate::geometry::{ConvexPolygon, OrientedBox, wrap_angle};
-use crate::integrate::Method;
+use crate::integrate::{MIN_ATOL, MIN_RTOL, Method};
 use crate::lspi::features::RbfGrid;
 use crate::lspi::learner::{Epsilon, LspiConfig, Solver};
 use crate::lspi::pilot::PolicySource;
@@ -82,6 +82,19 @@ impl Ctx<'_> {
     }
 
     /// An optional number that must be > 0 when given.
+    /// `v` (or `default`) when it is at least `min`: a tolerance below
+    /// what double precision can resolve (docs/model.md §11).
+    fn at_least(&self, v: &Option<S<f64>>, what: &str, min: f64, default: f64) -> Result<f64> {
+        match v {
+            None => Ok(default),
+            Some(x) if *x.get_ref() >= min => Ok(*x.get_ref()),
+            Some(x) => Err(self.err(
+                x.span(),
+                format!("{what} = {:e} is below {min:e}, the smallest double precision can meet", x.get_ref()),
+            )),
+        }
+    }
+
     fn positive_or(&self, v: &Option<S<f64>>, what: &str, default: f64) -> Result<f64> {
         v.as_ref().map_or(Ok(default), |v| self.positive(v, what))
     }
@@ -690,8 +703,8 @@ impl Ctx<'_> {
         let method = i.method.as_ref().map_or(Method::Exact, |m| *m.get_ref());
         Ok(IntegratorParams {
             method,
-            rtol: self.positive_or(&i.rtol, "integrator rtol", d.rtol)?,
-            atol: self.positive_or(&i.atol, "integrator atol", d.atol)?,
+            rtol: self.at_least(&i.rtol, "integrator rtol", MIN_RTOL, d.rtol)?,
+            atol: self.at_least(&i.atol, "integrator atol", MIN_ATOL, d.atol)?,
         })
     }
 }
