@@ -368,7 +368,7 @@ fn run(args: RunArgs) -> Result<(), Failure> {
         cancel: Some(cancel),
     };
     let summary = output::write_run_with(&scenario, &out, &options).map_err(|e| match e {
-        OutputError::NotEmpty(_) | OutputError::NotADirectory(_) => Failure::BadInput(e.into()),
+        OutputError::NotEmpty(_) | OutputError::NotADirectory(_) | OutputError::Busy(_) => Failure::BadInput(e.into()),
         OutputError::Interrupted { .. } => {
             Failure::Interrupted(anyhow::Error::new(e).context(format!("{} is marked INCOMPLETE", out.display())))
         }

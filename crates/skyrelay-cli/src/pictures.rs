@@ -32,6 +32,10 @@ fn read(dir: &Path) -> Result<RunData, Failure> {
 fn plot_failure(e: PlotError) -> Failure {
     match e {
         PlotError::TimeOutside { .. } | PlotError::InstantCount(_) => Failure::BadInput(e.into()),
+        // The output path is taken by something that is not a file.
+        PlotError::Io { ref error, .. } if error.kind() == std::io::ErrorKind::AlreadyExists => {
+            Failure::BadInput(e.into())
+        }
         other => Failure::Runtime(other.into()),
     }
 }

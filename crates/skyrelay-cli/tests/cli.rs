@@ -551,3 +551,78 @@ fn plotting_a_broken_run_directory_is_bad_input() {
     expect_bad(&["plot", "r"], "the run is incomplete");
     assert!(!dir.join("top.png").exists(), "nothing is drawn from a broken directory");
 }
+
+/// Waits until `path` exists (at most 5 s).
+fn wait_for(path: &Path) {
+    for _ in 0..500 {
+        if path.exists() {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    panic!("{} never appeared", path.display());
+}
+
+/// Found by the robustness audit: a second run into a directory another run
+/// is writing shared its temporary files and left a directory that looked
+/// complete around a corrupt trajectory. Now the second run is refused
+/// (exit 2) and the first finishes undisturbed.
+#[test]
+fn a_second_run_into_a_busy_directory_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 2.0);
+    let first = Command::new(env!("CARGO_BIN_EXE_skyrelay"))
+        .args(["run", scenario.to_str().unwrap(), "--out", "c", "--duration", "400", "--record-every", "10", "-q"])
+        .current_dir(tmp.path())
+        .spawn()
+        .unwrap();
+    wait_for(&tmp.path().join("c/INCOMPLETE"));
+    let single = scenarios().join("single-sensor.toml");
+    let second = skyrelay(tmp.path(), &["run", single.to_str().unwrap(), "--out", "c", "--force", "-q"]);
+    assert_eq!(second.status.code(), Some(2), "{}", text(&second.stderr));
+    assert!(
+        text(&second.stderr).contains("another skyrelay run is writing this directory"),
+        "{}",
+        text(&second.stderr)
+    );
+    let out = first.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert_eq!(names(&tmp.path().join("c")), ["events.jsonl", "scene.json", "summary.json", "trajectory.csv"]);
+    let summary = std::fs::read_to_string(tmp.path().join("c/summary.json")).unwrap();
+    assert!(summary.contains("\"steps\": 40000"), "the first run's own summary");
+    let rows = std::fs::read_to_string(tmp.path().join("c/trajectory.csv")).unwrap().lines().count();
+    assert_eq!(rows, 1 + 4001, "header and every 10th row of 40,000 steps");
+}
+
+/// Found by the robustness audit: temporary files followed symlinks
+/// planted at their names, overwriting files outside the run directory,
+/// and `view --out` replaced a FIFO by a regular file.
+#[cfg(unix)]
+#[test]
+fn planted_symlinks_and_special_files_are_never_written_through() {
+    use std::os::unix::fs::symlink;
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 2.0);
+    let victim = tmp.path().join("victim.txt");
+    std::fs::write(&victim, "keep me").unwrap();
+    assert_eq!(skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "v", "-q"]).status.code(), Some(0));
+    // Links at every name the earlier builds used for temporary files.
+    for name in [".summary.json.partial", ".trajectory.csv.partial", ".top.partial.png", ".replay.html.partial"] {
+        symlink(&victim, tmp.path().join("v").join(name)).unwrap();
+    }
+    let rerun = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "v", "--force", "--plot", "-q"]);
+    assert_eq!(rerun.status.code(), Some(0), "{}", text(&rerun.stderr));
+    let view = skyrelay(tmp.path(), &["view", "v", "--force", "-q"]);
+    assert_eq!(view.status.code(), Some(0), "{}", text(&view.stderr));
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep me");
+    for f in ["summary.json", "trajectory.csv", "top.png", "replay.html"] {
+        assert!(std::fs::symlink_metadata(tmp.path().join("v").join(f)).unwrap().is_file(), "{f}");
+    }
+    // An output path that is a FIFO is refused, and stays a FIFO.
+    let fifo = tmp.path().join("pipe");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let out = skyrelay(tmp.path(), &["view", "v", "--out", "pipe", "--force", "-q"]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("not a regular file"), "{}", text(&out.stderr));
+    assert!(std::os::unix::fs::FileTypeExt::is_fifo(&std::fs::symlink_metadata(&fifo).unwrap().file_type()));
+}

@@ -168,7 +168,7 @@ fn draw<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, name: &str, run: &Run
 /// long run (the data is not thinned).
 pub(crate) fn every_kth_and_last(last: usize, k: usize) -> impl Iterator<Item = usize> {
     let k = k.max(1);
-    (0..=last).step_by(k).chain((last % k != 0).then_some(last))
+    (0..=last).step_by(k).chain((!last.is_multiple_of(k)).then_some(last))
 }
 
 /// The result of drawing: any backend error, as text.
@@ -195,18 +195,27 @@ fn render(path: &Path, format: Format, name: &str, run: &RunData, at: &[f64]) ->
     let failed = |message| PlotError::Draw { path: path.to_path_buf(), message };
     match format {
         Format::Png => {
-            let partial = path.with_file_name(format!(".{name}.partial.png"));
+            // A new temporary file of our own (never a planted link), which
+            // the encoder then fills.
+            let dir = match path.parent() {
+                Some(p) if !p.as_os_str().is_empty() => p,
+                _ => Path::new("."),
+            };
+            let file_name = path.file_name().map_or_else(|| name.to_string(), |n| n.to_string_lossy().into_owned());
+            let (file, partial) = skyrelay::fsio::create_partial(dir, &file_name, Some("png"))
+                .map_err(|e| PlotError::written(path, e))?;
+            drop(file);
             let drawn = {
                 let root = BitMapBackend::new(&partial, size).into_drawing_area();
                 draw(&root, name, run, at).and_then(|()| root.present().or_text())
             };
-            let result = drawn.map_err(failed).and_then(|()| {
-                std::fs::rename(&partial, path).map_err(|error| PlotError::Io { path: path.to_path_buf(), error })
-            });
-            if result.is_err() {
-                let _ = std::fs::remove_file(&partial);
+            match drawn {
+                Ok(()) => skyrelay::fsio::commit_partial(&partial, path).map_err(|e| PlotError::written(path, e)),
+                Err(message) => {
+                    let _ = std::fs::remove_file(&partial);
+                    Err(failed(message))
+                }
             }
-            result
         }
         Format::Svg => {
             let mut text = String::new();

@@ -7,11 +7,18 @@
 //!   block nor exhaust memory.
 //! - Outputs are written under a temporary name and renamed into place once
 //!   complete ([`AtomicFile`], [`write_atomic`]), so no reader ever sees a
-//!   half-written file.
+//!   half-written file. The temporary name is unique to the process and the
+//!   file is created exclusively (`O_EXCL`: an existing file or symlink of
+//!   that name is never opened, so nothing is written through a planted
+//!   link), and the rename refuses to replace anything but a regular file
+//!   or a symlink (a device, FIFO or directory of that name).
+//! - A run directory is locked while a run writes it ([`DirLock`]), so two
+//!   runs never write one directory.
 
-use std::fs::{self, File};
+use std::fs::{self, File, OpenOptions};
 use std::io::{self, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A file operation that failed, with the file it failed on.
 #[derive(Debug, thiserror::Error)]
@@ -36,8 +43,88 @@ pub fn at(path: &Path) -> impl FnOnce(io::Error) -> FileError + '_ {
     move |error| FileError::new(path, error)
 }
 
-/// A file written under a temporary name and renamed into place by
-/// [`AtomicFile::commit`]; dropped uncommitted, it removes itself.
+/// Temporary files made by this process so far (for unique names).
+static PARTIALS: AtomicU64 = AtomicU64::new(0);
+
+/// The suffix of every temporary file.
+pub const PARTIAL_SUFFIX: &str = ".partial";
+
+/// Creates a new, empty temporary file for `dir/name`, exclusively:
+/// `dir/.name.PID-N.partial` (`.name.PID-N.partial.EXT` when `extension` is
+/// given, for writers that pick the format from it). Returns it open and
+/// its path.
+pub fn create_partial(dir: &Path, name: &str, extension: Option<&str>) -> Result<(File, PathBuf), FileError> {
+    let n = PARTIALS.fetch_add(1, Ordering::Relaxed);
+    let mut file_name = format!(".{name}.{}-{n}{PARTIAL_SUFFIX}", std::process::id());
+    if let Some(ext) = extension {
+        file_name.push('.');
+        file_name.push_str(ext);
+    }
+    let partial = dir.join(file_name);
+    let file = OpenOptions::new().write(true).create_new(true).open(&partial).map_err(at(&partial))?;
+    Ok((file, partial))
+}
+
+/// Renames the finished temporary file `partial` over `target`, which must
+/// be absent, a regular file or a symlink (replaced itself, never
+/// followed); `partial` is removed if it cannot be.
+pub fn commit_partial(partial: &Path, target: &Path) -> Result<(), FileError> {
+    let refuse = |what: &str| {
+        let _ = fs::remove_file(partial);
+        Err(FileError::new(target, io::Error::new(io::ErrorKind::AlreadyExists, format!("exists and is {what}"))))
+    };
+    match fs::symlink_metadata(target) {
+        Ok(meta) if meta.is_dir() => return refuse("a directory"),
+        Ok(meta) if !meta.is_file() && !meta.file_type().is_symlink() => return refuse("not a regular file"),
+        _ => {}
+    }
+    fs::rename(partial, target).map_err(|e| {
+        let _ = fs::remove_file(partial);
+        FileError::new(target, e)
+    })
+}
+
+/// Removes the temporary files that earlier, killed processes left for
+/// `dir/name` (`.name.*.partial*`). Call it only while holding the
+/// directory's [`DirLock`], so that no live writer's file is removed.
+pub fn remove_stale_partials(dir: &Path, name: &str) -> Result<(), FileError> {
+    let prefix = format!(".{name}.");
+    for entry in fs::read_dir(dir).map_err(at(dir))? {
+        let entry = entry.map_err(at(dir))?;
+        let file_name = entry.file_name();
+        let file_name = file_name.to_string_lossy();
+        if file_name.starts_with(&prefix) && file_name.contains(PARTIAL_SUFFIX) {
+            // Unlinks the entry itself: a symlink is removed, not followed.
+            fs::remove_file(entry.path()).map_err(at(&entry.path()))?;
+        }
+    }
+    Ok(())
+}
+
+/// An exclusive advisory lock (`flock`) on a directory, held until dropped:
+/// a run holds its run directory's, so a second run into the same
+/// directory is refused instead of writing into the first one's files. The
+/// lock goes with the process, also when it is killed.
+#[derive(Debug)]
+pub struct DirLock {
+    _dir: File,
+}
+
+impl DirLock {
+    /// Locks `dir`; `Ok(None)` if another process holds its lock.
+    pub fn try_acquire(dir: &Path) -> Result<Option<DirLock>, FileError> {
+        let file = File::open(dir).map_err(at(dir))?;
+        match file.try_lock() {
+            Ok(()) => Ok(Some(DirLock { _dir: file })),
+            Err(fs::TryLockError::WouldBlock) => Ok(None),
+            Err(fs::TryLockError::Error(e)) => Err(FileError::new(dir, e)),
+        }
+    }
+}
+
+/// A file written under a temporary name ([`create_partial`]) and renamed
+/// into place by [`AtomicFile::commit`]; dropped uncommitted, it removes
+/// itself.
 #[derive(Debug)]
 pub struct AtomicFile {
     partial: PathBuf,
@@ -46,10 +133,9 @@ pub struct AtomicFile {
 }
 
 impl AtomicFile {
-    /// Starts writing `dir/name` as `dir/.name.partial`.
+    /// Starts writing `dir/name` under a new temporary name.
     pub fn create(dir: &Path, name: &str) -> Result<Self, FileError> {
-        let partial = dir.join(format!(".{name}.partial"));
-        let file = File::create(&partial).map_err(at(&partial))?;
+        let (file, partial) = create_partial(dir, name, None)?;
         Ok(Self { writer: Some(BufWriter::with_capacity(1 << 20, file)), target: dir.join(name), partial })
     }
 
@@ -63,12 +149,18 @@ impl AtomicFile {
         self.writer.as_mut().expect("an AtomicFile has its writer until committed")
     }
 
-    /// Flushes and renames the file into place.
+    /// Flushes and renames the file into place (see [`commit_partial`]).
     pub fn commit(mut self) -> Result<(), FileError> {
         let writer = self.writer.take().expect("committed once");
-        let file = writer.into_inner().map_err(|e| FileError::new(&self.partial, e.into_error()))?;
+        let file = match writer.into_inner() {
+            Ok(file) => file,
+            Err(e) => {
+                let _ = fs::remove_file(&self.partial);
+                return Err(FileError::new(&self.partial, e.into_error()));
+            }
+        };
         drop(file);
-        fs::rename(&self.partial, &self.target).map_err(at(&self.target))
+        commit_partial(&self.partial, &self.target)
     }
 }
 
@@ -137,6 +229,48 @@ mod tests {
         let dropped = AtomicFile::create(dir.path(), "b.txt").unwrap();
         drop(dropped);
         assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1, "an uncommitted file leaves nothing");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn temporary_files_never_follow_planted_symlinks_nor_replace_devices() {
+        let dir = tempfile::tempdir().unwrap();
+        let victim = dir.path().join("victim.txt");
+        fs::write(&victim, b"keep me").unwrap();
+        // Links planted at every name a writer might pick.
+        for name in [".a.txt.partial", &format!(".a.txt.{}-0.partial", std::process::id())] {
+            std::os::unix::fs::symlink(&victim, dir.path().join(name)).unwrap();
+        }
+        write_atomic(&dir.path().join("a.txt"), b"new").unwrap();
+        assert_eq!(fs::read(&victim).unwrap(), b"keep me");
+        assert_eq!(fs::read(dir.path().join("a.txt")).unwrap(), b"new");
+        // A symlink target is replaced itself, not written through.
+        std::os::unix::fs::symlink(&victim, dir.path().join("b.txt")).unwrap();
+        write_atomic(&dir.path().join("b.txt"), b"b").unwrap();
+        assert!(fs::symlink_metadata(dir.path().join("b.txt")).unwrap().is_file());
+        assert_eq!(fs::read(&victim).unwrap(), b"keep me");
+        // A directory (like a device or FIFO) of the target's name is refused.
+        fs::create_dir(dir.path().join("c.txt")).unwrap();
+        let e = write_atomic(&dir.path().join("c.txt"), b"c").unwrap_err();
+        assert!(e.to_string().contains("exists and is a directory"), "{e}");
+        // Under the lock, the planted partials are cleared; no temporary
+        // file of this process is left behind.
+        remove_stale_partials(dir.path(), "a.txt").unwrap();
+        let left: Vec<_> = fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.contains(PARTIAL_SUFFIX))
+            .collect();
+        assert!(left.is_empty(), "{left:?}");
+    }
+
+    #[test]
+    fn a_locked_directory_is_refused_until_released() {
+        let dir = tempfile::tempdir().unwrap();
+        let held = DirLock::try_acquire(dir.path()).unwrap().expect("free");
+        assert!(DirLock::try_acquire(dir.path()).unwrap().is_none(), "a second lock is refused");
+        drop(held);
+        assert!(DirLock::try_acquire(dir.path()).unwrap().is_some());
     }
 
     #[test]

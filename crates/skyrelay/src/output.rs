@@ -1,18 +1,23 @@
 //! The run directory (docs/model.md §8): `trajectory.csv`, `events.jsonl`,
 //! `scene.json` (ours: the static world, see [`crate::scene`]) and
-//! `summary.json`, each written to a hidden `.NAME.partial` file and renamed
-//! into place only when complete.
+//! `summary.json`, each written to a hidden temporary file and renamed into
+//! place only when complete.
 //!
 //! While a run is being written its directory holds a plain file
 //! `INCOMPLETE` saying so; it is removed only after `summary.json` is in
 //! place. So a directory is either complete (a `summary.json` and no
 //! `INCOMPLETE`), or marked incomplete, also when the process was killed.
+//! The directory is locked while the run writes it: a second run into it
+//! is refused ([`OutputError::Busy`]); temporary files are created
+//! exclusively under names unique to the process and never follow a link
+//! (see [`crate::fsio`]).
+//!
 //! A run that fails or is interrupted removes its partial files and says
 //! why in `INCOMPLETE`; when it was replacing a complete earlier run
 //! (`--force`) and had not yet renamed anything into place, it removes the
 //! marker instead, leaving the earlier run exactly as it was.
 
-use crate::fsio::{AtomicFile, FileError, write_atomic};
+use crate::fsio::{AtomicFile, DirLock, FileError, remove_stale_partials, write_atomic};
 use crate::metrics::{Summary, SummaryRecorder};
 use crate::record::{CsvRecorder, EventLog, EveryKth, RecordError};
 use crate::scenario::Scenario;
@@ -37,6 +42,9 @@ pub enum OutputError {
     /// The path exists and is not a directory.
     #[error("{}: exists and is not a directory", .0.display())]
     NotADirectory(PathBuf),
+    /// Another run is writing the directory (it holds its lock).
+    #[error("{}: another skyrelay run is writing this directory; wait for it, or choose another --out", .0.display())]
+    Busy(PathBuf),
     /// The simulation stopped (see [`SimError`]); nothing was written.
     #[error("{0}")]
     Simulation(SimError),
@@ -120,6 +128,12 @@ pub fn write_run_with(scenario: &Scenario, dir: &Path, options: &RunOptions) -> 
 /// the router by its controller's [`crate::router::RouterController::name`].
 pub fn write_simulation(sim: Simulation, dir: &Path, options: &RunOptions) -> Result<Summary, OutputError> {
     let earlier_complete = prepare_run_dir(dir, options.overwrite)?;
+    // Held until this function returns: no other run writes here meanwhile,
+    // so the temporary files that killed runs left can be cleared.
+    let _lock = DirLock::try_acquire(dir)?.ok_or_else(|| OutputError::Busy(dir.to_path_buf()))?;
+    for name in [TRAJECTORY_FILE, EVENTS_FILE, SCENE_FILE, SUMMARY_FILE, INCOMPLETE_FILE] {
+        remove_stale_partials(dir, name)?;
+    }
     let marker = dir.join(INCOMPLETE_FILE);
     write_atomic(
         &marker,

@@ -372,7 +372,7 @@ impl<R: Recorder> Recorder for EveryKth<R> {
         self.inner.event(event)
     }
     fn frame(&mut self, frame: &Frame<'_>) -> Result<Flow, RecordError> {
-        if frame.step % self.every == 0 || frame.last { self.inner.frame(frame) } else { Ok(Flow::Continue) }
+        if frame.step.is_multiple_of(self.every) || frame.last { self.inner.frame(frame) } else { Ok(Flow::Continue) }
     }
 }
 

@@ -349,7 +349,7 @@ impl OnlineLspi {
         let next_action = self.greedy(psi_next);
         self.lstdq.add(psi, action, reward, psi_next, next_action);
         self.transitions += 1;
-        if self.transitions % self.config.k_theta != 0 {
+        if !self.transitions.is_multiple_of(self.config.k_theta) {
             return false;
         }
         let theta = self.lstdq.solve();

@@ -209,7 +209,7 @@ impl RouterController for LspiPilot {
     /// a decision every `steps_per_decision` steps, learning from the
     /// reward `cx.reward_for` the held action earned (eq. 18).
     fn control(&mut self, cx: &RouterContext<'_>) -> DVec3 {
-        if cx.step % self.steps_per_decision == 0 {
+        if cx.step.is_multiple_of(self.steps_per_decision) {
             self.decide(cx);
         }
         self.mdp.action(self.action).extend(0.0)
