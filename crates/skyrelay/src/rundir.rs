@@ -15,6 +15,10 @@ use std::path::{Path, PathBuf};
 
 /// At most this many bytes of `scene.json`, `summary.json` or one line.
 const MAX_SMALL_FILE: u64 = 64 << 20;
+/// The largest `INCOMPLETE` note read (bytes).
+const MAX_MARKER: u64 = 64 << 10;
+/// The longest text quoted from a file in a message (characters).
+pub const MAX_MESSAGE_CHARS: usize = 200;
 
 /// Why a run directory could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -148,9 +152,17 @@ impl RunData {
             Err(e) => return Err(RunDirError::NotADirectory { path: dir.into(), error: e.to_string() }),
         }
         let marker = dir.join(INCOMPLETE_FILE);
-        if marker.exists() {
-            let text = fs::read_to_string(&marker).unwrap_or_default();
-            let reason = text.lines().next().unwrap_or("marked INCOMPLETE").to_string();
+        // Whatever it is (a dangling link, a FIFO, /dev/zero), a marker
+        // means incomplete; its note is read only from a small regular file.
+        if fs::symlink_metadata(&marker).is_ok() {
+            let reason = match crate::fsio::read_input(&marker, MAX_MARKER) {
+                Ok(bytes) => {
+                    let text = String::from_utf8_lossy(&bytes);
+                    let first = text.lines().next().unwrap_or("marked INCOMPLETE");
+                    first.chars().take(MAX_MESSAGE_CHARS).collect()
+                }
+                Err(e) => format!("marked INCOMPLETE (its note cannot be read: {e})"),
+            };
             return Err(RunDirError::Incomplete { path: marker, reason });
         }
         let scene_path = dir.join(SCENE_FILE);
@@ -158,10 +170,61 @@ impl RunData {
         if let Err(problem) = scene.check() {
             return Err(RunDirError::Invalid { path: scene_path, line: 1, column: 1, message: problem.to_string() });
         }
-        let summary: Summary = read_json(&dir.join(SUMMARY_FILE))?;
+        let summary_path = dir.join(SUMMARY_FILE);
+        let summary: Summary = read_json(&summary_path)?;
         let trajectory = read_trajectory(&dir.join(TRAJECTORY_FILE), &scene)?;
         let events = read_events(&dir.join(EVENTS_FILE))?;
-        Ok(RunData { dir: dir.to_path_buf(), scene, trajectory, events, summary })
+        let run = RunData { dir: dir.to_path_buf(), scene, trajectory, events, summary };
+        if let Some(message) = run.disagreement() {
+            return Err(RunDirError::Invalid { path: summary_path, line: 1, column: 1, message });
+        }
+        Ok(run)
+    }
+
+    /// What the files of a run directory say that the others contradict, if
+    /// anything: a trajectory cut short or thinned beyond its summary, a
+    /// summary of another scenario, step or team, events after the end.
+    fn disagreement(&self) -> Option<String> {
+        let (s, scene, tr) = (&self.summary, &self.scene, &self.trajectory);
+        let last = *tr.t.last().expect("read_trajectory refuses an empty trajectory");
+        if s.scenario != scene.scenario || s.dt != scene.dt {
+            return Some(format!(
+                "the summary is of scenario {:?} at dt = {} s, scene.json of {:?} at dt = {} s",
+                s.scenario, s.dt, scene.scenario, scene.dt
+            ));
+        }
+        if s.coverage_fraction.len() != scene.sensors || s.target_times.len() != scene.targets.len() {
+            return Some(format!(
+                "the summary has {} sensors and {} targets, scene.json {} and {}",
+                s.coverage_fraction.len(),
+                s.target_times.len(),
+                scene.sensors,
+                scene.targets.len()
+            ));
+        }
+        // The last row is always recorded, at t = steps dt exactly.
+        if last != s.sim_time || s.sim_time != s.steps as f64 * s.dt {
+            return Some(format!(
+                "the summary says {} steps ({} s) but the trajectory ends at t = {last} s: it is cut short or from another run",
+                s.steps, s.sim_time
+            ));
+        }
+        if tr.len() > s.steps + 1 {
+            return Some(format!(
+                "{} trajectory rows for {} steps, expected at most {}",
+                tr.len(),
+                s.steps,
+                s.steps + 1
+            ));
+        }
+        if let Some(e) = self.events.iter().find(|e| e.t > s.sim_time) {
+            return Some(format!("an event at t = {} s, after the run's end at {} s", e.t, s.sim_time));
+        }
+        let fractions = [s.connected_fraction].into_iter().chain(s.coverage_fraction.iter().copied());
+        if fractions.clone().any(|f| !(0.0..=1.0).contains(&f)) {
+            return Some("a fraction of the summary lies outside [0, 1]".into());
+        }
+        None
     }
 }
 
@@ -249,7 +312,9 @@ fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError
         for field in buf.split(',') {
             let value = field.parse::<f64>().ok().filter(|v| v.is_finite());
             let Some(value) = value else {
-                return Err(invalid(line, column, format!("expected a finite number, found {field:?}")));
+                let shown: String = field.chars().take(MAX_MESSAGE_CHARS).collect();
+                let cut = if shown.len() < field.len() { "..." } else { "" };
+                return Err(invalid(line, column, format!("expected a finite number, found {shown:?}{cut}")));
             };
             values.push((value, column));
             column += field.chars().count() + 1;

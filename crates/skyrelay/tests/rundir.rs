@@ -155,3 +155,47 @@ fn missing_incomplete_and_empty_directories_are_refused() {
     .unwrap();
     assert!(RunData::read(&empty).unwrap_err().to_string().contains("no rows"));
 }
+
+/// Found by the robustness audit: a trajectory cut to half its rows beside
+/// a summary that still said 60 s was drawn as if whole; an `INCOMPLETE`
+/// that is a link to /dev/zero was read until memory ran out, and a FIFO
+/// one blocked.
+#[test]
+fn damaged_directories_and_hostile_markers_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    paper_run(&dir, 2.0);
+    let path = dir.join("trajectory.csv");
+    let whole = std::fs::read_to_string(&path).unwrap();
+    let half: Vec<&str> = whole.lines().take(101).collect();
+    std::fs::write(&path, half.join("\n") + "\n").unwrap();
+    let e = RunData::read(&dir).expect_err("a cut trajectory is refused").to_string();
+    assert!(e.contains("summary.json") && e.contains("cut short"), "{e}");
+    std::fs::write(&path, &whole).unwrap();
+    RunData::read(&dir).unwrap();
+    // A summary of another team.
+    let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let other = summary.replacen("\"coverage_fraction\": [", "\"coverage_fraction\": [0.5, ", 1);
+    std::fs::write(dir.join("summary.json"), other).unwrap();
+    let e = RunData::read(&dir).expect_err("another team's summary is refused").to_string();
+    assert!(e.contains("4 sensors"), "{e}");
+    std::fs::write(dir.join("summary.json"), &summary).unwrap();
+    // A huge bad field is quoted in part.
+    let long = whole.replacen("\n0.01,", &format!("\n{},", "x".repeat(1 << 20)), 1);
+    assert_ne!(long, whole);
+    std::fs::write(&path, long).unwrap();
+    let e = RunData::read(&dir).expect_err("a bad field is refused").to_string();
+    assert!(e.len() < 1000 && e.contains("xx\"..."), "{e}");
+    std::fs::write(&path, &whole).unwrap();
+    #[cfg(unix)]
+    {
+        let marker = dir.join("INCOMPLETE");
+        std::os::unix::fs::symlink("/dev/zero", &marker).unwrap();
+        let e = RunData::read(&dir).expect_err("marked incomplete");
+        assert!(matches!(e, RunDirError::Incomplete { .. }), "{e}");
+        std::fs::remove_file(&marker).unwrap();
+        assert!(std::process::Command::new("mkfifo").arg(&marker).status().unwrap().success());
+        let e = RunData::read(&dir).expect_err("marked incomplete");
+        assert!(e.to_string().contains("cannot be read"), "{e}");
+    }
+}
