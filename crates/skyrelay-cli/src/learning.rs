@@ -46,6 +46,20 @@ pub fn parse_range(text: &str) -> Result<RangeInclusive<usize>, String> {
     }
 }
 
+/// The threads for `runs` independent runs: `--jobs` (default: one per
+/// core), but never more than the cores or the runs, since the runs are
+/// CPU-bound and more threads only add overhead (10,000 threads made 200
+/// runs 500 times slower). Says so on stderr when it caps `--jobs`.
+fn threads(jobs: Option<usize>, runs: usize, quiet: bool) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let wanted = jobs.unwrap_or(cores).max(1);
+    let used = wanted.min(cores).min(runs.max(1));
+    if jobs.is_some_and(|j| j > used) && !quiet {
+        eprintln!("--jobs {wanted} capped at {used} ({cores} cores, {runs} runs)");
+    }
+    used
+}
+
 /// A CSV field, quoted (RFC 4180) when it holds a comma, quote or newline.
 fn csv_field(text: &str) -> String {
     if text.contains([',', '"', '\n', '\r']) { format!("\"{}\"", text.replace('"', "\"\"")) } else { text.to_string() }
@@ -60,9 +74,10 @@ fn write_file(dir: &Path, name: &str, text: &str) -> Result<(), Failure> {
 pub fn generate(count: usize, seed: u64, counts: Counts, out: &Path, force: bool, quiet: bool) -> Result<(), Failure> {
     prepare_run_dir(out, force).map_err(output_failure)?;
     let prefix = format!("gen-s{seed}");
-    let files = generate::scenarios(count, seed, &counts, &prefix).map_err(|e| Failure::BadInput(e.into()))?;
-    for scenario in &files {
-        write_file(out, &format!("{}.toml", scenario.name), &generate::file_text(scenario))?;
+    // Each file is written as soon as it is drawn.
+    for scenario in generate::each(count, seed, &counts, &prefix).map_err(|e| Failure::BadInput(e.into()))? {
+        let scenario = scenario.map_err(|e| Failure::BadInput(e.into()))?;
+        write_file(out, &format!("{}.toml", scenario.name), &generate::file_text(&scenario))?;
     }
     if !quiet {
         println!("wrote {count} scenarios to {} ({prefix}-*.toml, seed {seed})", out.display());
@@ -336,7 +351,8 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
         (0..o.routers.len()).flat_map(|r| (0..scenarios.len()).map(move |s| (r, s))).collect();
     let bar = progress(jobs.len() as u64, o.quiet);
     bar.set_prefix("comparing");
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(o.jobs.unwrap_or(0)).build().map_err(runtime)?;
+    let threads = threads(o.jobs, jobs.len(), o.quiet);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(runtime)?;
     let results: Vec<Result<Summary, String>> = pool.install(|| {
         jobs.par_iter()
             .map(|&(r, s)| {

@@ -159,7 +159,8 @@ lspi-online (learning from scratch during each run); lspi-online:POLICY (from PO
         /// A router to compare (repeat the option for each).
         #[arg(long = "router", required = true, value_parser = learning::parse_router)]
         routers: Vec<learning::RouterChoice>,
-        /// Parallel runs [default: one per core].
+        /// Parallel runs [default: one per core]; at most one per core and
+        /// one per run, since more only add overhead.
         #[arg(long)]
         jobs: Option<usize>,
         /// Directory for compare.csv, compare.md and runs.csv.

@@ -626,3 +626,21 @@ fn planted_symlinks_and_special_files_are_never_written_through() {
     assert!(text(&out.stderr).contains("not a regular file"), "{}", text(&out.stderr));
     assert!(std::os::unix::fs::FileTypeExt::is_fifo(&std::fs::symlink_metadata(&fifo).unwrap().file_type()));
 }
+
+/// Found by the robustness audit: `generate` with huge counts aborted or
+/// panicked, and `compare --jobs 10000` ran 500 times slower than needed.
+#[test]
+fn huge_counts_and_thread_requests_are_bounded() {
+    let tmp = tempfile::tempdir().unwrap();
+    for sensors in ["1000000000000", "18446744073709551615", "1..4294967297"] {
+        let out = skyrelay(tmp.path(), &["generate", "--count", "1", "--out", "g", "--sensors", sensors]);
+        assert_eq!(out.status.code(), Some(2), "--sensors {sensors}: {}", text(&out.stderr));
+        assert!(text(&out.stderr).contains("more than 1000"), "{}", text(&out.stderr));
+    }
+    let out = skyrelay(tmp.path(), &["generate", "--count", "100000000", "--out", "g", "--force"]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    let paper = scenarios().join("paper.toml");
+    let out = skyrelay(tmp.path(), &["compare", paper.to_str().unwrap(), "--router", "potential", "--jobs", "10000"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("--jobs 10000 capped at 1 ("), "{}", text(&out.stderr));
+}

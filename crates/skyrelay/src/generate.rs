@@ -69,32 +69,73 @@ pub enum GenerateError {
 
 const TRIES: usize = 1000;
 
-/// `count` validated scenarios, named `{prefix}-0001`...
-pub fn scenarios(count: usize, seed: u64, counts: &Counts, prefix: &str) -> Result<Vec<Scenario>, GenerateError> {
-    for (what, r) in
-        [("--sensors", &counts.sensors), ("--obstacles", &counts.obstacles), ("--targets", &counts.targets)]
-    {
+/// The most scenarios one call makes (each is written as it is drawn, so
+/// this bounds time, not memory).
+pub const MAX_COUNT: usize = 1_000_000;
+/// The most sensors a generated scenario may ask for: a 5 x 5 m workspace
+/// holds no more at the generator's spacing.
+pub const MAX_SENSORS: usize = 1_000;
+/// The most obstacles.
+pub const MAX_OBSTACLES: usize = 1_000;
+/// The most targets.
+pub const MAX_TARGETS: usize = 100;
+
+/// Checks the counts before anything is drawn.
+fn check(count: usize, counts: &Counts) -> Result<(), GenerateError> {
+    if count > MAX_COUNT {
+        return Err(GenerateError::BadCounts(format!("--count {count} is more than {MAX_COUNT}")));
+    }
+    let ranges = [
+        ("--sensors", &counts.sensors, MAX_SENSORS),
+        ("--obstacles", &counts.obstacles, MAX_OBSTACLES),
+        ("--targets", &counts.targets, MAX_TARGETS),
+    ];
+    for (what, r, max) in ranges {
         if r.is_empty() {
             return Err(GenerateError::BadCounts(format!("{what} {}..{} is an empty range", r.start(), r.end())));
+        }
+        if *r.end() > max {
+            return Err(GenerateError::BadCounts(format!(
+                "{what} {}..{} asks for more than {max}, the most a generated workspace holds",
+                r.start(),
+                r.end()
+            )));
         }
     }
     if *counts.sensors.start() == 0 {
         return Err(GenerateError::BadCounts("--sensors must start at 1 or more".into()));
     }
+    Ok(())
+}
+
+/// `count` validated scenarios, named `{prefix}-0001`..., drawn one at a
+/// time as the iterator is advanced (so a caller can write each before
+/// the next is drawn).
+pub fn each(
+    count: usize,
+    seed: u64,
+    counts: &Counts,
+    prefix: &str,
+) -> Result<impl Iterator<Item = Result<Scenario, GenerateError>>, GenerateError> {
+    check(count, counts)?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let width = count.to_string().len().max(4);
-    (1..=count)
-        .map(|i| {
-            let name = format!("{prefix}-{i:0width$}");
-            for _ in 0..TRIES {
-                let seed_i = rng.random::<u32>();
-                if let Some(valid) = draw(&mut rng, counts, &name, seed_i).and_then(|s| s.validate().ok()) {
-                    return Ok(valid);
-                }
+    let (counts, prefix) = (counts.clone(), prefix.to_string());
+    Ok((1..=count).map(move |i| {
+        let name = format!("{prefix}-{i:0width$}");
+        for _ in 0..TRIES {
+            let seed_i = rng.random::<u32>();
+            if let Some(valid) = draw(&mut rng, &counts, &name, seed_i).and_then(|s| s.validate().ok()) {
+                return Ok(valid);
             }
-            Err(GenerateError::Crowded { what: "a valid scenario", tries: TRIES })
-        })
-        .collect()
+        }
+        Err(GenerateError::Crowded { what: "a valid scenario", tries: TRIES })
+    }))
+}
+
+/// `count` validated scenarios, named `{prefix}-0001`... (see [`each`]).
+pub fn scenarios(count: usize, seed: u64, counts: &Counts, prefix: &str) -> Result<Vec<Scenario>, GenerateError> {
+    each(count, seed, counts, prefix)?.collect()
 }
 
 /// The text of a generated scenario's file: a comment saying where it
@@ -290,5 +331,12 @@ mod tests {
         #[allow(clippy::reversed_empty_ranges)]
         let c = Counts { targets: 3..=1, ..Counts::default() };
         assert!(scenarios(1, 0, &c, "x").is_err());
+        // Found by the robustness audit: huge counts aborted, overflowed or
+        // were silently cut; now they are refused before anything is drawn.
+        for sensors in [1..=1_000_000_000_000, 1..=usize::MAX, 1..=4_294_967_297] {
+            let e = scenarios(1, 0, &Counts { sensors, ..Counts::default() }, "x").unwrap_err();
+            assert!(e.to_string().contains("more than 1000"), "{e}");
+        }
+        assert!(scenarios(MAX_COUNT + 1, 0, &Counts::default(), "x").unwrap_err().to_string().contains("--count"));
     }
 }
