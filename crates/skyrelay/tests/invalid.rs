@@ -310,3 +310,66 @@ fn every_shipped_scenario_is_valid() {
     }
     assert!(n >= 4, "expected at least four shipped scenarios, found {n}");
 }
+
+/// Found by the robustness audit: magnitudes, names and counts that passed
+/// validation and then hung plotting, bloated every output file or made
+/// validation quadratic. Each is refused at its line (docs/model.md §11).
+#[test]
+fn limits_of_size_and_magnitude() {
+    case(
+        "min = [-2.0, -2.0, 0.0]",
+        "min = [-1e308, -1e308, 0.0]",
+        "workspace min has -1e308 m, expected magnitudes of at most 1e6 m",
+    );
+    case(
+        "max = [2.0, 2.0, 1.5]",
+        "max = [2.0, 2.0, 1e-9]",
+        "the workspace is 1e-9 m on axis z, expected at least 0.001 m",
+    );
+    case("center = [-0.5, 0.6]", "center = [-0.5, 6e6]", "the obstacle's center has 6e6 m");
+    case(
+        "name = \"paper\"",
+        &format!("name = \"{}\"", "n".repeat(300)),
+        "name is 300 bytes long, expected at most 256",
+    );
+    case("name = \"paper\"", "name = \"a\\u0000b\"", "name holds a control character");
+    let vertices: Vec<String> = (0..1001)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 1001.0;
+            format!("[{}, {}]", 0.1 * a.cos(), 0.1 * a.sin())
+        })
+        .collect();
+    let polygon = format!("shape = \"polygon\"\nvertices = [{}] #<", vertices.join(", "));
+    case(
+        "shape = \"box\"\ncenter = [-0.5, 0.6]\nsize = [0.5, 0.3]",
+        &polygon,
+        "a polygon of 1001 vertices, expected at most 1000",
+    );
+}
+
+/// The check that no two sensors start within two body radii is linear in
+/// the team (a grid); it names the same pair a plain scan would: the first
+/// offending sensor, and the first earlier one it is too close to.
+#[test]
+fn crowded_starts_name_the_first_pair() {
+    let mut team = String::new();
+    for (x, y) in [(1.6, -1.6), (1.7, 1.7), (-1.7, -1.7), (1.75, 1.7), (-1.7, 1.5), (1.7, 1.75)] {
+        team.push_str(&format!("[[sensor]]\npose = [{x}, {y}, 0.0]\n"));
+    }
+    let text = common::paper_text();
+    let start = text.find("[[sensor]]").unwrap();
+    let end = text.find("[router]").unwrap();
+    let crowded = format!("{}{team}\n{}", &text[..start], &text[end..]);
+    let e = Scenario::from_toml(&crowded, Path::new("c.toml")).unwrap_err().to_string();
+    assert!(e.contains("sensor 4 starts within 2 body radii (0.12 m) of sensor 2"), "{e}");
+    // A large, well-spaced team (3,737 sensors 2.5 cm apart, clear of the
+    // obstacles) validates.
+    let mut big = String::new();
+    for i in 0..37 * 101 {
+        let (x, y) = (1.0 + (i % 37) as f64 * 0.025, -1.9 + (i / 37) as f64 * 0.025);
+        big.push_str(&format!("[[sensor]]\npose = [{x}, {y}, 0.0]\n"));
+    }
+    let grid = format!("{}{big}\n{}", &text[..start], &text[end..]).replace("body_radius = 0.06", "body_radius = 0.01");
+    let s = Scenario::from_toml(&grid, Path::new("g.toml")).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.sensor_starts.len(), 37 * 101);
+}

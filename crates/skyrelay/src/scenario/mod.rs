@@ -80,9 +80,44 @@ pub struct RouterParams {
     pub controller: RouterSpec,
 }
 
-/// The largest scenario file read: 256 MiB (a team of 1,000 sensors and
-/// 500 obstacles is about 60 KB).
-pub const MAX_FILE_BYTES: u64 = 256 << 20;
+/// The largest scenario file read: 16 MiB. A file at the limits below
+/// (100,000 sensors, 10,000 obstacles) is about 6 MB; parsing takes about
+/// 60 bytes of memory per byte of TOML (0.87 GB for a 15 MB file), so this
+/// bounds `check` and `run` below 1 GiB before a single value is looked at.
+pub const MAX_FILE_BYTES: u64 = 16 << 20;
+
+/// The longest scenario `name` (bytes): it names directories and is
+/// copied into every output file.
+pub const MAX_NAME_BYTES: usize = 256;
+
+/// The largest `|coordinate|` of any position, and the largest size,
+/// radius or height (m): 1,000 km. Beyond it sums and differences of
+/// positions lose the precision the controllers need, and figures cannot
+/// be drawn.
+pub const MAX_COORDINATE: f64 = 1e6;
+
+/// The smallest extent of the workspace on each axis (m).
+pub const MIN_EXTENT: f64 = 1e-3;
+
+/// The most mobile sensors in one scenario.
+pub const MAX_SENSORS: usize = 100_000;
+
+/// The most obstacles.
+pub const MAX_OBSTACLES: usize = 10_000;
+
+/// The most targets.
+pub const MAX_TARGETS: usize = 1_000;
+
+/// The most vertices of one polygon.
+pub const MAX_VERTICES: usize = 1_000;
+
+/// The most polygon vertices over all obstacles and targets.
+pub const MAX_TOTAL_VERTICES: usize = 100_000;
+
+/// The most sensor-obstacle pairs `L x R`: each step of the sensor
+/// controller costs that many distance evaluations (a second or more per
+/// step beyond it), and so does checking the sensors' starts.
+pub const MAX_SENSOR_OBSTACLE_PAIRS: usize = 100_000_000;
 
 /// The most control steps one run may have: 1e8 (about 11.6 days of
 /// simulated time at the paper's `dt = 0.01` s, a day at `dt = 0.001` s).

@@ -14,6 +14,7 @@ use crate::lspi::policy::{MAX_LEVELS, Policy, check_mdp};
 use crate::lspi::{RouterMdp, STATE_DIM, steps_per_decision};
 use crate::router::Gain;
 use crate::sensor::{ActuatorLimits, AdvanceRule, FieldOfView};
+use std::collections::HashMap;
 use std::ops::Range;
 use toml::de::{DeTable, DeValue};
 
@@ -105,6 +106,15 @@ impl Ctx<'_> {
             Some(n) if n.get_ref().trim().is_empty() => {
                 return Err(self.err(n.span(), "name must not be empty"));
             }
+            Some(n) if n.get_ref().len() > MAX_NAME_BYTES => {
+                return Err(self.err(
+                    n.span(),
+                    format!("name is {} bytes long, expected at most {MAX_NAME_BYTES}", n.get_ref().len()),
+                ));
+            }
+            Some(n) if n.get_ref().contains(char::is_control) => {
+                return Err(self.err(n.span(), "name holds a control character, expected printable text"));
+            }
             Some(n) => n.get_ref().clone(),
             None => self.path.file_stem().map_or_else(|| "scenario".into(), |s| s.to_string_lossy().into_owned()),
         };
@@ -123,9 +133,11 @@ impl Ctx<'_> {
             Some(s) => *s.get_ref() as u64,
         };
 
+        self.counts(&raw)?;
         let workspace = self.workspace(raw.workspace.get_ref())?;
         let bs = &raw.base_station.get_ref().position;
         let base_station = DVec3::from_array(*bs.get_ref());
+        self.bounded(bs.span(), "the base station", bs.get_ref())?;
         if !workspace.contains(base_station) {
             return Err(
                 self.err(bs.span(), "base station is outside the workspace, expected a point inside [min, max]")
@@ -143,11 +155,23 @@ impl Ctx<'_> {
                 self.err(raw.sensors.span(), "no [[sensor]] table: a scenario needs at least one mobile sensor")
             );
         }
-        let mut sensor_starts = Vec::with_capacity(raw.sensor.len());
+        let mut sensor_starts: Vec<SensorStart> = Vec::with_capacity(raw.sensor.len());
+        // Earlier sensors by grid cell of side at least 2 body radii: the
+        // ones closer than that lie in the 3 x 3 cells around, so the check
+        // is linear in the team, not quadratic.
+        let extent = (workspace.max - workspace.min).truncate().max_element();
+        let cell = (2.0 * sensors.body_radius).max(extent / f64::from(1u32 << 20));
+        let key = |p: DVec2| (((p.x - workspace.min.x) / cell) as i64, ((p.y - workspace.min.y) / cell) as i64);
+        let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
         for (i, s) in raw.sensor.iter().enumerate() {
             let start = self.sensor_start(s, i, &sensors, &workspace, &obstacles)?;
-            let too_close = |other: &SensorStart| other.position.distance(start.position) < 2.0 * sensors.body_radius;
-            if let Some(j) = sensor_starts.iter().position(too_close) {
+            let too_close = |j: &usize| sensor_starts[*j].position.distance(start.position) < 2.0 * sensors.body_radius;
+            let (cx, cy) = key(start.position);
+            let near = (-1..=1).flat_map(|dx| (-1..=1).map(move |dy| (cx + dx, cy + dy)));
+            // The first earlier sensor in file order, as a plain scan would.
+            let first = near.filter_map(|c| grid.get(&c)).flat_map(|cell| cell.iter().copied().filter(too_close)).min();
+            grid.entry((cx, cy)).or_default().push(i);
+            if let Some(j) = first {
                 return Err(self.err(
                     s.get_ref().pose.span(),
                     format!(
@@ -183,8 +207,82 @@ impl Ctx<'_> {
         })
     }
 
+    /// The counts of sensors, obstacles, targets and vertices are within
+    /// the limits of docs/model.md §11, before anything is built from them.
+    fn counts(&self, raw: &ScenarioFile) -> Result<()> {
+        let tables = [
+            ("[[sensor]] tables", raw.sensor.len(), MAX_SENSORS, raw.sensor.get(MAX_SENSORS).map(|t| t.span())),
+            (
+                "[[obstacle]] tables",
+                raw.obstacle.len(),
+                MAX_OBSTACLES,
+                raw.obstacle.get(MAX_OBSTACLES).map(|t| t.span()),
+            ),
+            ("[[target]] tables", raw.target.len(), MAX_TARGETS, raw.target.get(MAX_TARGETS).map(|t| t.span())),
+        ];
+        for (what, n, max, span) in tables {
+            if n > max {
+                return Err(self.err(span.unwrap_or_default(), format!("{n} {what}, expected at most {max}")));
+            }
+        }
+        let (sensors, obstacles) = (raw.sensor.len(), raw.obstacle.len());
+        if sensors.saturating_mul(obstacles) > MAX_SENSOR_OBSTACLE_PAIRS {
+            return Err(self.err(
+                raw.sensors.span(),
+                format!(
+                    "{sensors} sensors and {obstacles} obstacles make {} sensor-obstacle pairs, expected at most {MAX_SENSOR_OBSTACLE_PAIRS:e}",
+                    sensors * obstacles
+                ),
+            ));
+        }
+        let mut total = 0usize;
+        for t in raw.obstacle.iter().chain(&raw.target) {
+            if let Some(v) = &t.get_ref().vertices {
+                let n = v.get_ref().len();
+                total += n;
+                if n > MAX_VERTICES {
+                    return Err(
+                        self.err(v.span(), format!("a polygon of {n} vertices, expected at most {MAX_VERTICES}"))
+                    );
+                }
+                if total > MAX_TOTAL_VERTICES {
+                    return Err(self.err(
+                        v.span(),
+                        format!("more than {MAX_TOTAL_VERTICES} polygon vertices in all, expected at most that many"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A position or length is within [`MAX_COORDINATE`] (m).
+    fn bounded(&self, span: Range<usize>, what: &str, values: &[f64]) -> Result<()> {
+        match values.iter().find(|v| v.abs() > MAX_COORDINATE) {
+            Some(v) => Err(self.err(
+                span,
+                format!("{what} has {v:e} m, expected magnitudes of at most {MAX_COORDINATE:e} m (1,000 km)"),
+            )),
+            None => Ok(()),
+        }
+    }
+
     fn workspace(&self, w: &file::WorkspaceTable) -> Result<Workspace> {
         let (min, max) = (DVec3::from_array(*w.min.get_ref()), DVec3::from_array(*w.max.get_ref()));
+        self.bounded(w.min.span(), "workspace min", &min.to_array())?;
+        self.bounded(w.max.span(), "workspace max", &max.to_array())?;
+        for axis in 0..3 {
+            if max[axis] - min[axis] < MIN_EXTENT && min[axis] < max[axis] {
+                return Err(self.err(
+                    w.max.span(),
+                    format!(
+                        "the workspace is {:e} m on axis {}, expected at least {MIN_EXTENT} m",
+                        max[axis] - min[axis],
+                        ["x", "y", "z"][axis]
+                    ),
+                ));
+            }
+        }
         for axis in 0..3 {
             if min[axis] >= max[axis] {
                 return Err(self.err(
@@ -236,6 +334,21 @@ impl Ctx<'_> {
             && let Some(c) = &t.center
         {
             return Err(not_for(c.span(), "center"));
+        }
+        for (span, key, values) in [
+            (t.center.as_ref().map(|c| c.span()), "center", t.center.as_ref().map(|c| c.get_ref().to_vec())),
+            (t.size.as_ref().map(|c| c.span()), "size", t.size.as_ref().map(|c| c.get_ref().to_vec())),
+            (t.radius.as_ref().map(|c| c.span()), "radius", t.radius.as_ref().map(|c| vec![*c.get_ref()])),
+            (t.height.as_ref().map(|c| c.span()), "height", t.height.as_ref().map(|c| vec![*c.get_ref()])),
+            (
+                t.vertices.as_ref().map(|c| c.span()),
+                "vertices",
+                t.vertices.as_ref().map(|c| c.get_ref().iter().flatten().copied().collect()),
+            ),
+        ] {
+            if let (Some(span), Some(values)) = (span, values) {
+                self.bounded(span, &format!("the {what}'s {key}"), &values)?;
+            }
         }
         let footprint = match kind {
             ShapeKind::Box => {
