@@ -363,15 +363,24 @@ fn run(args: RunArgs) -> Result<(), Failure> {
     let cancel = Arc::new(AtomicBool::new(false));
     let flag = cancel.clone();
     let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    // Figures of the run this one replaces would describe another run: the
+    // library removes them once the new files are in place.
+    let stale = if args.force { pictures::existing_figures(&out) } else { Vec::new() };
     let options = output::RunOptions {
         overwrite: args.force,
         record_every: usize::try_from(args.record_every).unwrap_or(usize::MAX),
         cancel: Some(cancel),
+        stale: stale.clone(),
     };
     let summary = output::write_run_with(&scenario, &out, &options).map_err(|e| match e {
         OutputError::NotEmpty(_) | OutputError::NotADirectory(_) | OutputError::Busy(_) => Failure::BadInput(e.into()),
         OutputError::Interrupted { .. } => {
-            Failure::Interrupted(anyhow::Error::new(e).context(format!("{} is marked INCOMPLETE", out.display())))
+            let what = if out.join(output::INCOMPLETE_FILE).exists() {
+                format!("{} is marked INCOMPLETE", out.display())
+            } else {
+                format!("{}: the earlier run is kept as it was", out.display())
+            };
+            Failure::Interrupted(anyhow::Error::new(e).context(what))
         }
         OutputError::Io { .. } => Failure::Runtime(anyhow::Error::new(e).context("writing the run directory")),
         OutputError::Simulation(_) => Failure::Runtime(anyhow::Error::new(e).context("no results were written")),
@@ -380,9 +389,8 @@ fn run(args: RunArgs) -> Result<(), Failure> {
     if !args.quiet {
         print!("{}", describe::run_report(&scenario, &summary, &out));
     }
-    if args.force {
-        // Figures of the run this one replaced would describe another run.
-        pictures::remove_stale_figures(&out, args.quiet).map_err(|e| Failure::Runtime(e.into()))?;
+    if !args.quiet && !stale.is_empty() {
+        println!("  removed:     the earlier run's {}", stale.join(", "));
     }
     if args.plot {
         pictures::plot(&out, None, skyrelay_plot::Format::Png, false, args.quiet)?;

@@ -93,20 +93,9 @@ pub fn view(dir: &Path, out: Option<PathBuf>, force: bool, quiet: bool) -> Resul
     Ok(())
 }
 
-/// Removes the figures and replay of an earlier run from `dir` (after a
-/// forced rerun), saying so.
-pub fn remove_stale_figures(dir: &Path, quiet: bool) -> std::io::Result<()> {
+/// The figures and replay of an earlier run that `dir` holds (a forced
+/// rerun removes them).
+pub fn existing_figures(dir: &Path) -> Vec<String> {
     let names = PLOTS.iter().flat_map(|n| [format!("{n}.png"), format!("{n}.svg")]).chain(["replay.html".to_string()]);
-    let mut removed = Vec::new();
-    for name in names {
-        match std::fs::remove_file(dir.join(&name)) {
-            Ok(()) => removed.push(name),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-            Err(e) => return Err(e),
-        }
-    }
-    if !quiet && !removed.is_empty() {
-        println!("  removed:     the earlier run's {}", removed.join(", "));
-    }
-    Ok(())
+    names.filter(|name| std::fs::symlink_metadata(dir.join(name)).is_ok()).collect()
 }

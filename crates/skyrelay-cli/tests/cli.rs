@@ -644,3 +644,37 @@ fn huge_counts_and_thread_requests_are_bounded() {
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     assert!(text(&out.stderr).contains("--jobs 10000 capped at 1 ("), "{}", text(&out.stderr));
 }
+
+/// Ctrl-C during a forced rerun over a complete run keeps the earlier run,
+/// and says so (it said "marked INCOMPLETE", though nothing was).
+#[test]
+fn an_interrupted_forced_rerun_says_the_earlier_run_is_kept() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 1.0);
+    assert_eq!(skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "r", "-q"]).status.code(), Some(0));
+    let before = std::fs::read(tmp.path().join("r/summary.json")).unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_skyrelay"))
+        .args([
+            "run",
+            scenario.to_str().unwrap(),
+            "--out",
+            "r",
+            "--force",
+            "--duration",
+            "1e6",
+            "--record-every",
+            "100000",
+        ])
+        .current_dir(tmp.path())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for(&tmp.path().join("r/INCOMPLETE"));
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("the earlier run is kept as it was"), "{}", text(&out.stderr));
+    assert!(!tmp.path().join("r/INCOMPLETE").exists());
+    assert_eq!(std::fs::read(tmp.path().join("r/summary.json")).unwrap(), before);
+}

@@ -108,6 +108,10 @@ pub struct RunOptions {
     /// When it becomes true the run stops soon (see
     /// [`Simulation::set_cancel`]) with [`OutputError::Interrupted`].
     pub cancel: Option<Arc<AtomicBool>>,
+    /// Names of files an earlier run left that describe it (its figures):
+    /// removed once this run's files are in place and before `INCOMPLETE`
+    /// goes, so that no crash leaves new results beside old figures.
+    pub stale: Vec<String>,
 }
 
 /// Runs `scenario` and writes its run directory `dir` (see
@@ -146,7 +150,16 @@ pub fn write_simulation(sim: Simulation, dir: &Path, options: &RunOptions) -> Re
     let mut renamed = false;
     let result = write_files(sim, dir, options, &mut renamed);
     match &result {
-        Ok(_) => fs::remove_file(&marker).map_err(io_at(&marker))?,
+        Ok(_) => {
+            for name in &options.stale {
+                let path = dir.join(name);
+                match fs::remove_file(&path) {
+                    Err(e) if e.kind() != io::ErrorKind::NotFound => return Err(io_at(&path)(e)),
+                    _ => {}
+                }
+            }
+            fs::remove_file(&marker).map_err(io_at(&marker))?
+        }
         Err(_) if earlier_complete && !renamed => fs::remove_file(&marker).map_err(io_at(&marker))?,
         Err(e) => {
             // Best effort: the marker already says the run is incomplete.

@@ -199,3 +199,27 @@ fn damaged_directories_and_hostile_markers_are_refused() {
         assert!(e.to_string().contains("cannot be read"), "{e}");
     }
 }
+
+/// Figures of an earlier run go only when the new run's files are in
+/// place, before the directory stops being marked incomplete; a forced
+/// rerun that fails keeps them with the earlier run.
+#[test]
+fn stale_figures_go_with_the_earlier_run_only() {
+    use skyrelay::output::{RunOptions, write_run_with};
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    let (mut scenario, _) = paper_run(&dir, 1.0);
+    std::fs::write(dir.join("top.png"), "earlier figure").unwrap();
+    let options =
+        RunOptions { overwrite: true, stale: vec!["top.png".into(), "absent.png".into()], ..Default::default() };
+    // A rerun that overflows double precision fails: everything is kept.
+    let mut failing = scenario.clone();
+    failing.sensor_starts[0].speed = 1e308;
+    assert!(write_run_with(&failing, &dir, &options).is_err());
+    assert_eq!(std::fs::read_to_string(dir.join("top.png")).unwrap(), "earlier figure");
+    assert!(!dir.join("INCOMPLETE").exists());
+    scenario.set_duration(2.0).unwrap();
+    let summary = write_run_with(&scenario, &dir, &options).unwrap();
+    assert!(!dir.join("top.png").exists() && !dir.join("INCOMPLETE").exists());
+    assert_eq!(RunData::read(&dir).unwrap().summary, summary);
+}
