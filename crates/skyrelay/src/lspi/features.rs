@@ -26,6 +26,15 @@ use serde::{Deserialize, Serialize};
 /// Most centres per state dimension.
 pub const MAX_CENTRES_PER_AXIS: usize = 64;
 
+/// The smallest RBF width: narrower ones make every exponent overflow, so
+/// that each feature is NaN and the router never moves (found by the
+/// robustness audit with widths of 1e-200).
+pub const MIN_WIDTH: f64 = 1e-6;
+
+/// The largest magnitude of an RBF centre or width (the state is in m and
+/// m/s).
+pub const MAX_MAGNITUDE: f64 = 1e6;
+
 /// The centres and width of the RBF grid along one state dimension.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -58,8 +67,16 @@ pub enum GridError {
         /// 1-based state dimension.
         dimension: usize,
     },
-    /// A width that is not finite and positive.
-    #[error("the width of state dimension {dimension} must be > 0, got {width}")]
+    /// A centre beyond [`MAX_MAGNITUDE`].
+    #[error("a centre of state dimension {dimension} is {centre:e}, expected at most {MAX_MAGNITUDE:e} in magnitude")]
+    Centre {
+        /// 1-based state dimension.
+        dimension: usize,
+        /// The centre given.
+        centre: f64,
+    },
+    /// A width outside `[MIN_WIDTH, MAX_MAGNITUDE]`.
+    #[error("the width of state dimension {dimension} must be in [{MIN_WIDTH:e}, {MAX_MAGNITUDE:e}], got {width:e}")]
     Width {
         /// 1-based state dimension.
         dimension: usize,
@@ -91,7 +108,10 @@ impl RbfGrid {
             if axis.centres.iter().any(|c| !c.is_finite()) || axis.centres.windows(2).any(|w| w[0] >= w[1]) {
                 return Err(GridError::Unordered { dimension });
             }
-            if !(axis.width.is_finite() && axis.width > 0.0) {
+            if let Some(&centre) = axis.centres.iter().find(|c| c.abs() > MAX_MAGNITUDE) {
+                return Err(GridError::Centre { dimension, centre });
+            }
+            if !(MIN_WIDTH..=MAX_MAGNITUDE).contains(&axis.width) {
                 return Err(GridError::Width { dimension, width: axis.width });
             }
             len *= centres;
@@ -206,6 +226,15 @@ mod tests {
         assert!(RbfGrid::new(vec![]).is_err());
         assert!(RbfGrid::new(vec![Axis { centres: vec![0.0, 0.0], width: 1.0 }]).is_err());
         assert!(RbfGrid::new(vec![Axis { centres: vec![0.0], width: 0.0 }]).is_err());
+        assert!(RbfGrid::new(vec![Axis { centres: vec![0.0], width: 1e-200 }]).is_err());
+        assert!(RbfGrid::new(vec![Axis { centres: vec![1e200], width: 1.0 }]).is_err());
+        // At the limits every feature is finite, and they sum to 1.
+        let g = RbfGrid::new(vec![Axis { centres: vec![-1e6, 0.0, 1e6], width: MIN_WIDTH }]).unwrap();
+        let mut out = [0.0; 3];
+        for x in [-1e6, 0.3, 5e5, 1e6] {
+            g.evaluate(&[x], &mut out);
+            assert!(out.iter().all(|v| v.is_finite()) && (out.iter().sum::<f64>() - 1.0).abs() < 1e-12, "{x}: {out:?}");
+        }
         assert!(RbfGrid::new(vec![Axis { centres: vec![], width: 1.0 }]).is_err());
     }
 }

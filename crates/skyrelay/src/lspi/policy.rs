@@ -1,6 +1,7 @@
 //! Policy files: `theta` together with the [`RouterMdp`] that gives it
 //! meaning (features, actions, decision period, discount), as versioned
-//! JSON with a checksum of `theta`.
+//! JSON with a checksum of everything in it (version 2; version 1 files,
+//! whose checksum covers `theta` only, still load).
 //!
 //! Floats are written by `serde_json` in their shortest round-trip form and
 //! read back with correct rounding, so a saved policy loads bit for bit.
@@ -14,8 +15,8 @@ use std::sync::OnceLock;
 
 /// The `format` field of every policy file.
 pub const FORMAT: &str = "skyrelay-lspi-policy";
-/// The file version this build reads and writes.
-pub const VERSION: u64 = 1;
+/// The file version this build writes; it also reads version 1.
+pub const VERSION: u64 = 2;
 
 /// The trained policy shipped with skyrelay (`policies/lspi-router.json`),
 /// flown when `controller = "lspi"` names no policy.
@@ -77,7 +78,7 @@ pub enum PolicyError {
 }
 
 /// The file layout.
-#[derive(Debug, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct PolicyFile {
     format: String,
@@ -91,20 +92,35 @@ struct PolicyFile {
     /// One axis per state dimension: `e_x, e_y, w_x, w_y`.
     features: Vec<Axis>,
     theta: Vec<f64>,
-    /// `fnv1a64:` and 16 hex digits over the little-endian bits of `theta`.
+    /// `fnv1a64:` and 16 hex digits: in version 2 over the file's JSON with
+    /// this field empty (every field is covered), in version 1 over the
+    /// little-endian bits of `theta`.
     checksum: String,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     training: Option<TrainingInfo>,
 }
 
-/// FNV-1a, 64 bits, over the little-endian bytes of each value.
-fn checksum(theta: &[f64]) -> String {
+/// FNV-1a, 64 bits, over `bytes`.
+fn fnv1a64(bytes: impl IntoIterator<Item = u8>) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for byte in theta.iter().flat_map(|t| t.to_bits().to_le_bytes()) {
+    for byte in bytes {
         h ^= u64::from(byte);
         h = h.wrapping_mul(0x0000_0100_0000_01b3);
     }
     format!("fnv1a64:{h:016x}")
+}
+
+/// Version 1's checksum: the little-endian bytes of each `theta` value.
+fn checksum_v1(theta: &[f64]) -> String {
+    fnv1a64(theta.iter().flat_map(|t| t.to_bits().to_le_bytes()))
+}
+
+/// Version 2's checksum: the compact JSON of the whole file with an empty
+/// `checksum` (floats in their shortest round-trip form, so a file read
+/// back gives the same text).
+fn checksum_v2(file: &PolicyFile) -> String {
+    let blank = PolicyFile { checksum: String::new(), ..file.clone() };
+    fnv1a64(serde_json::to_string(&blank).expect("a policy serialises").into_bytes())
 }
 
 impl Policy {
@@ -135,11 +151,22 @@ impl Policy {
             return Err(invalid(format!("not a skyrelay policy file (expected \"format\": \"{FORMAT}\")")));
         }
         match value.get("version").and_then(|v| v.as_u64()) {
-            Some(VERSION) => {}
-            Some(v) => return Err(invalid(format!("policy file version {v}, this build reads version {VERSION}"))),
+            Some(1 | VERSION) => {}
+            Some(v) => {
+                return Err(invalid(format!("policy file version {v}, this build reads versions 1 and {VERSION}")));
+            }
             None => return Err(invalid("missing or malformed \"version\"".into())),
         }
         let file: PolicyFile = serde_json::from_value(value).map_err(|e| invalid(e.to_string()))?;
+        // Integrity first: nothing of an edited or damaged file is used.
+        let (sum, over) =
+            if file.version == 1 { (checksum_v1(&file.theta), "theta") } else { (checksum_v2(&file), "the file") };
+        if file.checksum != sum {
+            return Err(invalid(format!(
+                "checksum mismatch (file says {}, {over} gives {sum}): the file is corrupt or was edited",
+                file.checksum
+            )));
+        }
         let velocity = match file.velocity.as_str() {
             "relative" => VelocityFrame::Relative,
             "absolute" => VelocityFrame::Absolute,
@@ -171,13 +198,6 @@ impl Policy {
         if let Some(i) = file.theta.iter().position(|t| !t.is_finite()) {
             return Err(invalid(format!("theta[{i}] is not finite")));
         }
-        let sum = checksum(&file.theta);
-        if file.checksum != sum {
-            return Err(invalid(format!(
-                "checksum mismatch (file says {}, theta gives {sum}): the file is corrupt",
-                file.checksum
-            )));
-        }
         Ok(Policy { mdp, theta: file.theta, training: file.training })
     }
 
@@ -194,9 +214,10 @@ impl Policy {
             mirror: self.mdp.mirror,
             features: self.mdp.grid.axes().to_vec(),
             theta: self.theta.clone(),
-            checksum: checksum(&self.theta),
+            checksum: String::new(),
             training: self.training.clone(),
         };
+        let file = PolicyFile { checksum: checksum_v2(&file), ..file };
         let mut text = serde_json::to_string_pretty(&file).expect("a policy serialises");
         text.push('\n');
         text
@@ -291,9 +312,22 @@ mod tests {
         let text = sample().to_json();
         let err = |t: &str| Policy::from_json(t, Path::new("p.json")).unwrap_err().to_string();
         assert!(err(&text[..text.len() / 2]).contains("not valid JSON"));
-        assert!(err(&text.replace("\"version\": 1", "\"version\": 2")).contains("version 2"));
+        assert!(err(&text.replace("\"version\": 2", "\"version\": 3")).contains("version 3"));
+        // Found by the robustness audit: in version 1 the checksum covered
+        // theta only, so edited widths or gamma went unnoticed.
+        assert!(err(&text.replace("\"width\": 0.25", "\"width\": 0.5")).contains("checksum mismatch"));
+        assert!(err(&text.replace("\"gamma\": 0.99", "\"gamma\": 0.9")).contains("checksum mismatch"));
         assert!(err(&text.replace(FORMAT, "other")).contains("not a skyrelay policy"));
-        assert!(err(&text.replace("\"levels\": 3", "\"levels\": 4")).contains("expected 1296"));
+        assert!(err(&text.replace("\"levels\": 3", "\"levels\": 4")).contains("checksum mismatch"));
+        // Version 1 files (checksum over theta) still load; their other
+        // fields are still checked.
+        let p = sample();
+        let mut v1: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v1["version"] = 1.into();
+        v1["checksum"] = checksum_v1(&p.theta).into();
+        let v1_text = serde_json::to_string(&v1).unwrap();
+        assert_eq!(Policy::from_json(&v1_text, Path::new("v1.json")).unwrap(), p);
+        assert!(err(&v1_text.replace("\"levels\":3", "\"levels\":4")).contains("expected 1296"));
         // One digit of theta changed: the checksum catches it.
         let i = text.find("\"theta\": [").unwrap() + 20;
         let digit = text[i..].find(|c: char| c.is_ascii_digit() && c != '0').unwrap() + i;
