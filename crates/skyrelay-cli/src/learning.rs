@@ -8,7 +8,7 @@ use skyrelay::Scenario;
 use skyrelay::fsio::write_atomic;
 use skyrelay::generate::{self, Counts};
 use skyrelay::lspi::pilot::{LspiSettings, PolicySource};
-use skyrelay::lspi::policy::Policy;
+use skyrelay::lspi::policy::{Policy, checksum_of};
 use skyrelay::metrics::Summary;
 use skyrelay::output::{OutputError, prepare_run_dir};
 use skyrelay::router::registry::RouterSpec;
@@ -143,14 +143,28 @@ pub struct TrainOptions {
 
 /// `skyrelay train`.
 pub fn train(o: TrainOptions) -> Result<(), Failure> {
+    if o.episodes == 0 {
+        return Err(bad("--episodes 0: nothing to train, expected at least 1"));
+    }
     let (files, scenarios) = load_scenarios(&o.scenarios)?;
     let curve_path = o.curve.clone().unwrap_or_else(|| o.out.with_extension("curve.csv"));
+    // Every output path is checked before the work, not after it.
     for path in [&o.out, &curve_path] {
-        if path.exists() && !o.force {
-            return Err(bad(format!(
-                "{}: exists; pass --force to overwrite it, or choose another path",
-                path.display()
-            )));
+        match std::fs::symlink_metadata(path) {
+            Ok(meta) if !meta.is_file() && !meta.file_type().is_symlink() => {
+                return Err(bad(format!("{}: exists and is not a regular file", path.display())));
+            }
+            Ok(_) if !o.force => {
+                return Err(bad(format!(
+                    "{}: exists; pass --force to overwrite it, or choose another path",
+                    path.display()
+                )));
+            }
+            _ => {}
+        }
+        let parent = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        if !parent.is_dir() {
+            return Err(bad(format!("{}: no such directory to write {} into", parent.display(), path.display())));
         }
     }
     let settings = match &o.config {
@@ -188,8 +202,14 @@ pub fn train(o: TrainOptions) -> Result<(), Failure> {
     .map_err(runtime)?;
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
-    policy.save(&o.out, o.force).map_err(runtime)?;
+    // The curve first, then the policy that names the curve's checksum: a
+    // crash between the two leaves a policy whose curve does not match.
+    let mut policy = policy;
+    if let Some(info) = policy.training.as_mut() {
+        info.curve = Some(checksum_of(curve.as_bytes()));
+    }
     write_atomic(&curve_path, curve.as_bytes()).map_err(runtime)?;
+    policy.save(&o.out, true).map_err(runtime)?;
     if !o.quiet {
         let info = policy.training.as_ref().expect("trained");
         println!(

@@ -368,6 +368,21 @@ fn generate_train_compare() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("p.json")).unwrap()).unwrap();
     assert_eq!(policy["theta"].as_array().unwrap().len(), 36);
     assert_eq!(policy["training"]["transitions"], 2 * 600);
+    // The policy names its learning curve's checksum: the two belong together.
+    let curve_bytes = std::fs::read(dir.join("p.curve.csv")).unwrap();
+    assert_eq!(policy["training"]["curve"], skyrelay::lspi::policy::checksum_of(&curve_bytes).as_str());
+    // Bad output paths and zero episodes are refused before any training.
+    std::fs::create_dir(dir.join("pdir")).unwrap();
+    for (args, expected) in [
+        (vec!["train", "gen", "--episodes", "2", "--out", "pdir", "--force"], "not a regular file"),
+        (vec!["train", "gen", "--episodes", "0", "--out", "q.json"], "--episodes 0"),
+        (vec!["train", "gen", "--episodes", "2", "--out", "nowhere/q.json"], "no such directory"),
+    ] {
+        let out = skyrelay(dir, &args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out.stderr));
+        assert!(text(&out.stderr).contains(expected), "{}", text(&out.stderr));
+    }
+    assert!(!names(dir).iter().any(|n| n.contains(".partial")), "{:?}", names(dir));
     let curve = std::fs::read_to_string(dir.join("p.curve.csv")).unwrap();
     assert_eq!(curve.lines().count(), 3);
     assert!(curve.starts_with("episode,scenario,reward_mean,connected_fraction"));

@@ -132,6 +132,7 @@ pub fn train(
         k_theta: config.k_theta,
         beta_gamma: config.beta_gamma,
         epsilon: [e.start, e.min, e.decay],
+        curve: None,
     };
     Ok(Policy { mdp: p.mdp().clone(), theta: p.theta().to_vec(), training: Some(training) })
 }

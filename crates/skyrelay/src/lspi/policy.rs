@@ -42,6 +42,10 @@ pub struct TrainingInfo {
     pub beta_gamma: f64,
     /// `[start, min, decay]` of the epsilon schedule.
     pub epsilon: [f64; 3],
+    /// The checksum ([`checksum_of`]) of the learning curve written with
+    /// this policy, so that a reader can tell the two belong together.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curve: Option<String>,
 }
 
 /// A greedy policy: `theta` (length `m`) over the features of `mdp`.
@@ -108,6 +112,12 @@ fn fnv1a64(bytes: impl IntoIterator<Item = u8>) -> String {
         h = h.wrapping_mul(0x0000_0100_0000_01b3);
     }
     format!("fnv1a64:{h:016x}")
+}
+
+/// The checksum policy files use (FNV-1a, 64 bits) of any bytes, e.g. a
+/// learning curve's (see [`TrainingInfo::curve`]).
+pub fn checksum_of(bytes: &[u8]) -> String {
+    fnv1a64(bytes.iter().copied())
 }
 
 /// Version 1's checksum: the little-endian bytes of each `theta` value.
