@@ -693,3 +693,16 @@ fn an_interrupted_forced_rerun_says_the_earlier_run_is_kept() {
     assert!(!tmp.path().join("r/INCOMPLETE").exists());
     assert_eq!(std::fs::read(tmp.path().join("r/summary.json")).unwrap(), before);
 }
+
+/// A dangling `--out` symlink is bad input (exit 2), not a runtime failure.
+#[cfg(unix)]
+#[test]
+fn a_dangling_out_symlink_is_bad_input() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 1.0);
+    std::os::unix::fs::symlink(tmp.path().join("nowhere"), tmp.path().join("link")).unwrap();
+    let out = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "link"]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("exists and is not a directory"), "{}", text(&out.stderr));
+    assert!(!tmp.path().join("nowhere").exists());
+}

@@ -90,6 +90,10 @@ pub fn prepare_run_dir(dir: &Path, overwrite: bool) -> Result<bool, OutputError>
                 return Ok(dir.join(SUMMARY_FILE).is_file() && !dir.join(INCOMPLETE_FILE).exists());
             }
         }
+        // A dangling symlink: there is something, and it is no directory.
+        Err(e) if e.kind() == io::ErrorKind::NotFound && fs::symlink_metadata(dir).is_ok() => {
+            return Err(OutputError::NotADirectory(dir.to_path_buf()));
+        }
         Err(e) if e.kind() == io::ErrorKind::NotFound => {}
         Err(e) => return Err(io_at(dir)(e)),
     }

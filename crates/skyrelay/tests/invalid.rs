@@ -247,7 +247,8 @@ fn time_and_seed() {
     case("dt = 0.01 ", "dt = 1e-320 ", "more than the 1e8 one run may have");
     case("dt = 0.01 ", "dt = 1e-8 ", "more than the 1e8 one run may have");
     case("seed = 1", "seed = -1", "seed must be an integer in [0, 2^63 - 1]");
-    case("seed = 1", "seed = 9223372036854775808", "");
+    case("seed = 1", "seed = 9223372036854775808", "seed must be an integer in [0, 2^63 - 1], got 9223372036854775808");
+    case("seed = 1", "seed = 0xffffffffffffffff", "seed must be an integer in [0, 2^63 - 1], got 18446744073709551615");
     case("name = \"paper\"", "name = \"  \"", "name must not be empty");
 }
 
@@ -372,4 +373,17 @@ fn crowded_starts_name_the_first_pair() {
     let grid = format!("{}{big}\n{}", &text[..start], &text[end..]).replace("body_radius = 0.06", "body_radius = 0.01");
     let s = Scenario::from_toml(&grid, Path::new("g.toml")).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(s.sensor_starts.len(), 37 * 101);
+}
+
+/// Found by the robustness audit: errors pointed at the wrong line.
+#[test]
+fn errors_point_at_the_culprit() {
+    // A duration no control step could cover is the duration's fault.
+    case("duration = 60.0", "duration = 1e308", "more than the 1e8 one run may have");
+    // An empty list of sensors is reported at its own key.
+    let text = common::paper_text();
+    let (start, end) = (text.find("[[sensor]]").unwrap(), text.find("[router]").unwrap());
+    let empty = format!("sensor = []\n{}\n{}", &text[..start], &text[end..]);
+    let line = empty.lines().position(|l| l == "sensor = []").unwrap() + 1;
+    rejects(&empty, line, "no [[sensor]] table");
 }

@@ -41,8 +41,33 @@ pub struct ScenarioTable {
     pub name: Option<S<String>>,
     pub duration: S<f64>,
     pub dt: S<f64>,
-    pub seed: Option<S<i64>>,
+    pub seed: Option<S<Seed>>,
     pub stop_when_done: Option<bool>,
+}
+
+/// `seed`: any TOML integer, wider than the range allowed, so that one just
+/// outside it (`0xffffffffffffffff`) gets the range in its message rather
+/// than a type error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Seed(pub i128);
+
+impl<'de> Deserialize<'de> for Seed {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = Seed;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("an integer in [0, 2^63 - 1]")
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<Seed, E> {
+                Ok(Seed(i128::from(v)))
+            }
+            fn visit_u64<E>(self, v: u64) -> Result<Seed, E> {
+                Ok(Seed(i128::from(v)))
+            }
+        }
+        d.deserialize_i64(V)
+    }
 }
 
 /// `[workspace]`.

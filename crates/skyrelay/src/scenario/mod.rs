@@ -119,6 +119,9 @@ pub const MAX_TOTAL_VERTICES: usize = 100_000;
 /// step beyond it), and so does checking the sensors' starts.
 pub const MAX_SENSOR_OBSTACLE_PAIRS: usize = 100_000_000;
 
+/// The paper's control step (Sec. 5), 0.01 s.
+pub const PAPER_DT: f64 = 0.01;
+
 /// The most control steps one run may have: 1e8 (about 11.6 days of
 /// simulated time at the paper's `dt = 0.01` s, a day at `dt = 0.001` s).
 /// Beyond it `dt` is almost certainly a typo, and the run would take hours

@@ -27,7 +27,10 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> 
     let document = DeTable::parse(text).map_err(|e| cx.toml_error(&e))?;
     reject_non_finite(&cx, document.get_ref())?;
     let raw: ScenarioFile = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
-    cx.scenario(raw)
+    // Where a `sensor` key is, for a list of sensors written empty
+    // (`sensor = []`), which serde cannot locate.
+    let sensor_key = document.get_ref().iter().find(|(k, _)| k.get_ref().as_ref() == "sensor").map(|(k, _)| k.span());
+    cx.scenario(raw, sensor_key)
 }
 
 /// Where messages point: the file's name and text.
@@ -100,7 +103,7 @@ impl Ctx<'_> {
         v.as_ref().map_or(Ok(default), |v| self.positive(v, what))
     }
 
-    fn scenario(&self, raw: ScenarioFile) -> Result<Scenario> {
+    fn scenario(&self, raw: ScenarioFile, sensor_key: Option<Range<usize>>) -> Result<Scenario> {
         let sc = raw.scenario.get_ref();
         let name = match &sc.name {
             Some(n) if n.get_ref().trim().is_empty() => {
@@ -121,16 +124,20 @@ impl Ctx<'_> {
         let duration = self.positive(&sc.duration, "duration (s)")?;
         let dt = self.positive(&sc.dt, "dt (s)")?;
         if let Err(e) = check_time_grid(duration, dt) {
-            return Err(self.err(sc.dt.span(), e.to_string()));
+            // Too many steps with a duration no control step could cover is
+            // the duration's fault, not dt's.
+            let duration_at_fault = matches!(e, TimeGridError::TooManySteps { .. }) && duration > MAX_STEPS * PAPER_DT;
+            let span = if duration_at_fault { sc.duration.span() } else { sc.dt.span() };
+            return Err(self.err(span, e.to_string()));
         }
         let seed = match &sc.seed {
             None => 1,
-            Some(s) if *s.get_ref() < 0 => {
+            Some(s) if !(0..=i128::from(i64::MAX)).contains(&s.get_ref().0) => {
                 return Err(
-                    self.err(s.span(), format!("seed must be an integer in [0, 2^63 - 1], got {}", s.get_ref()))
+                    self.err(s.span(), format!("seed must be an integer in [0, 2^63 - 1], got {}", s.get_ref().0))
                 );
             }
-            Some(s) => *s.get_ref() as u64,
+            Some(s) => s.get_ref().0 as u64,
         };
 
         self.counts(&raw)?;
@@ -151,9 +158,10 @@ impl Ctx<'_> {
         let coverage_radius = self.positive(&router_table.coverage_radius, "coverage_radius (m)")?;
         let sensors = self.sensor_params(raw.sensors.get_ref(), coverage_radius)?;
         if raw.sensor.is_empty() {
-            return Err(
-                self.err(raw.sensors.span(), "no [[sensor]] table: a scenario needs at least one mobile sensor")
-            );
+            return Err(self.err(
+                sensor_key.unwrap_or_else(|| raw.sensors.span()),
+                "no [[sensor]] table: a scenario needs at least one mobile sensor",
+            ));
         }
         let mut sensor_starts: Vec<SensorStart> = Vec::with_capacity(raw.sensor.len());
         // Earlier sensors by grid cell of side at least 2 body radii: the
