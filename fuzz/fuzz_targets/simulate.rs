@@ -49,6 +49,12 @@ struct Input {
     walls: bool,
     advance_any: bool,
     lspi: bool,
+    /// `rtol`, `atol` of dopri5 on log scales (1e-16 to 1, 1e-20 to 1),
+    /// reaching below the smallest the validator allows.
+    tolerances: (u8, u8),
+    /// Scales every position and length by 1e-4 to 1e7 (log): tiny and
+    /// huge workspaces.
+    scale: u8,
 }
 
 /// `b` in [lo, hi] on a linear scale.
@@ -62,17 +68,17 @@ fn log(b: u8, lo: f64, hi: f64) -> f64 {
 }
 
 /// A footprint, or `None` for a polygon that is not strictly convex.
-fn shape(s: &Shape) -> Option<Prism> {
-    let c = DVec2::new(lin(s.x, -2.0, 2.0), lin(s.y, -2.0, 2.0));
+fn shape(s: &Shape, k: f64) -> Option<Prism> {
+    let c = DVec2::new(lin(s.x, -2.0, 2.0), lin(s.y, -2.0, 2.0)) * k;
     let footprint = match s.kind % 3 {
         0 => {
-            let size = DVec2::new(log(s.a, 1e-3, 3.0), log(s.b, 1e-3, 3.0));
+            let size = DVec2::new(log(s.a, 1e-3, 3.0), log(s.b, 1e-3, 3.0)) * k;
             Footprint::Box(OrientedBox::new(c, size, lin(s.yaw, -7.0, 7.0)))
         }
-        1 => Footprint::Circle { center: c, radius: log(s.a, 1e-3, 2.0) },
+        1 => Footprint::Circle { center: c, radius: log(s.a, 1e-3, 2.0) * k },
         _ => {
             let n = 3 + usize::from(s.b % 6);
-            let r = log(s.a, 1e-3, 1.5);
+            let r = log(s.a, 1e-3, 1.5) * k;
             let vertices = (0..n)
                 .map(|k| {
                     let t = f64::from(s.yaw) + std::f64::consts::TAU * k as f64 / n as f64;
@@ -82,20 +88,22 @@ fn shape(s: &Shape) -> Option<Prism> {
             Footprint::Polygon(ConvexPolygon::new(vertices).ok()?)
         }
     };
-    Some(Prism { footprint, height: 0.5 })
+    Some(Prism { footprint, height: 0.5 * k })
 }
 
 /// The scenario the input describes, from typed values; the validator
 /// then checks it exactly as it would check its file.
 fn scenario(input: &Input) -> Option<Scenario> {
     let g = &input.gains;
-    let workspace = Workspace { min: DVec3::new(-2.0, -2.0, 0.0), max: DVec3::new(2.0, 2.0, 1.5), walls: input.walls };
+    let k = log(input.scale, 1e-4, 1e7);
+    let workspace =
+        Workspace { min: DVec3::new(-2.0, -2.0, 0.0) * k, max: DVec3::new(2.0, 2.0, 1.5) * k, walls: input.walls };
     let starts = input
         .sensors
         .iter()
         .take(16)
         .map(|(x, y, th, v)| SensorStart {
-            position: DVec2::new(lin(*x, -2.0, 2.0), lin(*y, -2.0, 2.0)),
+            position: DVec2::new(lin(*x, -2.0, 2.0), lin(*y, -2.0, 2.0)) * k,
             heading: lin(*th, -7.0, 7.0),
             speed: lin(*v, -1.0, 1.0),
         })
@@ -108,25 +116,25 @@ fn scenario(input: &Input) -> Option<Scenario> {
         RouterSpec::Potential(PotentialGains { eta: log(eta, 1e-3, 1e2), k3: log(k3, 1e-3, 1e2), k4: log(k4, 1e-3, 1e2) })
     };
     let router = RouterParams {
-        position: DVec3::new(lin(rx, -2.0, 2.0), lin(ry, -2.0, 2.0), lin(rz, 0.0, 1.5)),
+        position: DVec3::new(lin(rx, -2.0, 2.0), lin(ry, -2.0, 2.0), lin(rz, 0.0, 1.5)) * k,
         velocity: DVec3::new(lin(vx, -3.0, 3.0), lin(vy, -3.0, 3.0), 0.0),
-        coverage_radius: log(input.coverage, 1e-2, 5.0),
+        coverage_radius: log(input.coverage, 1e-2, 5.0) * k,
         controller,
     };
     let mut s = Scenario::new("fuzz", workspace, starts, router);
     s.dt = log(input.dt, 1e-4, 0.5);
     s.duration = s.dt * (1.0 + f64::from(input.steps) * 4.0);
-    s.base_station = DVec3::new(-1.5, 1.5, 0.0);
-    s.obstacles = input.obstacles.iter().take(12).map(shape).collect::<Option<_>>()?;
-    s.targets = input.targets.iter().take(4).map(|t| shape(t).map(Target::new)).collect::<Option<_>>()?;
+    s.base_station = DVec3::new(-1.5, 1.5, 0.0) * k;
+    s.obstacles = input.obstacles.iter().take(12).map(|o| shape(o, k)).collect::<Option<_>>()?;
+    s.targets = input.targets.iter().take(4).map(|t| shape(t, k).map(Target::new)).collect::<Option<_>>()?;
     s.sensors = SensorParams {
-        sensing_distance: log(g[0], 1e-3, 3.0),
-        collision_distance: log(g[1], 1e-3, 1.0),
-        obstacle_distance: log(g[2], 1e-3, 3.0),
+        sensing_distance: log(g[0], 1e-3, 3.0) * k,
+        collision_distance: log(g[1], 1e-3, 1.0) * k,
+        obstacle_distance: log(g[2], 1e-3, 3.0) * k,
         beta: [log(g[3], 1e-4, 1e3), log(g[4], 1e-4, 1e3), log(g[5], 1e-4, 1e3)],
         k0: log(g[6], 1e-3, 1e3),
         k1: log(g[7], 1e-3, 1e3),
-        body_radius: log(g[8], 1e-4, 0.3),
+        body_radius: log(g[8], 1e-4, 0.3) * k,
         advance: if input.advance_any { AdvanceRule::Any } else { AdvanceRule::All },
         limits: input.limits.map_or(ActuatorLimits::default(), |(v, a, w)| ActuatorLimits {
             v_max: Some(log(v, 1e-3, 1e2)),
@@ -136,6 +144,8 @@ fn scenario(input: &Input) -> Option<Scenario> {
         ..SensorParams::PAPER
     };
     s.integrator.method = [Method::Exact, Method::Rk4, Method::Dopri5][usize::from(input.integrator % 3)];
+    s.integrator.rtol = log(input.tolerances.0, 1e-16, 1.0);
+    s.integrator.atol = log(input.tolerances.1, 1e-20, 1.0);
     s.validate().ok()
 }
 
@@ -147,9 +157,10 @@ fuzz_target!(|input: Input| {
     let mut rec = (MemoryRecorder::default(), SummaryRecorder::new(&s.name, "fuzz", s.targets.len(), s.dt));
     match Simulation::new(&s).run(&mut rec) {
         Ok(()) => {}
-        // The one allowed early stop: a value overflowed, and nothing
-        // non-finite was recorded.
-        Err(SimError::NonFinite { .. }) => {}
+        // The allowed early stops: a value overflowed, and nothing
+        // non-finite was recorded; or dopri5 could not meet its tolerances
+        // within its sub-step budget.
+        Err(SimError::NonFinite { .. } | SimError::Integrate { .. }) => {}
         Err(e) => panic!("{e}"),
     }
     let (memory, summary) = rec;
