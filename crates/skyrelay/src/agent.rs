@@ -5,27 +5,31 @@
 
 use glam::{DVec2, DVec3};
 
-/// Index of a mobile sensor (0-based inside the library; 1-based in files).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct SensorId(pub usize);
+/// A typed 0-based index (1-based in files and messages, see `number`).
+macro_rules! typed_id {
+    ($(#[$doc:meta])* $name:ident) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub struct $name(pub usize);
 
-/// Index of a mobile router (0-based inside the library; 1-based in files).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct RouterId(pub usize);
-
-impl SensorId {
-    /// The 1-based number used in files and messages.
-    pub fn number(self) -> usize {
-        self.0 + 1
-    }
+        impl $name {
+            /// The 1-based number used in files and messages.
+            pub fn number(self) -> usize {
+                self.0 + 1
+            }
+        }
+    };
 }
+pub(crate) use typed_id;
 
-impl RouterId {
-    /// The 1-based number used in files and messages.
-    pub fn number(self) -> usize {
-        self.0 + 1
-    }
-}
+typed_id!(
+    /// Index of a mobile sensor (0-based inside the library; 1-based in files).
+    SensorId
+);
+typed_id!(
+    /// Index of a mobile router (0-based inside the library; 1-based in files).
+    RouterId
+);
 
 /// State of a mobile sensor, unicycle model (5).
 #[derive(Debug, Clone, Copy, PartialEq)]

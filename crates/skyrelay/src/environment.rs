@@ -2,30 +2,18 @@
 //! box `W`, obstacles and targets as vertical prisms, and the regions that
 //! repel a sensor (obstacles and, optionally, the workspace's walls).
 
+use crate::agent::typed_id;
 use crate::geometry::{Shape, Wall, farthest_vertex_pair};
 use glam::{DVec2, DVec3};
 
-/// Index of a target in visiting order (0-based; 1-based in files).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct TargetId(pub usize);
-
-/// Index of an obstacle in file order (0-based; 1-based in files).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct ObstacleId(pub usize);
-
-impl TargetId {
-    /// The 1-based number used in files and messages.
-    pub fn number(self) -> usize {
-        self.0 + 1
-    }
-}
-
-impl ObstacleId {
-    /// The 1-based number used in files and messages.
-    pub fn number(self) -> usize {
-        self.0 + 1
-    }
-}
+typed_id!(
+    /// Index of a target in visiting order (0-based; 1-based in files).
+    TargetId
+);
+typed_id!(
+    /// Index of an obstacle in file order (0-based; 1-based in files).
+    ObstacleId
+);
 
 /// The workspace box `W` (docs/model.md §1).
 #[derive(Debug, Clone, Copy, PartialEq)]
