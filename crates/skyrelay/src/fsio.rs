@@ -105,20 +105,29 @@ pub fn remove_stale_partials(dir: &Path, name: &str) -> Result<(), FileError> {
 /// a run holds its run directory's, so a second run into the same
 /// directory is refused instead of writing into the first one's files. The
 /// lock goes with the process, also when it is killed.
+/// (On platforms other than Unix a directory cannot be opened to lock it,
+/// and the lock is not taken.)
 #[derive(Debug)]
 pub struct DirLock {
-    _dir: File,
+    _dir: Option<File>,
 }
 
 impl DirLock {
     /// Locks `dir`; `Ok(None)` if another process holds its lock.
+    #[cfg(unix)]
     pub fn try_acquire(dir: &Path) -> Result<Option<DirLock>, FileError> {
         let file = File::open(dir).map_err(at(dir))?;
         match file.try_lock() {
-            Ok(()) => Ok(Some(DirLock { _dir: file })),
+            Ok(()) => Ok(Some(DirLock { _dir: Some(file) })),
             Err(fs::TryLockError::WouldBlock) => Ok(None),
             Err(fs::TryLockError::Error(e)) => Err(FileError::new(dir, e)),
         }
+    }
+
+    /// Locks `dir` (not on this platform: see the type's documentation).
+    #[cfg(not(unix))]
+    pub fn try_acquire(_dir: &Path) -> Result<Option<DirLock>, FileError> {
+        Ok(Some(DirLock { _dir: None }))
     }
 }
 
@@ -264,6 +273,7 @@ mod tests {
         assert!(left.is_empty(), "{left:?}");
     }
 
+    #[cfg(unix)]
     #[test]
     fn a_locked_directory_is_refused_until_released() {
         let dir = tempfile::tempdir().unwrap();
