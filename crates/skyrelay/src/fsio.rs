@@ -54,15 +54,23 @@ pub const PARTIAL_SUFFIX: &str = ".partial";
 /// given, for writers that pick the format from it). Returns it open and
 /// its path.
 pub fn create_partial(dir: &Path, name: &str, extension: Option<&str>) -> Result<(File, PathBuf), FileError> {
-    let n = PARTIALS.fetch_add(1, Ordering::Relaxed);
-    let mut file_name = format!(".{name}.{}-{n}{PARTIAL_SUFFIX}", std::process::id());
-    if let Some(ext) = extension {
-        file_name.push('.');
-        file_name.push_str(ext);
+    let mut tries = 0;
+    loop {
+        let n = PARTIALS.fetch_add(1, Ordering::Relaxed);
+        let mut file_name = format!(".{name}.{}-{n}{PARTIAL_SUFFIX}", std::process::id());
+        if let Some(ext) = extension {
+            file_name.push('.');
+            file_name.push_str(ext);
+        }
+        let partial = dir.join(file_name);
+        match OpenOptions::new().write(true).create_new(true).open(&partial) {
+            Ok(file) => return Ok((file, partial)),
+            // Left by a killed process that had this process id, or
+            // planted: take the next name, never that file.
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists && tries < 64 => tries += 1,
+            Err(e) => return Err(FileError::new(&partial, e)),
+        }
     }
-    let partial = dir.join(file_name);
-    let file = OpenOptions::new().write(true).create_new(true).open(&partial).map_err(at(&partial))?;
-    Ok((file, partial))
 }
 
 /// Renames the finished temporary file `partial` over `target`, which must
