@@ -46,8 +46,9 @@
 //! Extending it: a router controller, a communication model or a recorder
 //! of your own is one type implementing [`router::RouterController`],
 //! [`comms::CommsModel`] or [`record::Recorder`], handed to
-//! [`Simulation::builder`] or [`Simulation::run`]; see
-//! `examples/custom_router.rs`.
+//! [`Simulation::builder`] or [`Simulation::run`]; `docs/extending.md` has
+//! one worked example of each, and `examples/custom_router.rs` writes a
+//! run directory for a router of your own.
 //!
 //! ## Quick start
 //!
@@ -98,4 +99,9 @@ pub use glam;
 #[cfg(doctest)]
 #[doc = include_str!("../../../README.md")]
 struct ReadmeDoctests;
+
+/// So are those of docs/extending.md.
+#[cfg(doctest)]
+#[doc = include_str!("../../../docs/extending.md")]
+struct ExtendingDoctests;
 pub use sim::Simulation;
