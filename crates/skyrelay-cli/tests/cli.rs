@@ -587,7 +587,7 @@ fn a_second_run_into_a_busy_directory_is_refused() {
     let tmp = tempfile::tempdir().unwrap();
     let scenario = short_paper(tmp.path(), 2.0);
     let first = Command::new(env!("CARGO_BIN_EXE_skyrelay"))
-        .args(["run", scenario.to_str().unwrap(), "--out", "c", "--duration", "400", "--record-every", "10", "-q"])
+        .args(["run", scenario.to_str().unwrap(), "--out", "c", "--duration", "4000", "--record-every", "100", "-q"])
         .current_dir(tmp.path())
         .spawn()
         .unwrap();
@@ -604,9 +604,9 @@ fn a_second_run_into_a_busy_directory_is_refused() {
     assert_eq!(out.status.code(), Some(0));
     assert_eq!(names(&tmp.path().join("c")), ["events.jsonl", "scene.json", "summary.json", "trajectory.csv"]);
     let summary = std::fs::read_to_string(tmp.path().join("c/summary.json")).unwrap();
-    assert!(summary.contains("\"steps\": 40000"), "the first run's own summary");
+    assert!(summary.contains("\"steps\": 400000"), "the first run's own summary");
     let rows = std::fs::read_to_string(tmp.path().join("c/trajectory.csv")).unwrap().lines().count();
-    assert_eq!(rows, 1 + 4001, "header and every 10th row of 40,000 steps");
+    assert_eq!(rows, 1 + 4001, "header and every 100th row of 400,000 steps");
 }
 
 /// Found by the robustness audit: temporary files followed symlinks
