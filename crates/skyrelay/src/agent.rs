@@ -55,6 +55,15 @@ impl MobileSensor {
     }
 }
 
+/// The team's centroid `mean_i p_i` (m) and mean velocity
+/// `mean_i v_i (cos theta_i, sin theta_i)` (m/s); zero for no sensors.
+pub fn team_mean(sensors: &[MobileSensor]) -> (DVec2, DVec2) {
+    let n = sensors.len().max(1) as f64;
+    let centroid = sensors.iter().map(|s| s.position).sum::<DVec2>() / n;
+    let velocity = sensors.iter().map(MobileSensor::velocity).sum::<DVec2>() / n;
+    (centroid, velocity)
+}
+
 /// Control of a mobile sensor, `u_i = [a_i, omega_i]`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SensorInput {

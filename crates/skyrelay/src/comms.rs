@@ -77,9 +77,8 @@ impl CommsModel for DiskModel {
             }
             return connected;
         }
-        let l = view.sensors.len();
         for (i, c) in covered.iter_mut().enumerate() {
-            *c = (0..view.routers.len()).any(|r| is_covered(view.distances[r * l + i], view.coverage_radii[r]));
+            *c = (0..view.routers.len()).any(|r| is_covered(view.distance(r, i), view.coverage_radii[r]));
             connected &= *c;
         }
         connected

@@ -192,7 +192,6 @@ pub struct Simulation {
     /// Raised, the run stops at the next poll ([`Simulation::set_cancel`]).
     cancel: Option<Arc<AtomicBool>>,
     step: usize,
-    last_step: usize,
     begun: bool,
     finished: bool,
     /// Coverage at the previous row (held before `t_0`, docs/model.md §9).
@@ -267,7 +266,6 @@ impl Simulation {
             layout,
             cancel: None,
             step: 0,
-            last_step: scenario.steps(),
             begun: false,
             finished: false,
             controllers,
@@ -436,7 +434,7 @@ impl Simulation {
             recorder.event(e)?;
         }
         let complete = self.mission.is_complete();
-        let last = k >= self.last_step || (self.scenario.stop_when_done && complete);
+        let last = k >= self.layout.steps || (self.scenario.stop_when_done && complete);
         let flow = recorder.frame(&Frame {
             step: k,
             t,
@@ -488,7 +486,7 @@ impl Simulation {
     pub fn run_into_memory(mut self) -> Result<MemoryRecorder, SimError> {
         // Reserve for the whole run, but not absurdly much up front for a
         // very long one: the vectors grow as needed past this.
-        let rows = self.last_step.saturating_add(1).min(1 << 20);
+        let rows = self.layout.steps.saturating_add(1).min(1 << 20);
         let mut rec = MemoryRecorder::with_capacity(rows, self.world.sensors.len());
         self.run(&mut rec)?;
         Ok(rec)
@@ -574,7 +572,7 @@ impl Simulation {
         // Kept in a local: a field would be stored on every comparison.
         let mut min_distance = f64::INFINITY;
         for i in 0..self.world.sensors.len() {
-            if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed)) {
+            if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancelled() {
                 return;
             }
             let cmd = sensor_control(i, &self.world.sensors, &cx, &mut self.distances);
@@ -637,7 +635,7 @@ impl Simulation {
         let mut previous_rep = self.repeller_contact.iter().copied().peekable();
         let mut now_rep = self.repeller_contact_now.iter().copied().peekable();
         for i in 0..l {
-            if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed)) {
+            if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancelled() {
                 break;
             }
             let sensor = SensorId(i);

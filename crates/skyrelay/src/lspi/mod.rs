@@ -23,7 +23,7 @@ pub mod learner;
 pub mod pilot;
 pub mod policy;
 
-use crate::agent::{MobileRouter, MobileSensor};
+use crate::agent::{MobileRouter, MobileSensor, team_mean};
 use features::{Axis, RbfGrid};
 use glam::DVec2;
 
@@ -187,15 +187,11 @@ impl RouterMdp {
 
     /// The learner's state `x` (see [`RouterMdp`]).
     pub fn state(&self, router: &MobileRouter, sensors: &[MobileSensor]) -> [f64; STATE_DIM] {
-        let n = sensors.len().max(1) as f64;
-        let centroid = sensors.iter().map(|s| s.position).sum::<DVec2>() / n;
+        let (centroid, team_velocity) = team_mean(sensors);
         let e = router.position.truncate() - centroid;
         let mut w = router.velocity.truncate();
         if self.velocity == VelocityFrame::Relative {
-            let (sum_x, sum_y) = sensors
-                .iter()
-                .fold((0.0, 0.0), |(x, y), s| (x + s.speed * s.heading.cos(), y + s.speed * s.heading.sin()));
-            w -= DVec2::new(sum_x, sum_y) / n;
+            w -= team_velocity;
         }
         [e.x, e.y, w.x, w.y]
     }

@@ -4,12 +4,12 @@
 //! (docs/model.md §5).
 //!
 //! With the team's centroid `c = mean_i p_i` and its velocity
-//! `c' = mean_i v_i (cos theta_i, sin theta_i)`,
+//! `c' = mean_i v_i (cos theta_i, sin theta_i)` ([`team_mean`]).
 //! `u_r = [k_p (c - p_r) + k_d (c' - p_r'), 0]` in the xy plane, `u_z = 0`.
 
 use super::{Gain, RouterContext, RouterController};
-use crate::agent::MobileSensor;
-use glam::{DVec2, DVec3};
+use crate::agent::{MobileSensor, team_mean};
+use glam::DVec3;
 
 /// Gains of the centroid router (`[router.centroid]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,18 +40,10 @@ impl CentroidGains {
     }
 }
 
-/// The centroid `c` (m) and its velocity `c'` (m/s) of a non-empty team.
-pub fn team_centroid(sensors: &[MobileSensor]) -> (DVec2, DVec2) {
-    let n = sensors.len().max(1) as f64;
-    let c = sensors.iter().map(|s| s.position).sum::<DVec2>() / n;
-    let w = sensors.iter().map(MobileSensor::velocity).sum::<DVec2>() / n;
-    (c, w)
-}
-
 /// The PD law of the module documentation for a router at `position` with
 /// `velocity` (m, m/s).
 pub fn centroid_control(position: DVec3, velocity: DVec3, sensors: &[MobileSensor], gains: &CentroidGains) -> DVec3 {
-    let (c, w) = team_centroid(sensors);
+    let (c, w) = team_mean(sensors);
     let u = (c - position.truncate()) * gains.kp + (w - velocity.truncate()) * gains.kd;
     u.extend(0.0)
 }
@@ -77,6 +69,7 @@ impl RouterController for CentroidRouter {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::DVec2;
 
     #[test]
     fn pd_towards_the_centroid() {
@@ -85,7 +78,7 @@ mod tests {
             MobileSensor { position: DVec2::new(-1.0, 2.0), heading: std::f64::consts::FRAC_PI_2, speed: 0.4 },
         ];
         // c = (0, 1); c' = (0.1, 0.2) up to rounding of cos(pi/2).
-        let (c, w) = team_centroid(&sensors);
+        let (c, w) = team_mean(&sensors);
         assert_eq!(c, DVec2::new(0.0, 1.0));
         assert!((w - DVec2::new(0.1, 0.2)).length() < 1e-15);
         let gains = CentroidGains { kp: 2.0, kd: 0.5 };
