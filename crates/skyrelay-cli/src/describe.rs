@@ -78,9 +78,8 @@ pub fn describe(path: &Path, s: &Scenario) -> String {
     let r = &s.router;
     let controller = match (&r.controller, r.controller.gains()) {
         (RouterSpec::Lspi(l), _) => lspi_description(l),
-        (spec, Some(values)) => {
-            let keys = RouterSpec::gain_keys(spec.name()).unwrap_or_default();
-            let gains: Vec<String> = keys.iter().zip(values).map(|(g, v)| format!("{} {v}", g.key)).collect();
+        (spec, Some(gains)) => {
+            let gains: Vec<String> = gains.iter().map(|(key, v)| format!("{key} {v}")).collect();
             format!("{} controller ({})", spec.name(), gains.join(", "))
         }
         (spec, None) => format!("{} controller", spec.name()),

@@ -235,8 +235,8 @@ pub struct RouterChoice {
 
 #[derive(Debug, Clone)]
 enum Choice {
-    /// A built-in router flown with gains, by name.
-    Gains(&'static str),
+    /// A built-in router flown with gains, with its default gains.
+    Gains(RouterSpec),
     Lspi(Box<LspiSettings>),
 }
 
@@ -246,8 +246,10 @@ impl RouterChoice {
     /// LSPI router as chosen.
     fn spec(&self, scenario: &Scenario) -> RouterSpec {
         match &self.kind {
-            Choice::Gains(name) if scenario.router.controller.name() == *name => scenario.router.controller.clone(),
-            Choice::Gains(name) => RouterSpec::with_default_gains(name).expect("a registered router"),
+            Choice::Gains(spec) if scenario.router.controller.name() == spec.name() => {
+                scenario.router.controller.clone()
+            }
+            Choice::Gains(spec) => spec.clone(),
             Choice::Lspi(l) => RouterSpec::Lspi(l.clone()),
         }
     }
@@ -262,18 +264,17 @@ pub fn parse_router(text: &str) -> Result<RouterChoice, String> {
         None => (text, None),
     };
     let policy = |f: &Path| Policy::load(f).map_err(|e| e.to_string());
-    let kind = match (name, file) {
-        (name, None) if RouterSpec::gain_keys(name).is_some() => {
-            Choice::Gains(RouterSpec::NAMES.into_iter().find(|n| *n == name).expect("a registered name"))
-        }
-        ("lspi", None) => {
+    let gains = if file.is_none() { RouterSpec::with_default_gains(name) } else { None };
+    let kind = match (name, file, gains) {
+        (_, _, Some(spec)) => Choice::Gains(spec),
+        ("lspi", None, None) => {
             Choice::Lspi(Box::new(LspiSettings::from_policy(Policy::builtin(), PolicySource::Builtin, false)))
         }
-        ("lspi", Some(f)) => {
+        ("lspi", Some(f), None) => {
             Choice::Lspi(Box::new(LspiSettings::from_policy(&policy(&f)?, PolicySource::File(f), false)))
         }
-        ("lspi-online", None) => Choice::Lspi(Box::new(LspiSettings::untrained())),
-        ("lspi-online", Some(f)) => {
+        ("lspi-online", None, None) => Choice::Lspi(Box::new(LspiSettings::untrained())),
+        ("lspi-online", Some(f), None) => {
             Choice::Lspi(Box::new(LspiSettings::from_policy(&policy(&f)?, PolicySource::File(f), true)))
         }
         _ => {

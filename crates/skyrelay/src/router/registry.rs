@@ -66,14 +66,16 @@ impl RouterSpec {
         Self::with_gains(name, &values)
     }
 
-    /// This router's gains in the order of [`Self::gain_keys`]; `None` for
-    /// LSPI.
-    pub fn gains(&self) -> Option<Vec<f64>> {
-        match self {
-            RouterSpec::Potential(g) => Some(g.values().to_vec()),
-            RouterSpec::Centroid(g) => Some(g.values().to_vec()),
-            RouterSpec::Lspi(_) => None,
-        }
+    /// This router's gains with their keys, in the order of
+    /// [`Self::gain_keys`]; `None` for LSPI.
+    pub fn gains(&self) -> Option<Vec<(&'static str, f64)>> {
+        let values = match self {
+            RouterSpec::Potential(g) => g.values().to_vec(),
+            RouterSpec::Centroid(g) => g.values().to_vec(),
+            RouterSpec::Lspi(_) => return None,
+        };
+        let keys = Self::gain_keys(self.name()).expect("a router with gains has their keys");
+        Some(keys.iter().map(|g| g.key).zip(values).collect())
     }
 
     /// The controller, at the start of a run; an LSPI router explores with
@@ -102,8 +104,10 @@ mod tests {
             assert_eq!(spec.name(), name);
             assert_eq!(spec.build(1).name(), name);
             // The gains round-trip through their table.
-            if let Some(values) = spec.gains() {
-                assert_eq!(values.len(), RouterSpec::gain_keys(name).unwrap().len());
+            if let Some(gains) = spec.gains() {
+                let keys: Vec<&str> = RouterSpec::gain_keys(name).unwrap().iter().map(|g| g.key).collect();
+                assert_eq!(gains.iter().map(|(k, _)| *k).collect::<Vec<_>>(), keys);
+                let values: Vec<f64> = gains.iter().map(|(_, v)| *v).collect();
                 assert_eq!(RouterSpec::with_gains(name, &values).as_ref(), Some(spec));
                 assert_eq!(RouterSpec::with_default_gains(name).as_ref(), Some(spec), "the defaults");
             }

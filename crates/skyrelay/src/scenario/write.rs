@@ -157,12 +157,9 @@ impl Scenario {
             (RouterSpec::Lspi(l), _) => {
                 let _ = writeln!(t, "{}", lspi(l));
             }
-            (spec, Some(values)) => {
-                let name = spec.name();
-                let keys = RouterSpec::gain_keys(name).expect("a router with gains has their keys");
-                let pairs: Vec<String> =
-                    keys.iter().zip(values).map(|(g, v)| format!("{} = {}", g.key, num(v))).collect();
-                let _ = writeln!(t, "{name} = {{ {} }}", pairs.join(", "));
+            (spec, Some(gains)) => {
+                let pairs: Vec<String> = gains.iter().map(|(key, v)| format!("{key} = {}", num(*v))).collect();
+                let _ = writeln!(t, "{} = {{ {} }}", spec.name(), pairs.join(", "));
             }
             (spec, None) => unreachable!("every router but LSPI has gains: {}", spec.name()),
         }
