@@ -174,19 +174,27 @@ pub fn write_simulation(sim: Simulation, dir: &Path, options: &RunOptions) -> Re
     result
 }
 
+/// `value` as pretty JSON and a newline in `dir/name`, not yet committed.
+fn json_file(dir: &Path, name: &str, value: &impl serde::Serialize) -> Result<AtomicFile, OutputError> {
+    let mut file = AtomicFile::create(dir, name)?;
+    let path = file.target().to_path_buf();
+    serde_json::to_writer_pretty(file.writer(), value).map_err(|e| io_at(&path)(e.into()))?;
+    file.writer().write_all(b"\n").map_err(io_at(&path))?;
+    Ok(file)
+}
+
 fn write_files(
     mut sim: Simulation,
     dir: &Path,
     options: &RunOptions,
     renamed: &mut bool,
 ) -> Result<Summary, OutputError> {
-    let scenario = sim.scenario().clone();
     let mut trajectory = AtomicFile::create(dir, TRAJECTORY_FILE)?;
     let mut events = AtomicFile::create(dir, EVENTS_FILE)?;
     let mut recorders = (
         EveryKth::new(CsvRecorder::new(trajectory.writer()), options.record_every.max(1)),
         EventLog::new(events.writer()),
-        SummaryRecorder::for_scenario(&scenario),
+        SummaryRecorder::for_scenario(sim.scenario()),
     );
     let started = Instant::now();
     let recorded = |e: RecordError| OutputError::Io { path: dir.join(&e.sink), error: e.error };
@@ -204,18 +212,12 @@ fn write_files(
     csv.inner.finish().map_err(recorded)?;
     log.finish().map_err(recorded)?;
     let summary = finite_summary(summary.finish(wall_time)).map_err(OutputError::Simulation)?;
-    let mut scene_of = Scene::of(&scenario);
+    let mut scene_of = Scene::of(sim.scenario());
     if let Some(name) = sim.layout().controllers.first() {
         scene_of.router_controller.clone_from(name);
     }
-    let mut scene = AtomicFile::create(dir, SCENE_FILE)?;
-    let scene_path = scene.target().to_path_buf();
-    serde_json::to_writer_pretty(scene.writer(), &scene_of).map_err(|e| io_at(&scene_path)(e.into()))?;
-    scene.writer().write_all(b"\n").map_err(io_at(&scene_path))?;
-    let mut file = AtomicFile::create(dir, SUMMARY_FILE)?;
-    let summary_path = file.target().to_path_buf();
-    serde_json::to_writer_pretty(file.writer(), &summary).map_err(|e| io_at(&summary_path)(e.into()))?;
-    file.writer().write_all(b"\n").map_err(io_at(&summary_path))?;
+    let scene = json_file(dir, SCENE_FILE, &scene_of)?;
+    let file = json_file(dir, SUMMARY_FILE, &summary)?;
     // Everything is written: now replace the files, the summary last.
     *renamed = true;
     trajectory.commit()?;
