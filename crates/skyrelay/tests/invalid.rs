@@ -222,6 +222,8 @@ fn router_and_world() {
     case("velocity = [0.0, 0.0, 0.0]", "velocity = [0.0, 0.0, 0.1]", "vertical speed must be 0");
     case("coverage_radius = 1.0", "coverage_radius = 0.0", "coverage_radius (m) must be > 0");
     case("potential = { eta = 0.425", "potential = { eta = -0.425", "potential eta must be > 0");
+    // A gain table is checked whether or not its router flies.
+    case("potential = { eta = 0.425", "centroid = { kp = -1.0 }\npotential = { eta = 0.425", "centroid kp must be > 0");
     case("position = [-1.75, 1.75, 0.0]", "position = [-2.75, 1.75, 0.0]", "base station is outside");
     case("max = [2.0, 2.0, 1.5]", "max = [2.0, -2.0, 1.5]", "axis y has min -2 >= max -2");
     case("tau = 0.275", "tau = 0.0", "tau (m) must be > 0");

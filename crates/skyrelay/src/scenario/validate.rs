@@ -562,22 +562,23 @@ impl Ctx<'_> {
                 format!("router vertical speed must be 0 (it flies at its initial altitude), got {}", velocity.z),
             ));
         }
-        // Every gain table in the file is checked for unknown keys, the
-        // flown router's values too.
-        for name in RouterSpec::NAMES {
-            if let (Some(keys), Some(table)) = (RouterSpec::gain_keys(name), r.gain_table(name)) {
-                self.gains(name, keys, table)?;
+        let (name, name_span) = r.controller.as_ref().map_or(("potential", 0..0), |c| (c.get_ref().as_str(), c.span()));
+        // Every gain table in the file is checked (keys and values), whether
+        // or not its router flies; the flown router's values are kept.
+        let mut flown = None;
+        for table_name in RouterSpec::NAMES {
+            if let (Some(keys), Some(table)) = (RouterSpec::gain_keys(table_name), r.gain_table(table_name)) {
+                let values = self.gains(table_name, keys, table)?;
+                if table_name == name {
+                    flown = Some(values);
+                }
             }
         }
-        let (name, name_span) = r.controller.as_ref().map_or(("potential", 0..0), |c| (c.get_ref().as_str(), c.span()));
         let controller = match name {
             "lspi" => RouterSpec::Lspi(Box::new(self.lspi(r.lspi.as_ref(), dt, false)?)),
             _ => match RouterSpec::gain_keys(name) {
                 Some(keys) => {
-                    let values = match r.gain_table(name) {
-                        Some(table) => self.gains(name, keys, table)?,
-                        None => keys.iter().map(|g| g.default).collect(),
-                    };
+                    let values = flown.unwrap_or_else(|| keys.iter().map(|g| g.default).collect());
                     RouterSpec::with_gains(name, &values).expect("a registered router takes its own gains")
                 }
                 None => {
