@@ -197,20 +197,16 @@ fn render(path: &Path, format: Format, name: &str, run: &RunData, at: &[f64]) ->
         Format::Png => {
             // A new temporary file of our own (never a planted link), which
             // the encoder then fills.
-            let dir = match path.parent() {
-                Some(p) if !p.as_os_str().is_empty() => p,
-                _ => Path::new("."),
-            };
-            let file_name = path.file_name().map_or_else(|| name.to_string(), |n| n.to_string_lossy().into_owned());
-            let (file, partial) = skyrelay::fsio::create_partial(dir, &file_name, Some("png"))
-                .map_err(|e| PlotError::written(path, e))?;
+            let written = |e| PlotError::written(path, e);
+            let (dir, file_name) = skyrelay::fsio::dir_and_name(path).map_err(written)?;
+            let (file, partial) = skyrelay::fsio::create_partial(dir, file_name, Some("png")).map_err(written)?;
             drop(file);
             let drawn = {
                 let root = BitMapBackend::new(&partial, size).into_drawing_area();
                 draw(&root, name, run, at).and_then(|()| root.present().or_text())
             };
             match drawn {
-                Ok(()) => skyrelay::fsio::commit_partial(&partial, path).map_err(|e| PlotError::written(path, e)),
+                Ok(()) => skyrelay::fsio::commit_partial(&partial, path).map_err(written),
                 Err(message) => {
                     let _ = std::fs::remove_file(&partial);
                     Err(failed(message))

@@ -215,9 +215,9 @@ pub fn read_input(path: &Path, limit: u64) -> io::Result<Vec<u8>> {
     Ok(bytes)
 }
 
-/// Writes `bytes` to the file `path` through a temporary file in the same
-/// directory, renamed into place once complete.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+/// The directory (`.` for a bare name) and the file name of an output
+/// `path`, where its temporary file goes and what it is called.
+pub fn dir_and_name(path: &Path) -> Result<(&Path, &str), FileError> {
     let name = path
         .file_name()
         .and_then(|n| n.to_str())
@@ -226,6 +226,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
+    Ok((dir, name))
+}
+
+/// Writes `bytes` to the file `path` through a temporary file in the same
+/// directory, renamed into place once complete.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    let (dir, name) = dir_and_name(path)?;
     let mut file = AtomicFile::create(dir, name)?;
     file.writer().write_all(bytes).map_err(at(path))?;
     file.commit()
