@@ -5,7 +5,7 @@ use crate::{Failure, bad, load};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use skyrelay::Scenario;
-use skyrelay::fsio::write_atomic;
+use skyrelay::fsio::{check_output, dir_and_name, write_atomic};
 use skyrelay::generate::{self, Counts};
 use skyrelay::lspi::pilot::{LspiSettings, PolicySource};
 use skyrelay::lspi::policy::{Policy, checksum_of};
@@ -150,19 +150,13 @@ pub fn train(o: TrainOptions) -> Result<(), Failure> {
     let curve_path = o.curve.clone().unwrap_or_else(|| o.out.with_extension("curve.csv"));
     // Every output path is checked before the work, not after it.
     for path in [&o.out, &curve_path] {
-        match std::fs::symlink_metadata(path) {
-            Ok(meta) if !meta.is_file() && !meta.file_type().is_symlink() => {
-                return Err(bad(format!("{}: exists and is not a regular file", path.display())));
-            }
-            Ok(_) if !o.force => {
-                return Err(bad(format!(
-                    "{}: exists; pass --force to overwrite it, or choose another path",
-                    path.display()
-                )));
-            }
-            _ => {}
+        if check_output(path).map_err(|e| bad(e.to_string()))? && !o.force {
+            return Err(bad(format!(
+                "{}: exists; pass --force to overwrite it, or choose another path",
+                path.display()
+            )));
         }
-        let parent = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let (parent, _) = dir_and_name(path).map_err(|e| bad(e.to_string()))?;
         if !parent.is_dir() {
             return Err(bad(format!("{}: no such directory to write {} into", parent.display(), path.display())));
         }

@@ -73,18 +73,29 @@ pub fn create_partial(dir: &Path, name: &str, extension: Option<&str>) -> Result
     }
 }
 
+/// Whether an output may go to `target`: `Ok(false)` when nothing is there,
+/// `Ok(true)` when a regular file or a symlink is (a rename replaces it,
+/// never following the link), an error for anything else (a directory,
+/// device or FIFO).
+pub fn check_output(target: &Path) -> Result<bool, FileError> {
+    let refuse = |what: &str| {
+        Err(FileError::new(target, io::Error::new(io::ErrorKind::AlreadyExists, format!("exists and is {what}"))))
+    };
+    match fs::symlink_metadata(target) {
+        Ok(meta) if meta.is_dir() => refuse("a directory, not a regular file"),
+        Ok(meta) if !meta.is_file() && !meta.file_type().is_symlink() => refuse("not a regular file"),
+        Ok(_) => Ok(true),
+        Err(_) => Ok(false),
+    }
+}
+
 /// Renames the finished temporary file `partial` over `target`, which must
 /// be absent, a regular file or a symlink (replaced itself, never
 /// followed); `partial` is removed if it cannot be.
 pub fn commit_partial(partial: &Path, target: &Path) -> Result<(), FileError> {
-    let refuse = |what: &str| {
+    if let Err(e) = check_output(target) {
         let _ = fs::remove_file(partial);
-        Err(FileError::new(target, io::Error::new(io::ErrorKind::AlreadyExists, format!("exists and is {what}"))))
-    };
-    match fs::symlink_metadata(target) {
-        Ok(meta) if meta.is_dir() => return refuse("a directory"),
-        Ok(meta) if !meta.is_file() && !meta.file_type().is_symlink() => return refuse("not a regular file"),
-        _ => {}
+        return Err(e);
     }
     fs::rename(partial, target).map_err(|e| {
         let _ = fs::remove_file(partial);
