@@ -111,7 +111,9 @@ fn scenario(input: &Input) -> Option<Scenario> {
     let (rx, ry, rz, vx, vy) = input.router;
     let (eta, k3, k4) = input.router_gains;
     let controller = if input.lspi {
-        RouterSpec::Lspi(Box::new(LspiSettings::from_policy(Policy::builtin(), PolicySource::Builtin, false)))
+        RouterSpec::Lspi(Box::new(
+            LspiSettings::from_policy(Policy::builtin(), PolicySource::Builtin, false).expect("flies frozen"),
+        ))
     } else {
         RouterSpec::Potential(PotentialGains { eta: log(eta, 1e-3, 1e2), k3: log(k3, 1e-3, 1e2), k4: log(k4, 1e-3, 1e2) })
     };

@@ -205,9 +205,17 @@ pub fn lspi_description(l: &LspiSettings) -> String {
         PolicySource::Untrained => "no policy (from scratch)".to_string(),
         PolicySource::File(p) => format!("policy {}", p.display()),
     };
-    let mode = if l.learn { "learning" } else { "frozen" };
+    let mode = match (l.learn, &l.statistics) {
+        (false, _) => "frozen".to_string(),
+        (true, None) => "learning".to_string(),
+        (true, Some(s)) => format!("learning on from its {} samples", s.samples),
+    };
+    let shield = match l.shield {
+        Some(s) => format!("shield margin {}", s.margin),
+        None => "no shield".to_string(),
+    };
     format!(
-        "LSPI controller ({policy}, {mode}; {} RBFs x {} actions = {} features, decision every {} s)",
+        "LSPI controller ({policy}, {mode}, {shield}; {} RBFs x {} actions = {} features, decision every {} s)",
         l.mdp.grid.len(),
         l.mdp.n_actions(),
         l.mdp.n_features(),

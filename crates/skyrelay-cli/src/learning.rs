@@ -1,25 +1,23 @@
-//! `skyrelay generate`, `train` and `compare`: random scenarios, online
-//! LSPI training, and routers side by side.
+//! `skyrelay generate` and `compare`: random scenarios, and routers side
+//! by side (training and flying learners: [`crate::training`]).
 
 use crate::{Failure, bad, load};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use skyrelay::Scenario;
-use skyrelay::fsio::{check_output, dir_and_name, write_atomic};
+use skyrelay::fsio::write_atomic;
 use skyrelay::generate::{self, Counts};
 use skyrelay::lspi::pilot::{LspiSettings, PolicySource};
-use skyrelay::lspi::policy::{Policy, checksum_of};
+use skyrelay::lspi::policy::Policy;
 use skyrelay::metrics::Summary;
 use skyrelay::output::{OutputError, prepare_run_dir};
 use skyrelay::router::registry::RouterSpec;
 use skyrelay::sim::Simulation;
-use skyrelay::train;
 use std::fmt::Write as _;
 use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
-fn runtime(e: impl Into<anyhow::Error>) -> Failure {
+pub(crate) fn runtime(e: impl Into<anyhow::Error>) -> Failure {
     Failure::Runtime(e.into())
 }
 
@@ -50,7 +48,7 @@ pub fn parse_range(text: &str) -> Result<RangeInclusive<usize>, String> {
 /// core), but never more than the cores or the runs, since the runs are
 /// CPU-bound and more threads only add overhead (10,000 threads made 200
 /// runs 500 times slower). Says so on stderr when it caps `--jobs`.
-fn threads(jobs: Option<usize>, runs: usize, quiet: bool) -> usize {
+pub(crate) fn threads(jobs: Option<usize>, runs: usize, quiet: bool) -> usize {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let wanted = jobs.unwrap_or(cores).max(1);
     let used = wanted.min(cores).min(runs.max(1));
@@ -61,7 +59,7 @@ fn threads(jobs: Option<usize>, runs: usize, quiet: bool) -> usize {
 }
 
 /// A CSV field, quoted (RFC 4180) when it holds a comma, quote or newline.
-fn csv_field(text: &str) -> String {
+pub(crate) fn csv_field(text: &str) -> String {
     if text.contains([',', '"', '\n', '\r']) { format!("\"{}\"", text.replace('"', "\"\"")) } else { text.to_string() }
 }
 
@@ -110,13 +108,13 @@ fn scenario_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
 
 /// The scenario files named on the command line (see [`scenario_files`]),
 /// each loaded and validated.
-fn load_scenarios(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, Vec<Scenario>), Failure> {
+pub(crate) fn load_scenarios(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, Vec<Scenario>), Failure> {
     let files = scenario_files(paths)?;
     let scenarios = files.iter().map(|f| load(f)).collect::<Result<Vec<Scenario>, _>>()?;
     Ok((files, scenarios))
 }
 
-fn progress(total: u64, quiet: bool) -> ProgressBar {
+pub(crate) fn progress(total: u64, quiet: bool) -> ProgressBar {
     if quiet {
         return ProgressBar::hidden();
     }
@@ -127,96 +125,6 @@ fn progress(total: u64, quiet: bool) -> ProgressBar {
             .progress_chars("=> "),
     );
     bar
-}
-
-/// Options of `skyrelay train`.
-pub struct TrainOptions {
-    pub scenarios: Vec<PathBuf>,
-    pub episodes: u64,
-    pub out: PathBuf,
-    pub seed: u64,
-    pub config: Option<PathBuf>,
-    pub curve: Option<PathBuf>,
-    pub force: bool,
-    pub quiet: bool,
-}
-
-/// `skyrelay train`.
-pub fn train(o: TrainOptions) -> Result<(), Failure> {
-    if o.episodes == 0 {
-        return Err(bad("--episodes 0: nothing to train, expected at least 1"));
-    }
-    let (files, scenarios) = load_scenarios(&o.scenarios)?;
-    let curve_path = o.curve.clone().unwrap_or_else(|| o.out.with_extension("curve.csv"));
-    // Every output path is checked before the work, not after it.
-    for path in [&o.out, &curve_path] {
-        if check_output(path).map_err(|e| bad(e.to_string()))? && !o.force {
-            return Err(bad(format!(
-                "{}: exists; pass --force to overwrite it, or choose another path",
-                path.display()
-            )));
-        }
-        let (parent, _) = dir_and_name(path).map_err(|e| bad(e.to_string()))?;
-        if !parent.is_dir() {
-            return Err(bad(format!("{}: no such directory to write {} into", parent.display(), path.display())));
-        }
-    }
-    let settings = match &o.config {
-        Some(c) => Scenario::load_lspi_config(c, scenarios[0].dt).map_err(|e| Failure::BadInput(e.into()))?,
-        None => LspiSettings::untrained(),
-    };
-    let bar = progress(o.episodes, o.quiet);
-    bar.set_prefix("training");
-    let mut curve = String::from(
-        "episode,scenario,reward_mean,connected_fraction,longest_outage,router_effort,transitions,explored,epsilon,improvements\n",
-    );
-    let started = Instant::now();
-    let policy = train::train(&scenarios, &settings, o.episodes, o.seed, |r| {
-        let s = &r.summary;
-        let _ = writeln!(
-            curve,
-            "{},{},{},{},{},{},{},{},{},{}",
-            r.episode,
-            csv_field(&files[r.scenario].display().to_string()),
-            s.reward_mean,
-            s.connected_fraction,
-            s.longest_outage,
-            s.router_effort,
-            r.transitions,
-            r.stats.explored,
-            r.epsilon,
-            r.improvements
-        );
-        bar.set_message(format!(
-            "reward {:.2} connected {:.3} eps {:.3}",
-            s.reward_mean, s.connected_fraction, r.epsilon
-        ));
-        bar.inc(1);
-    })
-    .map_err(runtime)?;
-    bar.finish_and_clear();
-    let wall = started.elapsed().as_secs_f64();
-    // The curve first, then the policy that names the curve's checksum: a
-    // crash between the two leaves a policy whose curve does not match.
-    let mut policy = policy;
-    if let Some(info) = policy.training.as_mut() {
-        info.curve = Some(checksum_of(curve.as_bytes()));
-    }
-    write_atomic(&curve_path, curve.as_bytes()).map_err(runtime)?;
-    policy.save(&o.out, true).map_err(runtime)?;
-    if !o.quiet {
-        let info = policy.training.as_ref().expect("trained");
-        println!(
-            "trained {} episodes over {} scenarios in {wall:.1} s: {} transitions, {} policy improvements, {} features",
-            o.episodes,
-            scenarios.len(),
-            info.transitions,
-            info.improvements,
-            policy.mdp.n_features()
-        );
-        println!("policy: {}\nlearning curve: {}", o.out.display(), curve_path.display());
-    }
-    Ok(())
 }
 
 /// A router to compare, as named on the command line.
@@ -235,6 +143,30 @@ enum Choice {
 }
 
 impl RouterChoice {
+    /// The potential router with its default gains (the scenario's own
+    /// when it flies it).
+    pub fn potential() -> Self {
+        let spec = RouterSpec::with_default_gains("potential").expect("a built-in router");
+        RouterChoice { label: "potential".into(), kind: Choice::Gains(spec) }
+    }
+
+    /// An LSPI router as set up by `settings`.
+    pub fn lspi(label: &str, settings: LspiSettings) -> Self {
+        RouterChoice { label: label.into(), kind: Choice::Lspi(Box::new(settings)) }
+    }
+
+    /// Runs `scenario` with this router; the error names the file and
+    /// router.
+    pub fn summarize(&self, scenario: &Scenario, file: &Path) -> Result<Summary, String> {
+        let controller = self.spec(scenario).build(scenario.seed);
+        Simulation::builder(scenario)
+            .router(controller)
+            .build()
+            .summarize()
+            .map(|(summary, _)| summary)
+            .map_err(|e| format!("{} with {}: {e}", file.display(), self.label))
+    }
+
     /// The controller for `scenario`: a router flown with gains takes the
     /// scenario's when it flies that controller (the defaults otherwise), an
     /// LSPI router as chosen.
@@ -249,38 +181,48 @@ impl RouterChoice {
     }
 }
 
-/// Parses `potential`, `centroid`, `lspi[:POLICY]` (frozen; the shipped
-/// policy when no file is named) or `lspi-online[:POLICY]` (learning during
-/// each run, from scratch when no file is named).
+/// Parses `potential`, `centroid`, `lspi[:POLICY]` (frozen, with the
+/// shield; the shipped policy when no file is named), `lspi-bare[:POLICY]`
+/// (frozen, without the shield), `lspi-online[:POLICY]` (learning during
+/// each run with the shield, from scratch when no file is named, from the
+/// policy's saved statistics otherwise) or `lspi-online-bare[:POLICY]` (the
+/// same without the shield: the paper's bare Algorithm 2).
 pub fn parse_router(text: &str) -> Result<RouterChoice, String> {
     let (name, file) = match text.split_once(':') {
         Some((n, f)) => (n, Some(PathBuf::from(f))),
         None => (text, None),
     };
-    let policy = |f: &Path| Policy::load(f).map_err(|e| e.to_string());
     let gains = if file.is_none() { RouterSpec::with_default_gains(name) } else { None };
-    let kind = match (name, file, gains) {
-        (_, _, Some(spec)) => Choice::Gains(spec),
-        ("lspi", None, None) => {
-            Choice::Lspi(Box::new(LspiSettings::from_policy(Policy::builtin(), PolicySource::Builtin, false)))
-        }
-        ("lspi", Some(f), None) => {
-            Choice::Lspi(Box::new(LspiSettings::from_policy(&policy(&f)?, PolicySource::File(f), false)))
-        }
-        ("lspi-online", None, None) => Choice::Lspi(Box::new(LspiSettings::untrained())),
-        ("lspi-online", Some(f), None) => {
-            Choice::Lspi(Box::new(LspiSettings::from_policy(&policy(&f)?, PolicySource::File(f), true)))
-        }
+    if let Some(spec) = gains {
+        return Ok(RouterChoice { label: text.to_string(), kind: Choice::Gains(spec) });
+    }
+    let (learn, shield) = match name {
+        "lspi" => (false, true),
+        "lspi-bare" => (false, false),
+        "lspi-online" => (true, true),
+        "lspi-online-bare" => (true, false),
         _ => {
             let gains: Vec<&str> =
                 RouterSpec::NAMES.into_iter().filter(|n| RouterSpec::gain_keys(n).is_some()).collect();
             return Err(format!(
-                "unknown router `{text}`, expected {}, lspi, lspi:POLICY, lspi-online or lspi-online:POLICY",
+                "unknown router `{text}`, expected {}, lspi[:POLICY], lspi-bare[:POLICY], lspi-online[:POLICY] or lspi-online-bare[:POLICY]",
                 gains.join(", ")
             ));
         }
     };
-    Ok(RouterChoice { label: text.to_string(), kind })
+    let mut settings = match (&file, learn) {
+        (None, false) => LspiSettings::from_policy(Policy::builtin(), PolicySource::Builtin, false),
+        (None, true) => Ok(LspiSettings::untrained()),
+        (Some(f), _) => {
+            let policy = Policy::load(f).map_err(|e| e.to_string())?;
+            LspiSettings::from_policy(&policy, PolicySource::File(f.clone()), learn)
+        }
+    }
+    .map_err(|e| format!("{text}: {e}"))?;
+    if !shield {
+        settings.shield = None;
+    }
+    Ok(RouterChoice::lspi(text, settings))
 }
 
 /// One router over all scenarios.
@@ -371,14 +313,7 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
     let results: Vec<Result<Summary, String>> = pool.install(|| {
         jobs.par_iter()
             .map(|&(r, s)| {
-                let scenario = &scenarios[s];
-                let controller = o.routers[r].spec(scenario).build(scenario.seed);
-                let out = Simulation::builder(scenario)
-                    .router(controller)
-                    .build()
-                    .summarize()
-                    .map(|(summary, _)| summary)
-                    .map_err(|e| format!("{} with {}: {e}", files[s].display(), o.routers[r].label));
+                let out = o.routers[r].summarize(&scenarios[s], &files[s]);
                 bar.inc(1);
                 out
             })

@@ -7,6 +7,7 @@
 mod describe;
 mod learning;
 mod pictures;
+mod training;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use skyrelay::generate::Counts;
@@ -117,7 +118,10 @@ Invalid files get one message FILE:LINE:COL: what is wrong, and exit code 2.")]
     #[command(
         after_help = "Example:  skyrelay train scenarios/train --episodes 200 --seed 1 --out policies/lspi-router.json
 A directory stands for the .toml files in it. The learner's settings are the documented
-defaults, or the [lspi] table of --config FILE (the keys of [router.lspi])."
+defaults, or the [lspi] table of --config FILE (the keys of [router.lspi]); --policy FILE
+continues training a policy from its saved statistics. Writes POLICY, its statistics
+(POLICY with extension .stats), the learning curve CSV and NAME.learning-curve.png beside it,
+and ends with the first and last 20 episodes beside the potential router's."
     )]
     Train {
         /// Scenario files or directories of them.
@@ -129,12 +133,16 @@ defaults, or the [lspi] table of --config FILE (the keys of [router.lspi])."
         /// Where to write the policy (JSON).
         #[arg(long, value_name = "POLICY")]
         out: PathBuf,
-        /// Seed of exploration and episode order.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
+        /// Seed of exploration and episode order [default: 0, or the
+        /// continued policy's].
+        #[arg(long)]
+        seed: Option<u64>,
         /// A TOML file with an [lspi] table of learner settings.
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
+        /// Continue training this policy from its saved statistics.
+        #[arg(long, value_name = "POLICY", conflicts_with = "config")]
+        policy: Option<PathBuf>,
         /// The learning curve CSV [default: POLICY with extension .curve.csv].
         #[arg(long, value_name = "FILE")]
         curve: Option<PathBuf>,
@@ -145,12 +153,60 @@ defaults, or the [lspi] table of --config FILE (the keys of [router.lspi])."
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Fly a sequence of missions with one LSPI router; with --learn it
+    /// keeps learning from mission to mission, and the policy is written
+    /// after each.
+    #[command(
+        after_help = "Example:  skyrelay fly runs/week/*.toml --policy builtin --learn --out runs/week/router.json
+The missions fly the scenarios in the order given (--missions N cycles through them).
+Learning is online LSPI (Algorithm 2) continuing from the policy's saved statistics
+(--policy none: from scratch), with the shield on (--no-shield: the bare Algorithm 2).
+Writes the missions' curve (CSV, and NAME.learning-curve.png beside it, with the potential
+router's level on the same missions) and, with --learn, the policy and its statistics."
+    )]
+    Fly {
+        /// Scenario files or directories of them, in mission order.
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+        /// The starting policy: builtin (the shipped one), none (untrained,
+        /// needs --learn) or a policy file.
+        #[arg(long, value_name = "POLICY", default_value = "builtin")]
+        policy: String,
+        /// Keep learning during and across the missions.
+        #[arg(long)]
+        learn: bool,
+        /// Where to write the policy after each mission (with --learn).
+        #[arg(long, value_name = "POLICY")]
+        out: Option<PathBuf>,
+        /// Missions to fly [default: one per scenario].
+        #[arg(long)]
+        missions: Option<u64>,
+        /// Seed of exploration.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Learn without the safe-exploration shield (the bare Algorithm 2).
+        #[arg(long)]
+        no_shield: bool,
+        /// Forgetting factor per transition, in (0, 1]; 1 keeps every sample.
+        #[arg(long, default_value_t = 1.0)]
+        forgetting: f64,
+        /// The curve CSV [default: OUT with extension .curve.csv].
+        #[arg(long, value_name = "FILE")]
+        curve: Option<PathBuf>,
+        /// Overwrite existing outputs.
+        #[arg(long)]
+        force: bool,
+        /// No progress bar or report.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// Run every scenario with every router, in parallel, and tabulate
     /// connectivity, reward and effort per router.
     #[command(
         after_help = "Example:  skyrelay compare scenarios/eval --router potential --router lspi --out runs/compare
-Routers: potential; lspi (the shipped policy, frozen); lspi:POLICY (frozen);
-lspi-online (learning from scratch during each run); lspi-online:POLICY (from POLICY, still learning)."
+Routers: potential; centroid; lspi (the shipped policy, frozen); lspi:POLICY (frozen);
+lspi-online (learning from scratch during each run, shielded); lspi-online:POLICY (learning on
+from POLICY's statistics, shielded); lspi-online-bare[:POLICY] (the same without the shield)."
     )]
     Compare {
         /// Scenario files or directories of them.
@@ -261,8 +317,33 @@ fn main() -> ExitCode {
         Command::Generate { count, seed, out, sensors, obstacles, targets, force, quiet } => {
             learning::generate(count, seed, Counts { sensors, obstacles, targets }, &out, force, quiet)
         }
-        Command::Train { scenarios, episodes, out, seed, config, curve, force, quiet } => {
-            learning::train(learning::TrainOptions { scenarios, episodes, out, seed, config, curve, force, quiet })
+        Command::Train { scenarios, episodes, out, seed, config, policy, curve, force, quiet } => {
+            training::train(training::TrainOptions {
+                scenarios,
+                episodes,
+                out,
+                seed,
+                config,
+                policy,
+                curve,
+                force,
+                quiet,
+            })
+        }
+        Command::Fly { scenarios, policy, learn, out, missions, seed, no_shield, forgetting, curve, force, quiet } => {
+            training::fly(training::FlyOptions {
+                scenarios,
+                policy,
+                learn,
+                out,
+                missions,
+                seed,
+                no_shield,
+                forgetting,
+                curve,
+                force,
+                quiet,
+            })
         }
         Command::Compare { scenarios, routers, jobs, out, force, quiet } => {
             learning::compare(learning::CompareOptions { scenarios, routers, jobs, out, force, quiet })

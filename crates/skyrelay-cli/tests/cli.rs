@@ -387,6 +387,45 @@ fn generate_train_compare() {
     assert_eq!(curve.lines().count(), 3);
     assert!(curve.starts_with("episode,scenario,reward_mean,connected_fraction"));
     assert_eq!(skyrelay(dir, &train).status.code(), Some(2), "refuses to overwrite the policy");
+    // The statistics beside the policy, named in it; the figure beside the curve.
+    assert!(dir.join("p.stats").is_file());
+    assert_eq!(policy["statistics"]["file"], "p.stats");
+    assert!(std::fs::read(dir.join("p.learning-curve.png")).unwrap().starts_with(b"\x89PNG"));
+
+    // Continuing a policy: its episodes go on counting, the summary compares
+    // with the potential router.
+    let out = skyrelay(dir, &["train", "gen", "--episodes", "2", "--policy", "p.json", "--out", "p2.json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(stdout.contains("episodes 3-4 (learning)") && stdout.contains("final policy flown"), "{stdout}");
+    assert!(stdout.contains("potential"), "{stdout}");
+    let p2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("p2.json")).unwrap()).unwrap();
+    assert_eq!(p2["training"]["episodes"], 4);
+    assert_eq!(p2["training"]["transitions"], 4 * 600);
+
+    // Flying missions with one learner: the policy after each, the curve.
+    let fly = ["fly", "gen", "--policy", "p.json", "--learn", "--missions", "4", "--out", "f.json", "-q", "--force"];
+    let out = skyrelay(dir, &fly);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(dir.join("f.stats").is_file());
+    let missions = std::fs::read_to_string(dir.join("f.curve.csv")).unwrap();
+    assert_eq!(missions.lines().count(), 5, "{missions}");
+    assert!(missions.lines().next().unwrap().ends_with(",shielded"));
+    let f: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("f.json")).unwrap()).unwrap();
+    assert_eq!(f["training"]["episodes"], 6, "2 of training and 4 missions");
+    let out = skyrelay(dir, &["fly", "gen", "--policy", "f.json", "--curve", "frozen.csv"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("flew 3 missions"), "{}", text(&out.stdout));
+    for (args, expected) in [
+        (vec!["fly", "gen", "--policy", "none", "--curve", "x.csv"], "untrained"),
+        (vec!["fly", "gen", "--learn", "--curve", "x.csv"], "--learn needs --out"),
+        (vec!["fly", "gen", "--learn", "--out", "g.json", "--forgetting", "0"], "--forgetting 0"),
+        (vec!["fly", "gen", "--policy", "tests-missing.json", "--curve", "x.csv"], "tests-missing.json"),
+    ] {
+        let out = skyrelay(dir, &args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out.stderr));
+        assert!(text(&out.stderr).contains(expected), "{args:?}: {}", text(&out.stderr));
+    }
 
     let compare = [
         "compare",
@@ -397,6 +436,10 @@ fn generate_train_compare() {
         "centroid",
         "--router",
         "lspi:p.json",
+        "--router",
+        "lspi-online:p.json",
+        "--router",
+        "lspi-online-bare",
         "--jobs",
         "2",
         "--out",
@@ -410,8 +453,8 @@ fn generate_train_compare() {
     assert!(header.starts_with(
         "router,scenarios,connected_fraction_mean,connected_fraction_min,longest_outage_max,reward_mean,router_effort_mean,scenarios_with_outage"
     ));
-    assert_eq!(csv.lines().count(), 4);
-    assert_eq!(std::fs::read_to_string(dir.join("cmp/runs.csv")).unwrap().lines().count(), 10);
+    assert_eq!(csv.lines().count(), 6);
+    assert_eq!(std::fs::read_to_string(dir.join("cmp/runs.csv")).unwrap().lines().count(), 16);
     assert!(std::fs::read_to_string(dir.join("cmp/compare.md")).unwrap().contains("| potential | 3 |"));
 
     // A scenario that fails (here: it overflows double precision) is
@@ -455,7 +498,11 @@ fn run_flies_the_shipped_lspi_policy() {
     let out = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "r"]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     let check = skyrelay(tmp.path(), &["check", scenario.to_str().unwrap()]);
-    assert!(text(&check.stdout).contains("LSPI controller (the shipped policy, frozen"), "{}", text(&check.stdout));
+    assert!(
+        text(&check.stdout).contains("LSPI controller (the shipped policy, frozen, shield margin 0.1"),
+        "{}",
+        text(&check.stdout)
+    );
 }
 
 /// Paths that are not regular files, as a scenario or as a policy: refused

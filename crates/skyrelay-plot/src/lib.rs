@@ -8,6 +8,8 @@
 //!   instant.
 //! - [`view3d`]: `view3d.png`, the 3-D perspective view of Figure 4 (a, c).
 //! - [`series`]: `reward.png` (Figure 5 a) and `distances.png` (Figure 5 b).
+//! - [`curve`]: `learning-curve.png`, a learner's reward and connectivity
+//!   per episode beside a baseline router's.
 //! - [`replay`]: `replay.html`, one self-contained page with a 3-D scene,
 //!   timeline and playback (three.js, vendored and inlined).
 //!
@@ -25,6 +27,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod curve;
 pub mod replay;
 pub mod series;
 mod style;
@@ -185,6 +188,33 @@ impl<T, E: std::fmt::Display> OrText<T> for Result<T, E> {
     }
 }
 
+/// Draws a PNG of `size` pixels with `paint` and writes it to `path`
+/// atomically (see [`render`]).
+pub(crate) fn write_png(
+    path: &Path,
+    size: (u32, u32),
+    paint: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Drawn,
+) -> Result<(), PlotError> {
+    style::register_font();
+    // A new temporary file of our own (never a planted link), which the
+    // encoder then fills.
+    let written = |e| PlotError::written(path, e);
+    let (dir, file_name) = skyrelay::fsio::dir_and_name(path).map_err(written)?;
+    let (file, partial) = skyrelay::fsio::create_partial(dir, file_name, Some("png")).map_err(written)?;
+    drop(file);
+    let drawn = {
+        let root = BitMapBackend::new(&partial, size).into_drawing_area();
+        paint(&root).and_then(|()| root.present().or_text())
+    };
+    match drawn {
+        Ok(()) => skyrelay::fsio::commit_partial(&partial, path).map_err(written),
+        Err(message) => {
+            let _ = std::fs::remove_file(&partial);
+            Err(PlotError::Draw { path: path.to_path_buf(), message })
+        }
+    }
+}
+
 /// Draws plot `name` and writes it to `path` atomically: to a temporary
 /// file in the same directory, renamed into place once complete. (A PNG is
 /// encoded by plotters straight to a file, so it is drawn to the temporary
@@ -194,25 +224,7 @@ fn render(path: &Path, format: Format, name: &str, run: &RunData, at: &[f64]) ->
     let size = size_of(name, run, at);
     let failed = |message| PlotError::Draw { path: path.to_path_buf(), message };
     match format {
-        Format::Png => {
-            // A new temporary file of our own (never a planted link), which
-            // the encoder then fills.
-            let written = |e| PlotError::written(path, e);
-            let (dir, file_name) = skyrelay::fsio::dir_and_name(path).map_err(written)?;
-            let (file, partial) = skyrelay::fsio::create_partial(dir, file_name, Some("png")).map_err(written)?;
-            drop(file);
-            let drawn = {
-                let root = BitMapBackend::new(&partial, size).into_drawing_area();
-                draw(&root, name, run, at).and_then(|()| root.present().or_text())
-            };
-            match drawn {
-                Ok(()) => skyrelay::fsio::commit_partial(&partial, path).map_err(written),
-                Err(message) => {
-                    let _ = std::fs::remove_file(&partial);
-                    Err(failed(message))
-                }
-            }
-        }
+        Format::Png => write_png(path, size, |root| draw(root, name, run, at)),
         Format::Svg => {
             let mut text = String::new();
             {

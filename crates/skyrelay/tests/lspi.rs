@@ -9,6 +9,7 @@ use skyrelay::lspi::learner::{Epsilon, LspiConfig, Lstdq, OnlineLspi, Solver, gr
 use skyrelay::lspi::pilot::{LspiSettings, PolicySource};
 use skyrelay::router::registry::RouterSpec;
 use skyrelay::train;
+use std::ops::ControlFlow;
 
 /// A deterministic chain of `N` states, actions left (0) and right (1),
 /// moves clipped at the ends, reward 1 for arriving at (or staying in) the
@@ -80,6 +81,7 @@ fn chain_learner(solver: Solver) -> OnlineLspi {
         beta_gamma: 1e-3,
         epsilon: Epsilon { start: 1.0, min: 0.2, decay: 0.999 },
         solver,
+        forgetting: 1.0,
     };
     OnlineLspi::new(N, 2, config, None, vec![0, 1])
 }
@@ -145,8 +147,21 @@ fn fresh_settings() -> LspiSettings {
         beta_gamma: 1e-3,
         epsilon: Epsilon { start: 0.5, min: 0.05, decay: 0.999 },
         solver: Solver::ShermanMorrison,
+        forgetting: 1.0,
     };
-    LspiSettings { mdp, theta: None, source: PolicySource::Untrained, learn: true, learner }
+    LspiSettings {
+        mdp,
+        theta: None,
+        source: PolicySource::Untrained,
+        learn: true,
+        learner,
+        statistics: None,
+        shield: None,
+    }
+}
+
+fn plan(episodes: u64, seed: u64) -> train::Plan {
+    train::Plan { episodes, seed, order: train::Order::Shuffled }
 }
 
 #[test]
@@ -156,11 +171,16 @@ fn training_is_deterministic_and_learns() {
     let scenarios = vec![scenario.clone(), scenario];
     let settings = fresh_settings();
     let mut reports = Vec::new();
-    let a = train::train(&scenarios, &settings, 3, 11, |r| reports.push(r.clone())).unwrap();
-    let b = train::train(&scenarios, &settings, 3, 11, |_| {}).unwrap();
+    let a = train::train(&scenarios, &settings, plan(3, 11), |r, _| {
+        reports.push(r.clone());
+        ControlFlow::Continue(())
+    })
+    .unwrap()
+    .policy;
+    let b = train::train(&scenarios, &settings, plan(3, 11), |_, _| ControlFlow::Continue(())).unwrap().policy;
     assert_eq!(a, b, "same seed, same theta");
     assert!(a.theta.iter().zip(&b.theta).all(|(x, y)| x.to_bits() == y.to_bits()));
-    let c = train::train(&scenarios, &settings, 3, 12, |_| {}).unwrap();
+    let c = train::train(&scenarios, &settings, plan(3, 12), |_, _| ControlFlow::Continue(())).unwrap().policy;
     assert_ne!(a.theta, c.theta, "another seed explores differently");
     // 8 s at one decision per 0.1 s: 81 decisions, 80 transitions an episode.
     assert_eq!(reports.iter().map(|r| r.stats.transitions).collect::<Vec<_>>(), [80, 80, 80]);
@@ -217,4 +237,170 @@ fn sherman_morrison_matches_dense_at_full_size() {
     let diff = learner.theta().iter().zip(&dense).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
     eprintln!("m = {}: |theta_sm - theta_dense| / |theta_dense| = {:e}", learner.theta().len(), diff / norm);
     assert!(diff <= 1e-8 * norm, "{diff} / {norm}");
+}
+
+/// A small learner (2 x 2 x 2 x 2 RBFs x 9 actions = 144 features) with
+/// the shield, and short paper-scenario episodes: cheap enough for 100
+/// episodes in a debug build.
+fn small_settings() -> (LspiSettings, Vec<skyrelay::Scenario>) {
+    let p = Axis { centres: vec![0.0, 1.0], width: 0.5 };
+    let v = Axis { centres: vec![-0.5, 0.5], width: 0.5 };
+    let mdp = RouterMdp { grid: RbfGrid::new(vec![p.clone(), p, v.clone(), v]).unwrap(), ..RouterMdp::defaults() };
+    let mut settings = fresh_settings();
+    settings.learner.gamma = mdp.gamma;
+    settings.mdp = mdp;
+    settings.shield = Some(skyrelay::lspi::shield::Shield::DEFAULT);
+    let mut a = common::load("paper.toml");
+    a.set_duration(2.0).unwrap();
+    let mut b = common::load("single-sensor.toml");
+    b.set_duration(2.0).unwrap();
+    (settings, vec![a, b, common::load("paper.toml").with_duration(1.5)])
+}
+
+trait WithDuration {
+    fn with_duration(self, d: f64) -> Self;
+}
+
+impl WithDuration for skyrelay::Scenario {
+    fn with_duration(mut self, d: f64) -> Self {
+        self.set_duration(d).unwrap();
+        self
+    }
+}
+
+fn bits(x: &[f64]) -> Vec<u64> {
+    x.iter().map(|v| v.to_bits()).collect()
+}
+
+/// 100 episodes at once equal 50, a save of the policy with its
+/// statistics, a load, and 50 more, bit for bit (theta, B, B^-1, z and
+/// every counter), as do the per-episode results.
+#[test]
+fn continuing_from_saved_statistics_equals_uninterrupted_learning() {
+    use skyrelay::lspi::policy::Policy;
+    let (settings, scenarios) = small_settings();
+    let mut whole_rewards = Vec::new();
+    let whole = train::train(&scenarios, &settings, plan(100, 3), |r, _| {
+        whole_rewards.push(r.summary.reward_mean.to_bits());
+        ControlFlow::Continue(())
+    })
+    .unwrap();
+    let first = train::train(&scenarios, &settings, plan(50, 3), |_, _| ControlFlow::Continue(())).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("half.json");
+    let mut saved = first.policy.clone();
+    saved.save(&path, false, Some(&first.state)).unwrap();
+    assert!(dir.path().join("half.stats").exists());
+    let loaded = Policy::load(&path).unwrap();
+    assert_eq!(loaded.learner_state().unwrap(), first.state, "statistics load bit for bit");
+    let resumed = LspiSettings::from_policy(&loaded, PolicySource::File(path), true).unwrap();
+    assert_eq!(resumed.learner, settings.learner, "the saved learner's parameters come back");
+    let mut second_rewards = Vec::new();
+    let second = train::train(&scenarios, &resumed, plan(50, 3), |r, _| {
+        second_rewards.push(r.summary.reward_mean.to_bits());
+        ControlFlow::Continue(())
+    })
+    .unwrap();
+    assert_eq!(bits(&second.policy.theta), bits(&whole.policy.theta));
+    let (s, w) = (&second.state, &whole.state);
+    assert_eq!(bits(&s.b), bits(&w.b));
+    assert_eq!(bits(s.inverse.as_ref().unwrap()), bits(w.inverse.as_ref().unwrap()));
+    assert_eq!(bits(&s.z), bits(&w.z));
+    assert_eq!((s.samples, s.transitions, s.improvements, s.episodes), (w.samples, w.transitions, w.improvements, 100));
+    assert_eq!(second_rewards, whole_rewards[50..]);
+    assert_eq!(second.policy.training.unwrap().episodes, 100);
+}
+
+/// The shield never applies an action its look-ahead rejects: at every
+/// decision of shielded online learning from scratch, the applied
+/// acceleration's excess, recomputed here from the recorded states, is at
+/// most the best action's (or zero when some action is safe).
+#[test]
+fn the_shield_never_applies_a_rejected_action() {
+    use skyrelay::lspi::shield::{Lookahead, Shield, threshold};
+    let mut scenario = common::load("paper.toml");
+    scenario.set_duration(20.0).unwrap();
+    let settings = LspiSettings::untrained();
+    let shield = settings.shield.expect("on by default when learning");
+    assert_eq!(shield, Shield::DEFAULT);
+    let mdp = settings.mdp.clone();
+    scenario.router.controller = RouterSpec::Lspi(Box::new(settings));
+    let run = skyrelay::Simulation::run_to_memory(&scenario).unwrap();
+    let mut overridden = 0;
+    let mut unsafe_decisions = 0;
+    for k in (0..run.rows.len() - 1).step_by(10) {
+        let router = &run.routers_at(k)[0];
+        let sensors: Vec<skyrelay::agent::MobileSensor> = run
+            .sensors_at(k)
+            .iter()
+            .map(|s| skyrelay::agent::MobileSensor {
+                position: skyrelay::glam::DVec2::new(s.x, s.y),
+                heading: s.theta,
+                speed: s.v,
+            })
+            .collect();
+        let look = Lookahead {
+            position: router.position.truncate(),
+            velocity: router.velocity.truncate(),
+            sensors: &sensors,
+            coverage_radius: scenario.router.coverage_radius,
+            hold: 10.0 * scenario.dt,
+            brake: mdp.accel,
+        };
+        let all: Vec<f64> = (0..mdp.n_actions()).map(|a| shield.excess(&look, mdp.action(a))).collect();
+        let applied = shield.excess(&look, router.input.truncate());
+        assert!(
+            applied <= threshold(&all),
+            "t = {}: applied excess {applied}, admissible up to {}",
+            run.rows[k].t,
+            threshold(&all)
+        );
+        overridden += usize::from(all.iter().any(|&e| e > threshold(&all)));
+        unsafe_decisions += usize::from(threshold(&all) > 0.0);
+    }
+    // The check is not vacuous: some actions were rejected.
+    assert!(overridden > 0, "no decision had a rejected action");
+    eprintln!("{overridden} decisions with rejected actions, {unsafe_decisions} with none safe");
+}
+
+/// Policy files of version 2 (the previous format, without statistics)
+/// still load and fly frozen; learning on from them is refused with a
+/// message that says why.
+#[test]
+fn version_2_policies_load_frozen_and_refuse_to_learn_on() {
+    use skyrelay::lspi::policy::{Policy, PolicyError};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/policy-v2.json");
+    let policy = Policy::load(&path).unwrap();
+    assert!(policy.statistics.is_none());
+    assert_eq!(policy.theta.len(), 729);
+    let frozen = LspiSettings::from_policy(&policy, PolicySource::File(path.clone()), false).unwrap();
+    let mut scenario = common::load("paper.toml");
+    scenario.set_duration(5.0).unwrap();
+    scenario.router.controller = RouterSpec::Lspi(Box::new(frozen));
+    assert!(skyrelay::Simulation::run_to_memory(&scenario).is_ok());
+    let err = LspiSettings::from_policy(&policy, PolicySource::File(path), true).unwrap_err();
+    assert!(matches!(err, PolicyError::NoStatistics));
+    assert!(err.to_string().contains("forget what it learned"), "{err}");
+}
+
+/// A statistics file that is not the one its policy names (another
+/// training's, or damaged) is refused.
+#[test]
+fn statistics_of_another_policy_are_refused() {
+    use skyrelay::lspi::policy::Policy;
+    let (settings, scenarios) = small_settings();
+    let a = train::train(&scenarios[..1], &settings, plan(1, 1), |_, _| ControlFlow::Continue(())).unwrap();
+    let b = train::train(&scenarios[..1], &settings, plan(2, 1), |_, _| ControlFlow::Continue(())).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let (pa, pb) = (dir.path().join("a.json"), dir.path().join("b.json"));
+    a.policy.clone().save(&pa, false, Some(&a.state)).unwrap();
+    b.policy.clone().save(&pb, false, Some(&b.state)).unwrap();
+    std::fs::copy(dir.path().join("b.stats"), dir.path().join("a.stats")).unwrap();
+    let err = Policy::load(&pa).unwrap().learner_state().unwrap_err().to_string();
+    assert!(err.contains("not the statistics its policy names"), "{err}");
+    std::fs::remove_file(dir.path().join("a.stats")).unwrap();
+    assert!(Policy::load(&pa).unwrap().learner_state().is_err());
+    // Saving refuses to replace the statistics without overwrite.
+    let err = b.policy.clone().save(&pb, false, Some(&b.state)).unwrap_err().to_string();
+    assert!(err.contains("exists"), "{err}");
 }

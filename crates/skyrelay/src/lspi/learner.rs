@@ -88,6 +88,42 @@ impl Lstdq {
         Self { n_basis, n_actions, gamma, b, inverse, z, samples: 0, bu: vec![0.0; m], vb: vec![0.0; m] }
     }
 
+    /// Statistics continued from `state` (see [`LearnerState`]), solved by
+    /// `solver`: `B^-1` is taken from the state when it has one, or computed
+    /// from `B` (by LU, once) when the solver needs it and the state lacks it.
+    pub fn from_state(state: &LearnerState, gamma: f64, solver: Solver) -> Self {
+        let m = state.n_basis * state.n_actions;
+        let mut l = Self {
+            n_basis: state.n_basis,
+            n_actions: state.n_actions,
+            gamma,
+            b: state.b.clone(),
+            inverse: None,
+            z: state.z.clone(),
+            samples: state.samples,
+            bu: vec![0.0; m],
+            vb: vec![0.0; m],
+        };
+        if solver == Solver::ShermanMorrison {
+            l.inverse = Some(state.inverse.clone().unwrap_or_else(|| l.dense_inverse()));
+        }
+        l
+    }
+
+    /// Exponential forgetting: `B <- lambda B`, `z <- lambda z` (and `B^-1 <-
+    /// B^-1 / lambda`), so that a sample `n` transitions old weighs
+    /// `lambda^n`. `lambda = 1` changes nothing and costs nothing.
+    pub fn forget(&mut self, lambda: f64) {
+        if lambda == 1.0 {
+            return;
+        }
+        self.b.iter_mut().chain(self.z.iter_mut()).for_each(|x| *x *= lambda);
+        if let Some(p) = &mut self.inverse {
+            let inv = 1.0 / lambda;
+            p.iter_mut().for_each(|x| *x *= inv);
+        }
+    }
+
     /// `m`, the length of `phi` and `theta`.
     pub fn len(&self) -> usize {
         self.n_basis * self.n_actions
@@ -204,6 +240,46 @@ impl Lstdq {
     }
 }
 
+/// Everything online LSPI has learned, to continue it exactly where it
+/// stopped: the LSTD-Q statistics `B = Gamma - gamma Lambda` and `z` (eq.
+/// 22), `B^-1` when the Sherman-Morrison solver keeps it, and the counters
+/// (samples, transitions, which also index the exploration schedule, policy
+/// improvements, and episodes, which seed a resumed training's draws). With the policy's `theta`, a learner resumed from
+/// it ([`OnlineLspi::resume`]) continues bit for bit as if never stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearnerState {
+    /// RBFs per action block.
+    pub n_basis: usize,
+    /// Actions (blocks).
+    pub n_actions: usize,
+    /// `B`, row-major `m x m`.
+    pub b: Vec<f64>,
+    /// `B^-1`, row-major `m x m`, when kept.
+    pub inverse: Option<Vec<f64>>,
+    /// `z`, length `m`.
+    pub z: Vec<f64>,
+    /// Samples added to the statistics.
+    pub samples: u64,
+    /// Transitions learned from.
+    pub transitions: u64,
+    /// Policy improvements made.
+    pub improvements: u64,
+    /// Episodes (runs) learned in.
+    pub episodes: u64,
+}
+
+impl LearnerState {
+    /// `m = n_basis n_actions`.
+    pub fn len(&self) -> usize {
+        self.n_basis * self.n_actions
+    }
+
+    /// Always false (`m >= 1`).
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+}
+
 /// The exploration schedule `eps_k = max(min, start decay^k)`, `k` the
 /// learner's transition count (Algorithm 2, input).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -240,6 +316,10 @@ pub struct LspiConfig {
     pub epsilon: Epsilon,
     /// How eq. (23) is solved.
     pub solver: Solver,
+    /// `lambda` in (0, 1]: each transition first scales the statistics by
+    /// `lambda` ([`Lstdq::forget`]), so old samples fade with a memory of
+    /// about `1 / (1 - lambda)` transitions; 1 (default) keeps every sample.
+    pub forgetting: f64,
 }
 
 impl LspiConfig {
@@ -249,7 +329,7 @@ impl LspiConfig {
     pub const BETA_GAMMA: f64 = 1e-3;
 
     /// The defaults for discount `gamma`: `K_theta = 10`, `beta_Gamma =
-    /// 1e-3`, [`Epsilon::DEFAULT`], Sherman-Morrison.
+    /// 1e-3`, [`Epsilon::DEFAULT`], Sherman-Morrison, no forgetting.
     pub fn defaults(gamma: f64) -> Self {
         LspiConfig {
             gamma,
@@ -257,6 +337,7 @@ impl LspiConfig {
             beta_gamma: Self::BETA_GAMMA,
             epsilon: Epsilon::DEFAULT,
             solver: Solver::ShermanMorrison,
+            forgetting: 1.0,
         }
     }
 }
@@ -273,6 +354,7 @@ pub struct OnlineLspi {
     preference: Vec<usize>,
     transitions: u64,
     improvements: u64,
+    episodes: u64,
 }
 
 impl OnlineLspi {
@@ -297,7 +379,70 @@ impl OnlineLspi {
             preference,
             transitions: 0,
             improvements: 0,
+            episodes: 0,
         }
+    }
+
+    /// A learner continuing from `state` (saved by [`Self::state`]) with
+    /// the policy `theta` it had then: the same least-squares problem, the
+    /// same counters, so the same future as the learner that was saved.
+    /// `config` may differ from the saved learner's (e.g. forgetting or
+    /// exploration for a new scenario); with the same config the
+    /// continuation is bit for bit.
+    pub fn resume(
+        config: LspiConfig,
+        theta: Vec<f64>,
+        state: &LearnerState,
+        preference: Vec<usize>,
+    ) -> Result<Self, String> {
+        let m = state.len();
+        if theta.len() != m || state.z.len() != m || state.b.len() != m * m {
+            return Err(format!("statistics of {m} features do not fit a theta of {}", theta.len()));
+        }
+        if state.inverse.as_ref().is_some_and(|p| p.len() != m * m) {
+            return Err(format!("an inverse of {} values, expected {}", m * m, m * m));
+        }
+        let mut sorted = preference.clone();
+        sorted.sort_unstable();
+        if !sorted.iter().copied().eq(0..state.n_actions) {
+            return Err("preference must list every action once".into());
+        }
+        Ok(Self {
+            lstdq: Lstdq::from_state(state, config.gamma, config.solver),
+            config,
+            theta,
+            preference,
+            transitions: state.transitions,
+            improvements: state.improvements,
+            episodes: state.episodes,
+        })
+    }
+
+    /// What this learner has learned (a copy), to save and resume.
+    pub fn state(&self) -> LearnerState {
+        let l = &self.lstdq;
+        LearnerState {
+            n_basis: l.n_basis,
+            n_actions: l.n_actions,
+            b: l.b.clone(),
+            inverse: l.inverse.clone(),
+            z: l.z.clone(),
+            samples: l.samples,
+            transitions: self.transitions,
+            improvements: self.improvements,
+            episodes: self.episodes,
+        }
+    }
+
+    /// Episodes started so far.
+    pub fn episodes(&self) -> u64 {
+        self.episodes
+    }
+
+    /// Counts the start of an episode (the pilot calls this when a run
+    /// begins).
+    pub fn begin_episode(&mut self) {
+        self.episodes += 1;
     }
 
     /// The parameters.
@@ -347,6 +492,22 @@ impl OnlineLspi {
     /// singular `B`) keeps the previous policy.
     pub fn learn(&mut self, psi: &[f64], action: usize, reward: f64, psi_next: &[f64]) -> bool {
         let next_action = self.greedy(psi_next);
+        self.learn_towards(psi, action, reward, psi_next, next_action)
+    }
+
+    /// [`Self::learn`] with `phi' = phi(x_{k+1}, u_next)` for a given
+    /// `next_action`: the action the policy being evaluated takes at
+    /// `x_{k+1}` (a shielded router's, when a shield may override the greedy
+    /// action). First applies the forgetting factor, if any.
+    pub fn learn_towards(
+        &mut self,
+        psi: &[f64],
+        action: usize,
+        reward: f64,
+        psi_next: &[f64],
+        next_action: usize,
+    ) -> bool {
+        self.lstdq.forget(self.config.forgetting);
         self.lstdq.add(psi, action, reward, psi_next, next_action);
         self.transitions += 1;
         if !self.transitions.is_multiple_of(self.config.k_theta) {

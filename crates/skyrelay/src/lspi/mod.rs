@@ -22,6 +22,8 @@ pub mod features;
 pub mod learner;
 pub mod pilot;
 pub mod policy;
+pub mod shield;
+pub mod statistics;
 
 use crate::agent::{MobileRouter, MobileSensor, team_mean};
 use features::{Axis, RbfGrid};

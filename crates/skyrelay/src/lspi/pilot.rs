@@ -11,11 +11,16 @@
 //!    `rho_c(t_k) - u_{k-1}^T R u_{k-1}` (Algorithm 2, lines 6-14);
 //! 3. picks `u_k`: greedy in the current `theta` (line 12), or, when
 //!    learning, a uniform random action with probability `eps_k` (line 5),
-//!    in the mirrored frame, and applies its reflection back.
+//!    in the mirrored frame, and applies its reflection back;
+//! 4. with a [`Shield`], replaces that choice by the admissible action with
+//!    the highest Q-value when the shield's look-ahead rejects it. The
+//!    transition learned from holds the action applied, and `phi'` takes
+//!    the shielded greedy action: the policy evaluated is the one flown.
 
 use super::RouterMdp;
-use super::learner::{Epsilon, LspiConfig, OnlineLspi, greedy};
-use super::policy::Policy;
+use super::learner::{Epsilon, LearnerState, LspiConfig, OnlineLspi, q_value};
+use super::policy::{Policy, PolicyError};
+use super::shield::{Lookahead, Shield, threshold};
 use crate::router::{RouterContext, RouterController};
 use glam::DVec3;
 use rand::{RngExt, SeedableRng};
@@ -48,14 +53,23 @@ pub struct LspiSettings {
     pub learn: bool,
     /// Algorithm 2's parameters (`gamma` equals `mdp.gamma`).
     pub learner: LspiConfig,
+    /// What the starting policy's learner had learned, to learn on from
+    /// (`None`: the statistics start at `Gamma_0 = beta_Gamma I`).
+    pub statistics: Option<Arc<LearnerState>>,
+    /// The safe-exploration shield ([`Shield`]), `None` for the bare
+    /// Algorithm 2. On by default when learning.
+    pub shield: Option<Shield>,
 }
 
 impl Epsilon {
-    /// Exploration for learning on from `policy`: held at the rate its
-    /// training ended with (its epsilon floor; 0.05 when unknown).
+    /// Exploration for learning on from `policy`: its training's schedule,
+    /// continued at its transition count (so, after a long training, its
+    /// floor); 0.05 held when the policy does not say.
     pub fn continuing(policy: &Policy) -> Epsilon {
-        let rate = policy.training.as_ref().map_or(0.05, |t| t.epsilon[1]);
-        Epsilon { start: rate, min: rate, decay: 1.0 }
+        match &policy.training {
+            Some(t) => Epsilon { start: t.epsilon[0], min: t.epsilon[1], decay: t.epsilon[2] },
+            None => Epsilon { start: 0.05, min: 0.05, decay: 1.0 },
+        }
     }
 }
 
@@ -65,16 +79,45 @@ impl LspiSettings {
     pub fn untrained() -> Self {
         let mdp = RouterMdp::defaults();
         let learner = LspiConfig::defaults(mdp.gamma);
-        LspiSettings { mdp, theta: None, source: PolicySource::Untrained, learn: true, learner }
+        LspiSettings {
+            mdp,
+            theta: None,
+            source: PolicySource::Untrained,
+            learn: true,
+            learner,
+            statistics: None,
+            shield: Some(Shield::DEFAULT),
+        }
     }
 
-    /// `policy` flown frozen or, with `learn`, still learning with the
-    /// default learner parameters, except that exploration stays at the
-    /// rate the policy's training ended with (its epsilon floor; 0.05 when
-    /// unknown) instead of starting over.
-    pub fn from_policy(policy: &Policy, source: PolicySource, learn: bool) -> Self {
-        let learner = LspiConfig { epsilon: Epsilon::continuing(policy), ..LspiConfig::defaults(policy.mdp.gamma) };
-        LspiSettings { mdp: policy.mdp.clone(), theta: Some(policy.theta.clone().into()), source, learn, learner }
+    /// `policy` flown frozen or, with `learn`, learning on from its saved
+    /// statistics (refused when it has none) with its training's `K_theta`,
+    /// `beta_Gamma` and exploration schedule, continued where it stopped;
+    /// with the shield either way ([`Self::default_shield`]).
+    pub fn from_policy(policy: &Policy, source: PolicySource, learn: bool) -> Result<Self, PolicyError> {
+        let mut learner = LspiConfig { epsilon: Epsilon::continuing(policy), ..LspiConfig::defaults(policy.mdp.gamma) };
+        if let Some(t) = &policy.training {
+            learner.k_theta = t.k_theta.max(1);
+            learner.beta_gamma = t.beta_gamma;
+        }
+        let statistics = if learn { Some(Arc::new(policy.learner_state()?)) } else { None };
+        Ok(LspiSettings {
+            mdp: policy.mdp.clone(),
+            theta: Some(policy.theta.clone().into()),
+            source,
+            learn,
+            learner,
+            statistics,
+            shield: Some(Self::default_shield(Some(policy))),
+        })
+    }
+
+    /// The shield an LSPI router flies with unless told otherwise (frozen
+    /// or learning; training in simulation flies without): the margin the
+    /// policy learned with, if it learned shielded, else the default.
+    pub fn default_shield(policy: Option<&Policy>) -> Shield {
+        let margin = policy.and_then(|p| p.training.as_ref()).and_then(|t| t.shield_margin);
+        Shield { margin: margin.unwrap_or(Shield::MARGIN) }
     }
 }
 
@@ -87,6 +130,8 @@ pub struct EpisodeStats {
     pub explored: u64,
     /// Sum of the transitions' rewards.
     pub reward_sum: f64,
+    /// Decisions whose choice the shield replaced.
+    pub shielded: u64,
 }
 
 /// The LSPI router controller (see the module documentation).
@@ -97,6 +142,11 @@ pub struct LspiPilot {
     /// The frozen policy's `theta` (empty when learning: the learner has it).
     theta: Vec<f64>,
     learner: Option<OnlineLspi>,
+    shield: Option<Shield>,
+    /// Scratch: each world-frame action's excess, and the admission
+    /// threshold, at the current decision.
+    excess: Vec<f64>,
+    admit: f64,
     rng: Xoshiro256PlusPlus,
     steps_per_decision: usize,
     action: usize,
@@ -109,6 +159,9 @@ pub struct LspiPilot {
 
 impl LspiPilot {
     /// A pilot for `settings`, exploring with a generator seeded by `seed`.
+    ///
+    /// # Panics
+    /// If `settings.statistics` do not fit its MDP (the readers check this).
     pub fn new(settings: &LspiSettings, seed: u64) -> Self {
         let mdp = settings.mdp.clone();
         let preference = mdp.preference();
@@ -117,7 +170,11 @@ impl LspiPilot {
         // A learner owns theta; a frozen pilot keeps it here.
         let (theta, learner) = if settings.learn {
             let config = LspiConfig { gamma: mdp.gamma, ..settings.learner };
-            let learner = OnlineLspi::new(mdp.grid.len(), mdp.n_actions(), config, Some(theta), preference.clone());
+            let learner = match &settings.statistics {
+                Some(state) => OnlineLspi::resume(config, theta, state, preference.clone())
+                    .expect("statistics that fit the policy (checked when read)"),
+                None => OnlineLspi::new(mdp.grid.len(), mdp.n_actions(), config, Some(theta), preference.clone()),
+            };
             (Vec::new(), Some(learner))
         } else {
             (theta, None)
@@ -125,6 +182,9 @@ impl LspiPilot {
         let n = mdp.grid.len();
         LspiPilot {
             action: preference[0],
+            excess: vec![0.0; mdp.n_actions()],
+            admit: f64::INFINITY,
+            shield: settings.shield,
             preference,
             theta,
             learner,
@@ -148,6 +208,11 @@ impl LspiPilot {
         self.learner.as_ref().map_or(&self.theta, |l| l.theta())
     }
 
+    /// The shield, if it flies with one.
+    pub fn shield(&self) -> Option<Shield> {
+        self.shield
+    }
+
     /// The learner, when learning.
     pub fn learner(&self) -> Option<&OnlineLspi> {
         self.learner.as_ref()
@@ -158,33 +223,98 @@ impl LspiPilot {
         self.episode
     }
 
+    /// Restarts the exploration generator from `seed` (training seeds each
+    /// episode from its number, so that a training resumed from a saved
+    /// policy draws what an uninterrupted one would have).
+    pub fn reseed(&mut self, seed: u64) {
+        self.rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    }
+
+    /// Whether the shield admits canonical action `a` in the state whose
+    /// reflections are `flip` (always, without a shield).
+    fn admissible(&self, a: usize, flip: [bool; 2]) -> bool {
+        self.shield.is_none() || self.excess[self.mdp.reflect_action(a, flip)] <= self.admit
+    }
+
+    /// The admissible canonical action with the highest Q-value in
+    /// `theta`, ties to the earliest in the preference order: the greedy
+    /// action (eq. 20) restricted to what the shield admits.
+    fn best_admissible(&self, theta: &[f64], flip: [bool; 2]) -> usize {
+        let mut best: Option<(usize, f64)> = None;
+        for &a in &self.preference {
+            if !self.admissible(a, flip) {
+                continue;
+            }
+            let q = q_value(theta, &self.psi, a);
+            if best.is_none_or(|(_, b)| q > b) {
+                best = Some((a, q));
+            }
+        }
+        best.expect("the action with the least excess is always admissible").0
+    }
+
+    /// The shield's verdict on every action at this decision.
+    fn look_ahead(&mut self, cx: &RouterContext<'_>) {
+        let Some(shield) = self.shield else { return };
+        let router = cx.router();
+        let look = Lookahead {
+            position: router.position.truncate(),
+            velocity: router.velocity.truncate(),
+            sensors: cx.sensors,
+            coverage_radius: cx.coverage_radius,
+            hold: self.steps_per_decision as f64 * cx.dt,
+            brake: self.mdp.accel,
+        };
+        for (a, e) in self.excess.iter_mut().enumerate() {
+            *e = shield.excess(&look, self.mdp.action(a));
+        }
+        self.admit = threshold(&self.excess);
+    }
+
     fn decide(&mut self, cx: &RouterContext<'_>) {
         let (x, flip) = self.mdp.canonical(self.mdp.state(cx.router(), cx.sensors));
         self.mdp.grid.evaluate(&x, &mut self.psi);
-        let action = match &mut self.learner {
-            None => greedy(&self.theta, &self.psi, &self.preference),
-            Some(learner) => {
+        self.look_ahead(cx);
+        let proposed = match self.learner.take() {
+            None => self.best_admissible(&self.theta, flip),
+            Some(mut learner) => {
                 if let Some(prev) = self.pending {
                     // `prev` is canonical in the previous state's frame, like
-                    // `psi_prev`; the reward takes the action as applied.
+                    // `psi_prev`; the reward takes the action as applied;
+                    // `phi'` the action the (shielded) policy takes now.
                     let upsilon = cx.reward_for(self.mdp.action(self.action).extend(0.0));
-                    learner.learn(&self.psi_prev, prev, upsilon, &self.psi);
+                    let next = self.best_admissible(learner.theta(), flip);
+                    learner.learn_towards(&self.psi_prev, prev, upsilon, &self.psi, next);
                     self.episode.transitions += 1;
                     self.episode.reward_sum += upsilon;
                 }
                 let explore = self.rng.random::<f64>() < learner.epsilon();
-                if explore {
+                let choice = if explore {
                     self.episode.explored += 1;
                     self.rng.random_range(0..self.mdp.n_actions() as u32) as usize
                 } else {
                     learner.greedy(&self.psi)
-                }
+                };
+                let choice = if self.admissible(choice, flip) {
+                    choice
+                } else {
+                    self.episode.shielded += 1;
+                    self.best_admissible(learner.theta(), flip)
+                };
+                self.learner = Some(learner);
+                choice
             }
         };
         // The canonical choice, reflected back into the world frame.
-        self.action = self.mdp.reflect_action(action, flip);
-        self.pending = Some(action);
+        self.action = self.mdp.reflect_action(proposed, flip);
+        self.pending = Some(proposed);
         std::mem::swap(&mut self.psi, &mut self.psi_prev);
+    }
+
+    /// Whether the shield admitted the action applied at the last decision
+    /// (true without a shield or before any decision).
+    pub fn last_action_admitted(&self) -> bool {
+        self.shield.is_none() || self.pending.is_none() || self.excess[self.action] <= self.admit
     }
 }
 
@@ -194,7 +324,8 @@ impl RouterController for LspiPilot {
     }
 
     /// Starts an episode with control step `dt` (s): no pending
-    /// transition, the hover action held until the first decision. The
+    /// transition, the hover action held until the first decision; a
+    /// learner counts the episode. The
     /// decision period is rounded to a whole number of steps (at least one):
     /// a policy trained at 0.1 s decisions flown at `dt = 0.03` s decides
     /// every 3 steps (0.09 s).
@@ -203,6 +334,9 @@ impl RouterController for LspiPilot {
         self.pending = None;
         self.action = self.preference[0];
         self.episode = EpisodeStats::default();
+        if let Some(learner) = &mut self.learner {
+            learner.begin_episode();
+        }
     }
 
     /// The router's control at step `k` (see the module documentation):

@@ -1,13 +1,16 @@
 //! Policy files: `theta` together with the [`RouterMdp`] that gives it
 //! meaning (features, actions, decision period, discount), as versioned
-//! JSON with a checksum of everything in it (version 2; version 1 files,
-//! whose checksum covers `theta` only, still load).
+//! JSON with a checksum of everything in it (version 3; versions 1 and 2
+//! still load). A version 3 file may name a learner-statistics file beside
+//! it ([`super::statistics`]) with that file's checksum: what a learner
+//! needs to continue learning from the policy without forgetting.
 //!
 //! Floats are written by `serde_json` in their shortest round-trip form and
 //! read back with correct rounding, so a saved policy loads bit for bit.
 
 use super::features::{Axis, RbfGrid};
-use super::{RouterMdp, STATE_DIM, VelocityFrame};
+use super::learner::LearnerState;
+use super::{RouterMdp, STATE_DIM, VelocityFrame, statistics};
 use crate::fsio::{read_input, write_atomic};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -15,12 +18,14 @@ use std::sync::OnceLock;
 
 /// The `format` field of every policy file.
 pub const FORMAT: &str = "skyrelay-lspi-policy";
-/// The file version this build writes; it also reads version 1.
-pub const VERSION: u64 = 2;
+/// The file version this build writes; it also reads versions 1 and 2.
+pub const VERSION: u64 = 3;
 
 /// The trained policy shipped with skyrelay (`policies/lspi-router.json`),
 /// flown when `controller = "lspi"` names no policy.
 const BUILTIN_JSON: &str = include_str!("../../../../policies/lspi-router.json");
+/// Its learner statistics (`policies/lspi-router.stats`).
+const BUILTIN_STATS: &[u8] = include_bytes!("../../../../policies/lspi-router.stats");
 
 /// How a policy was trained, kept for the record (not needed to fly it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -42,6 +47,11 @@ pub struct TrainingInfo {
     pub beta_gamma: f64,
     /// `[start, min, decay]` of the epsilon schedule.
     pub epsilon: [f64; 3],
+    /// The shield's margin when the policy learned with the shield (then
+    /// its Q-function is that of the shielded policy, and it is flown
+    /// shielded by default); absent when it learned without.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shield_margin: Option<f64>,
     /// The checksum ([`checksum_of`]) of the learning curve written with
     /// this policy, so that a reader can tell the two belong together.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -57,6 +67,42 @@ pub struct Policy {
     pub theta: Vec<f64>,
     /// How it was trained, when known.
     pub training: Option<TrainingInfo>,
+    /// Where its learner statistics are, when it has them (read by
+    /// [`Policy::learner_state`] only when learning on).
+    pub statistics: Option<StatisticsLink>,
+}
+
+/// A policy's learner-statistics file, as its policy file names it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StatisticsLink {
+    /// Its [`checksum_of`] (of the whole file).
+    pub checksum: String,
+    /// Its size in bytes.
+    pub bytes: u64,
+    /// Samples in the statistics (for the record).
+    pub samples: u64,
+    /// Where to read it.
+    pub location: StatisticsLocation,
+}
+
+/// Where a [`StatisticsLink`] points.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StatisticsLocation {
+    /// Inside the binary (the shipped policy's).
+    Builtin,
+    /// A file: the name in the policy file, beside the policy file.
+    File(PathBuf),
+}
+
+/// `statistics` in a policy file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StatisticsField {
+    /// A file name, in the policy file's directory.
+    file: String,
+    bytes: u64,
+    samples: u64,
+    checksum: String,
 }
 
 /// Why a policy file was refused.
@@ -71,6 +117,13 @@ pub enum PolicyError {
         /// The operating system's reason.
         error: std::io::Error,
     },
+    /// Learning on was asked from a policy without learner statistics.
+    #[error(
+        "the policy has no learner statistics (written by skyrelay before policy version 3, or saved without them): \
+         learning on from it would restart its least-squares problem and forget what it learned; fly it frozen \
+         (learn = false), or train a policy with this version"
+    )]
+    NoStatistics,
     /// It is not a valid policy file of this version.
     #[error("{}: {message}", path.display())]
     Invalid {
@@ -102,6 +155,15 @@ struct PolicyFile {
     checksum: String,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     training: Option<TrainingInfo>,
+    /// Version 3: the learner-statistics file beside it, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    statistics: Option<StatisticsField>,
+}
+
+/// The learner-statistics file of the policy file `path`: beside it, with
+/// the extension `.stats` (`lspi-router.json` -> `lspi-router.stats`).
+pub fn statistics_path(path: &Path) -> PathBuf {
+    path.with_extension("stats")
 }
 
 /// FNV-1a, 64 bits, over `bytes`.
@@ -138,9 +200,54 @@ impl Policy {
     pub fn builtin() -> &'static Policy {
         static BUILTIN: OnceLock<Policy> = OnceLock::new();
         BUILTIN.get_or_init(|| {
-            Policy::from_json(BUILTIN_JSON, Path::new("policies/lspi-router.json"))
-                .expect("the shipped policy is valid (tested)")
+            let mut p = Policy::from_json(BUILTIN_JSON, Path::new("policies/lspi-router.json"))
+                .expect("the shipped policy is valid (tested)");
+            if let Some(link) = &mut p.statistics {
+                link.location = StatisticsLocation::Builtin;
+            }
+            p
         })
+    }
+
+    /// The learner statistics this policy was saved with: what learning on
+    /// from it continues. Refused when it has none (a policy of an older
+    /// version, or saved without them), when the file is missing, or when
+    /// it is not the file the policy names (checksum) or does not fit the
+    /// policy's features.
+    pub fn learner_state(&self) -> Result<LearnerState, PolicyError> {
+        let Some(link) = &self.statistics else {
+            return Err(PolicyError::NoStatistics);
+        };
+        let (bytes, path) = match &link.location {
+            StatisticsLocation::Builtin => (BUILTIN_STATS.to_vec(), PathBuf::from("policies/lspi-router.stats")),
+            StatisticsLocation::File(path) => (
+                read_input(path, MAX_STATISTICS_BYTES)
+                    .map_err(|error| PolicyError::Io { path: path.clone(), error })?,
+                path.clone(),
+            ),
+        };
+        let invalid = |message: String| PolicyError::Invalid { path: path.clone(), message };
+        let sum = checksum_of(&bytes);
+        if sum != link.checksum || bytes.len() as u64 != link.bytes {
+            return Err(invalid(format!(
+                "not the statistics its policy names ({} bytes, checksum {sum}; the policy says {} bytes, {}): \
+                 written by another training, or damaged",
+                bytes.len(),
+                link.bytes,
+                link.checksum
+            )));
+        }
+        let state = statistics::decode(&bytes).map_err(invalid)?;
+        if state.n_basis != self.mdp.grid.len() || state.n_actions != self.mdp.n_actions() {
+            return Err(invalid(format!(
+                "statistics of {} RBFs x {} actions, the policy has {} x {}",
+                state.n_basis,
+                state.n_actions,
+                self.mdp.grid.len(),
+                self.mdp.n_actions()
+            )));
+        }
+        Ok(state)
     }
 
     /// Reads and checks a policy file.
@@ -161,9 +268,9 @@ impl Policy {
             return Err(invalid(format!("not a skyrelay policy file (expected \"format\": \"{FORMAT}\")")));
         }
         match value.get("version").and_then(|v| v.as_u64()) {
-            Some(1 | VERSION) => {}
+            Some(1..=VERSION) => {}
             Some(v) => {
-                return Err(invalid(format!("policy file version {v}, this build reads versions 1 and {VERSION}")));
+                return Err(invalid(format!("policy file version {v}, this build reads versions 1 to {VERSION}")));
             }
             None => return Err(invalid("missing or malformed \"version\"".into())),
         }
@@ -208,11 +315,30 @@ impl Policy {
         if let Some(i) = file.theta.iter().position(|t| !t.is_finite()) {
             return Err(invalid(format!("theta[{i}] is not finite")));
         }
-        Ok(Policy { mdp, theta: file.theta, training: file.training })
+        let statistics = match file.statistics {
+            None => None,
+            Some(_) if file.version < 3 => {
+                return Err(invalid(format!("\"statistics\" in a version {} file, expected version 3", file.version)));
+            }
+            Some(s) => {
+                // A plain file name: the statistics live beside the policy.
+                let mut parts = Path::new(&s.file).components();
+                if !matches!((parts.next(), parts.next()), (Some(std::path::Component::Normal(_)), None)) {
+                    return Err(invalid(format!(
+                        "statistics file {:?}: expected a file name beside the policy, without directories",
+                        s.file
+                    )));
+                }
+                let location = StatisticsLocation::File(path.parent().unwrap_or(Path::new("")).join(&s.file));
+                Some(StatisticsLink { checksum: s.checksum, bytes: s.bytes, samples: s.samples, location })
+            }
+        };
+        Ok(Policy { mdp, theta: file.theta, training: file.training, statistics })
     }
 
-    /// The policy as JSON text (ending in a newline).
-    pub fn to_json(&self) -> String {
+    /// The policy as JSON text (ending in a newline), naming its
+    /// statistics as the file `stats_file` beside it when it has a link.
+    fn json_with(&self, stats_file: Option<&str>) -> String {
         let file = PolicyFile {
             format: FORMAT.into(),
             version: VERSION,
@@ -226,6 +352,12 @@ impl Policy {
             theta: self.theta.clone(),
             checksum: String::new(),
             training: self.training.clone(),
+            statistics: self.statistics.as_ref().zip(stats_file).map(|(s, file)| StatisticsField {
+                file: file.to_string(),
+                bytes: s.bytes,
+                samples: s.samples,
+                checksum: s.checksum.clone(),
+            }),
         };
         let file = PolicyFile { checksum: checksum_v2(&file), ..file };
         let mut text = serde_json::to_string_pretty(&file).expect("a policy serialises");
@@ -233,17 +365,44 @@ impl Policy {
         text
     }
 
+    /// The policy as JSON text (ending in a newline), without statistics.
+    pub fn to_json(&self) -> String {
+        self.json_with(None)
+    }
+
     /// Writes the policy to `path` atomically (a temporary file renamed into
-    /// place). Refuses to replace an existing file unless `overwrite`.
-    pub fn save(&self, path: &Path, overwrite: bool) -> Result<(), PolicyError> {
-        let io = |error| PolicyError::Io { path: path.to_path_buf(), error };
-        if !overwrite && path.exists() {
-            return Err(PolicyError::Invalid {
-                path: path.to_path_buf(),
-                message: "exists; pass --force to overwrite it, or choose another path".into(),
+    /// place) and, with `state`, its learner statistics first to
+    /// [`statistics_path`]`(path)`, named in the policy with their checksum:
+    /// a crash between the two leaves a policy that refuses the statistics
+    /// beside it, never a policy with statistics of another training.
+    /// Refuses to replace an existing file unless `overwrite`. Afterwards
+    /// `self` links to the statistics written (or to none).
+    pub fn save(&mut self, path: &Path, overwrite: bool, state: Option<&LearnerState>) -> Result<(), PolicyError> {
+        let stats_path = statistics_path(path);
+        let targets: &[&Path] = if state.is_some() { &[path, &stats_path] } else { &[path] };
+        for p in targets {
+            if !overwrite && p.exists() {
+                return Err(PolicyError::Invalid {
+                    path: p.to_path_buf(),
+                    message: "exists; pass --force to overwrite it, or choose another path".into(),
+                });
+            }
+        }
+        self.statistics = None;
+        if let Some(state) = state {
+            let bytes = statistics::encode(state);
+            write_atomic(&stats_path, &bytes)
+                .map_err(|e| PolicyError::Io { path: stats_path.clone(), error: e.error })?;
+            self.statistics = Some(StatisticsLink {
+                checksum: checksum_of(&bytes),
+                bytes: bytes.len() as u64,
+                samples: state.samples,
+                location: StatisticsLocation::File(stats_path.clone()),
             });
         }
-        write_atomic(path, self.to_json().as_bytes()).map_err(|e| io(e.error))
+        let name = stats_path.file_name().map(|n| n.to_string_lossy().into_owned());
+        let text = self.json_with(name.as_deref());
+        write_atomic(path, text.as_bytes()).map_err(|e| PolicyError::Io { path: path.to_path_buf(), error: e.error })
     }
 }
 
@@ -292,6 +451,9 @@ pub enum MdpError {
 /// The largest policy file read (a policy of [`MAX_FEATURES`] is under
 /// 200 KB).
 pub const MAX_FILE_BYTES: u64 = 16 << 20;
+/// The largest learner-statistics file read: two `m x m` matrices of
+/// [`MAX_FEATURES`] (268 MB) and a little more.
+pub const MAX_STATISTICS_BYTES: u64 = 2 * 8 * (MAX_FEATURES as u64).pow(2) + (1 << 20);
 
 /// Most acceleration levels per axis.
 pub const MAX_LEVELS: usize = 9;
@@ -306,7 +468,7 @@ mod tests {
     fn sample() -> Policy {
         let mdp = RouterMdp::defaults();
         let theta = (0..mdp.n_features()).map(|i| (i as f64 * 0.7311).sin() * 1e3 / 7.0).collect();
-        Policy { mdp, theta, training: None }
+        Policy { mdp, theta, training: None, statistics: None }
     }
 
     #[test]
@@ -322,7 +484,7 @@ mod tests {
         let text = sample().to_json();
         let err = |t: &str| Policy::from_json(t, Path::new("p.json")).unwrap_err().to_string();
         assert!(err(&text[..text.len() / 2]).contains("not valid JSON"));
-        assert!(err(&text.replace("\"version\": 2", "\"version\": 3")).contains("version 3"));
+        assert!(err(&text.replace("\"version\": 3", "\"version\": 4")).contains("version 4"));
         // Found by the robustness audit: in version 1 the checksum covered
         // theta only, so edited widths or gamma went unnoticed.
         assert!(err(&text.replace("\"width\": 0.25", "\"width\": 0.5")).contains("checksum mismatch"));
@@ -351,5 +513,10 @@ mod tests {
         let p = Policy::builtin();
         assert_eq!(p.theta.len(), p.mdp.n_features());
         assert!(p.training.is_some());
+        // Its statistics are embedded, and continue its training.
+        let link = p.statistics.as_ref().expect("the shipped policy has statistics");
+        assert_eq!(link.location, StatisticsLocation::Builtin);
+        let state = p.learner_state().unwrap();
+        assert_eq!((state.samples, state.transitions), (link.samples, p.training.as_ref().unwrap().transitions));
     }
 }

@@ -192,6 +192,9 @@ pub struct LspiTable {
     pub beta_gamma: Option<S<f64>>,
     pub epsilon: Option<S<EpsilonTable>>,
     pub solver: Option<S<Solver>>,
+    pub forgetting: Option<S<f64>>,
+    pub shield: Option<S<bool>>,
+    pub shield_margin: Option<S<f64>>,
 }
 
 /// `epsilon = { start, min, decay }`.

@@ -11,11 +11,13 @@ use crate::lspi::features::RbfGrid;
 use crate::lspi::learner::{Epsilon, LspiConfig, Solver};
 use crate::lspi::pilot::PolicySource;
 use crate::lspi::policy::{MAX_LEVELS, Policy, check_mdp};
+use crate::lspi::shield::Shield;
 use crate::lspi::{RouterMdp, STATE_DIM, steps_per_decision};
 use crate::router::Gain;
 use crate::sensor::{ActuatorLimits, AdvanceRule, FieldOfView};
 use std::collections::HashMap;
 use std::ops::Range;
+use std::sync::Arc;
 use toml::de::{DeTable, DeValue};
 
 /// Slack (m) for explicit target points lying inside their target (docs/model.md §9).
@@ -665,22 +667,49 @@ impl Ctx<'_> {
             ));
         }
 
+        // Learning on from a policy continues its training's K_theta,
+        // beta_Gamma and exploration schedule unless told otherwise.
+        let trained = policy.as_ref().and_then(|p| p.training.as_ref());
         let k_theta = match &t.k_theta {
-            None => LspiConfig::K_THETA,
+            None => trained.map_or(LspiConfig::K_THETA, |t| t.k_theta.max(1)),
             Some(k) if *k.get_ref() >= 1 => *k.get_ref() as u64,
             Some(k) => return Err(self.err(k.span(), format!("k_theta must be an integer >= 1, got {}", k.get_ref()))),
         };
-        let beta_gamma = self.positive_or(&t.beta_gamma, "beta_gamma", LspiConfig::BETA_GAMMA)?;
-        // Learning on from a trained policy explores at the rate its
-        // training ended with, unless told otherwise.
+        let beta_gamma =
+            self.positive_or(&t.beta_gamma, "beta_gamma", trained.map_or(LspiConfig::BETA_GAMMA, |t| t.beta_gamma))?;
         let epsilon = match (&t.epsilon, &policy) {
             (None, Some(p)) => Epsilon::continuing(p),
             _ => self.epsilon(t.epsilon.as_ref())?,
         };
         let solver = t.solver.as_ref().map_or(Solver::ShermanMorrison, |s| *s.get_ref());
-        let learner = LspiConfig { gamma: mdp.gamma, k_theta, beta_gamma, epsilon, solver };
+        let forgetting = match &t.forgetting {
+            None => 1.0,
+            Some(f) if *f.get_ref() > 0.0 && *f.get_ref() <= 1.0 => *f.get_ref(),
+            Some(f) => return Err(self.err(f.span(), format!("forgetting must be in (0, 1], got {}", f.get_ref()))),
+        };
+        let margin = match &t.shield_margin {
+            None => Shield::MARGIN,
+            Some(m) if (0.0..1.0).contains(m.get_ref()) => *m.get_ref(),
+            Some(m) => {
+                return Err(self.err(m.span(), format!("shield_margin must be in [0, 1), got {}", m.get_ref())));
+            }
+        };
+        // On by default whenever the router flies (frozen or learning);
+        // training, in simulation, explores freely unless told otherwise.
+        let margin =
+            if t.shield_margin.is_some() { margin } else { LspiSettings::default_shield(policy.as_ref()).margin };
+        let shield = t.shield.as_ref().map_or(!training, |s| *s.get_ref()).then_some(Shield { margin });
+        let learner = LspiConfig { gamma: mdp.gamma, k_theta, beta_gamma, epsilon, solver, forgetting };
+        // Learning on from a policy continues its statistics.
+        let statistics = match &policy {
+            Some(p) if learn => Some(Arc::new(
+                p.learner_state()
+                    .map_err(|e| self.err(policy_span.clone(), format!("cannot learn on from the policy: {e}")))?,
+            )),
+            _ => None,
+        };
         let theta = policy.map(|p| p.theta.into());
-        Ok(LspiSettings { mdp, theta, source, learn, learner })
+        Ok(LspiSettings { mdp, theta, source, learn, learner, statistics, shield })
     }
 
     /// With a policy, every MDP key given must equal the policy's value.

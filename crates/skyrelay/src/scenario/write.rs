@@ -105,6 +105,11 @@ fn lspi(l: &LspiSettings) -> String {
     let e = c.epsilon;
     keys.push(format!("epsilon = {{ start = {}, min = {}, decay = {} }}", num(e.start), num(e.min), num(e.decay)));
     keys.push(format!("solver = \"{}\"", c.solver.name()));
+    keys.push(format!("forgetting = {}", num(c.forgetting)));
+    match l.shield {
+        Some(s) => keys.push(format!("shield = true, shield_margin = {}", num(s.margin))),
+        None => keys.push("shield = false".into()),
+    }
     format!("lspi = {{ {} }}", keys.join(", "))
 }
 
