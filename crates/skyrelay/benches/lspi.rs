@@ -78,8 +78,9 @@ fn training(c: &mut Criterion) {
 }
 
 /// Learning on from saved statistics: a transition of a learner resumed
-/// from a [`LearnerState`] (the same `O(m^2)` as a fresh one's), with and
-/// without forgetting; and loading a policy with its statistics at the
+/// from a [`LearnerState`] beside a fresh one's (both `O(m^2)`; one in
+/// `K_theta = 10` also improves the policy), with and without forgetting;
+/// and loading a policy with its statistics at the
 /// default m = 729 (the policy JSON, the 8.5 MB statistics file, checksum
 /// and decoding).
 fn continuing(c: &mut Criterion) {
@@ -90,13 +91,24 @@ fn continuing(c: &mut Criterion) {
     }
     let state = fresh.state();
     let mut g = c.benchmark_group("lspi_continuing");
+    {
+        let mut learner = fresh.clone();
+        let (a, b) = (psi(n, 3), psi(n, 4));
+        let mut k = 0;
+        g.bench_function("transition_729_fresh", |bench| {
+            bench.iter(|| {
+                k += 1;
+                learner.learn_towards(black_box(&a), k % ACTIONS, 1.0, black_box(&b), (k + 4) % ACTIONS)
+            })
+        });
+    }
     for forgetting in [1.0, 0.999] {
         let config = LspiConfig { forgetting, ..LspiConfig::defaults(0.99) };
         let mut resumed =
             OnlineLspi::resume(config, fresh.theta().to_vec(), &state, (0..ACTIONS).collect()).expect("fits");
         let (a, b) = (psi(n, 3), psi(n, 4));
         let mut k = 0;
-        g.bench_function(BenchmarkId::new("transition_729_forgetting", forgetting), |bench| {
+        g.bench_function(BenchmarkId::new("transition_729_resumed_forgetting", forgetting), |bench| {
             bench.iter(|| {
                 k += 1;
                 // K_theta = 10: one in ten also improves the policy.

@@ -237,7 +237,7 @@ impl Policy {
                 link.checksum
             )));
         }
-        let state = statistics::decode(&bytes).map_err(invalid)?;
+        let state = statistics::decode(&bytes, MAX_FEATURES).map_err(invalid)?;
         if state.n_basis != self.mdp.grid.len() || state.n_actions != self.mdp.n_actions() {
             return Err(invalid(format!(
                 "statistics of {} RBFs x {} actions, the policy has {} x {}",

@@ -24,7 +24,6 @@
 //! its checksum, so a statistics file of another training is refused.
 
 use super::learner::LearnerState;
-use super::policy::MAX_FEATURES;
 
 /// The first eight bytes of every statistics file.
 pub const MAGIC: &[u8; 8] = b"SKYRLSTQ";
@@ -53,9 +52,8 @@ pub fn encode(state: &LearnerState) -> Vec<u8> {
 }
 
 /// Reads a state back, checking the layout: magic, version, sizes that
-/// fit (at most [`MAX_FEATURES`] features), the exact length, finite
-/// values.
-pub fn decode(bytes: &[u8]) -> Result<LearnerState, String> {
+/// fit (at most `max_features` features), the exact length, finite values.
+pub fn decode(bytes: &[u8], max_features: usize) -> Result<LearnerState, String> {
     if bytes.len() < HEADER || &bytes[..8] != MAGIC {
         return Err("not a skyrelay learner-statistics file".into());
     }
@@ -70,9 +68,9 @@ pub fn decode(bytes: &[u8]) -> Result<LearnerState, String> {
         return Err(format!("unknown flags {flags:#x}"));
     }
     let (n_basis, n_actions) = (u64_at(16), u64_at(24));
-    let m = n_basis.checked_mul(n_actions).filter(|&m| (1..=MAX_FEATURES as u64).contains(&m));
+    let m = n_basis.checked_mul(n_actions).filter(|&m| (1..=max_features as u64).contains(&m));
     let Some(m) = m.map(|m| m as usize) else {
-        return Err(format!("{n_basis} x {n_actions} features, expected 1 to {MAX_FEATURES}"));
+        return Err(format!("{n_basis} x {n_actions} features, expected 1 to {max_features}"));
     };
     let matrices = if flags == 1 { 2 } else { 1 };
     let expected = HEADER + 8 * (m + matrices * m * m);
@@ -131,23 +129,23 @@ mod tests {
             let s = sample(inverse);
             let bytes = encode(&s);
             assert_eq!(bytes.len(), HEADER + 8 * (6 + 36 * (1 + usize::from(inverse))));
-            assert_eq!(decode(&bytes).unwrap(), s);
+            assert_eq!(decode(&bytes, 4096).unwrap(), s);
         }
     }
 
     #[test]
     fn refuses_damage() {
         let bytes = encode(&sample(true));
-        assert!(decode(&bytes[..bytes.len() - 1]).unwrap_err().contains("truncated"));
-        assert!(decode(b"PK\x03\x04 not this").unwrap_err().contains("not a skyrelay"));
+        assert!(decode(&bytes[..bytes.len() - 1], 4096).unwrap_err().contains("truncated"));
+        assert!(decode(b"PK\x03\x04 not this", 4096).unwrap_err().contains("not a skyrelay"));
         let mut v = bytes.clone();
         v[8] = 9;
-        assert!(decode(&v).unwrap_err().contains("version 9"));
+        assert!(decode(&v, 4096).unwrap_err().contains("version 9"));
         let mut v = bytes.clone();
         v[16..24].copy_from_slice(&u64::MAX.to_le_bytes());
-        assert!(decode(&v).unwrap_err().contains("features"));
+        assert!(decode(&v, 4096).unwrap_err().contains("features"));
         let mut v = bytes;
         v[HEADER..HEADER + 8].copy_from_slice(&f64::NAN.to_le_bytes());
-        assert!(decode(&v).unwrap_err().contains("not finite"));
+        assert!(decode(&v, 4096).unwrap_err().contains("not finite"));
     }
 }
