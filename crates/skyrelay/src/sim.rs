@@ -331,6 +331,13 @@ impl Simulation {
         &self.controllers
     }
 
+    /// The routers' controllers, mutably: e.g. to hand a controller driven
+    /// from outside its next action between steps (downcast through
+    /// `Any`).
+    pub fn controllers_mut(&mut self) -> &mut [Box<dyn RouterController>] {
+        &mut self.controllers
+    }
+
     /// Ends the simulation, handing back the routers' controllers (a
     /// learner is carried from one episode to the next this way).
     pub fn into_controllers(self) -> Vec<Box<dyn RouterController>> {

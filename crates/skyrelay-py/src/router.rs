@@ -1,0 +1,140 @@
+//! Routers named from Python: the built-in names of `skyrelay compare`, or
+//! a Python callable (or an object with a `control(obs)` method) that
+//! flies the router step by step through the router-controller trait.
+
+use crate::value_error;
+use glam::DVec3;
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use skyrelay::Scenario;
+use skyrelay::lspi::pilot::{LspiSettings, PolicySource};
+use skyrelay::lspi::policy::Policy;
+use skyrelay::router::registry::RouterSpec;
+use skyrelay::router::{RouterContext, RouterController};
+use std::path::PathBuf;
+
+/// The controller spec for a built-in router name: `potential`,
+/// `centroid` (the scenario's gains when it flies that router, the
+/// defaults otherwise), `lspi[:POLICY]` (frozen, shielded),
+/// `lspi-bare[:POLICY]`, `lspi-online[:POLICY]`,
+/// `lspi-online-bare[:POLICY]` (docs/lspi.md).
+pub fn builtin(name: &str, scenario: &Scenario) -> PyResult<RouterSpec> {
+    let (base, file) = match name.split_once(':') {
+        Some((b, f)) => (b, Some(PathBuf::from(f))),
+        None => (name, None),
+    };
+    if file.is_none()
+        && let Some(spec) = RouterSpec::with_default_gains(base)
+    {
+        let own = &scenario.router.controller;
+        return Ok(if own.name() == spec.name() { own.clone() } else { spec });
+    }
+    let (learn, shield) = match base {
+        "lspi" => (false, true),
+        "lspi-bare" => (false, false),
+        "lspi-online" => (true, true),
+        "lspi-online-bare" => (true, false),
+        _ => {
+            return Err(value_error(format!(
+                "unknown router {name:?}, expected potential, centroid, lspi[:POLICY], lspi-bare[:POLICY], \
+                 lspi-online[:POLICY], lspi-online-bare[:POLICY], or a callable"
+            )));
+        }
+    };
+    let mut settings = match (&file, learn) {
+        (None, false) => LspiSettings::from_policy(Policy::builtin(), PolicySource::Builtin, false),
+        (None, true) => Ok(LspiSettings::untrained()),
+        (Some(f), _) => {
+            let policy = Policy::load(f).map_err(value_error)?;
+            LspiSettings::from_policy(&policy, PolicySource::File(f.clone()), learn)
+        }
+    }
+    .map_err(|e| value_error(format!("{name}: {e}")))?;
+    if !shield {
+        settings.shield = None;
+    }
+    Ok(RouterSpec::Lspi(Box::new(settings)))
+}
+
+/// A router flown by Python: `callable(obs)` or `obj.control(obs)` every
+/// step, returning the xy (or xyz) acceleration (m/s^2). An exception, a
+/// wrong shape or a non-finite value stops the run (the control becomes
+/// NaN, which the simulator refuses) and is kept to be raised.
+#[derive(Debug)]
+pub struct PythonRouter {
+    call: Py<PyAny>,
+    /// The first failure, raised when the run returns.
+    pub error: Option<PyErr>,
+}
+
+impl PythonRouter {
+    /// `router` is a callable or has a `control` method.
+    pub fn new(router: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let call = if router.hasattr("control")? { router.getattr("control")? } else { router.clone() };
+        if !call.is_callable() {
+            return Err(value_error("router must be a name, a callable, or an object with a control(obs) method"));
+        }
+        Ok(PythonRouter { call: call.unbind(), error: None })
+    }
+
+    fn call(&self, py: Python<'_>, cx: &RouterContext<'_>) -> PyResult<DVec3> {
+        let obs = observation(py, cx)?;
+        let out = self.call.bind(py).call1((obs,))?;
+        let values: Vec<f64> = out
+            .extract()
+            .map_err(|_| value_error(format!("the router returned {out}, expected 2 or 3 numbers (m/s^2)")))?;
+        let u = match values.as_slice() {
+            [x, y] => DVec3::new(*x, *y, 0.0),
+            [x, y, z] => DVec3::new(*x, *y, *z),
+            _ => return Err(value_error(format!("the router returned {} numbers, expected 2 or 3", values.len()))),
+        };
+        if !u.is_finite() {
+            return Err(value_error(format!("the router returned a non-finite acceleration {u} at t = {} s", cx.t)));
+        }
+        Ok(u)
+    }
+}
+
+/// The observation handed to a Python router (docs/python.md).
+pub fn observation<'py>(py: Python<'py>, cx: &RouterContext<'_>) -> PyResult<Bound<'py, PyDict>> {
+    let r = cx.router();
+    let d = PyDict::new(py);
+    d.set_item("t", cx.t)?;
+    d.set_item("dt", cx.dt)?;
+    d.set_item("step", cx.step)?;
+    d.set_item("position", PyArray1::from_slice(py, &r.position.to_array()))?;
+    d.set_item("velocity", PyArray1::from_slice(py, &r.velocity.to_array()))?;
+    let rows: Vec<Vec<f64>> = cx
+        .sensors
+        .iter()
+        .map(|s| {
+            let v = s.velocity();
+            vec![s.position.x, s.position.y, s.heading, s.speed, v.x, v.y]
+        })
+        .collect();
+    d.set_item("sensors", PyArray2::from_vec2(py, &rows).map_err(value_error)?)?;
+    d.set_item("covered", PyArray1::from_slice(py, cx.covered))?;
+    d.set_item("distances", PyArray1::from_slice(py, cx.distances))?;
+    d.set_item("coverage_radius", cx.coverage_radius)?;
+    Ok(d)
+}
+
+impl RouterController for PythonRouter {
+    fn name(&self) -> &str {
+        "python"
+    }
+
+    fn control(&mut self, cx: &RouterContext<'_>) -> DVec3 {
+        if self.error.is_some() {
+            return DVec3::NAN;
+        }
+        match Python::attach(|py| self.call(py, cx)) {
+            Ok(u) => u,
+            Err(e) => {
+                self.error = Some(e);
+                DVec3::NAN
+            }
+        }
+    }
+}
