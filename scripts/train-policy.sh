@@ -56,7 +56,7 @@ printf '[lspi]\naccel = 0.3\n' > "$work/gentle.toml"
     --router "lspi-bare:$work/gentle/router.json" -q --out "$work/compare-gentle"
 
 # Every table in one file: the columns docs/lspi.md quotes.
-columns() { cut -d'|' -f2-8,12 "$1"; }
+columns() { cut -d'|' -f2-8,14 "$1"; }
 {
     echo "## Held-out, 50 scenarios (generate --seed 2)"; columns "$work/compare-eval/compare.md"; echo
     echo "## Held-out, 100 scenarios (generate --seed 3)"; columns "$work/compare-eval3/compare.md"; echo

@@ -237,6 +237,10 @@ struct Aggregate {
     with_outage: usize,
     complete: usize,
     collisions: usize,
+    /// Mean coverage bound (the physical limit of any single router) and
+    /// mean gap of this router's connected fraction to it.
+    bound_mean: f64,
+    gap_mean: f64,
 }
 
 fn aggregate(label: &str, runs: &[&Summary]) -> Aggregate {
@@ -253,10 +257,12 @@ fn aggregate(label: &str, runs: &[&Summary]) -> Aggregate {
         with_outage: runs.iter().filter(|s| s.connected_fraction < 1.0).count(),
         complete: runs.iter().filter(|s| s.mission_complete).count(),
         collisions: runs.iter().map(|s| s.collisions).sum(),
+        bound_mean: mean(|s| s.coverage_bound.unwrap_or(f64::NAN)),
+        gap_mean: mean(|s| s.coverage_bound.unwrap_or(f64::NAN) - s.connected_fraction),
     }
 }
 
-const COLUMNS: [&str; 12] = [
+const COLUMNS: [&str; 14] = [
     "router",
     "scenarios",
     "connected_fraction_mean",
@@ -267,11 +273,13 @@ const COLUMNS: [&str; 12] = [
     "scenarios_with_outage",
     "missions_complete",
     "collisions",
+    "coverage_bound_mean",
+    "gap_to_bound_mean",
     "wins_reward",
     "failed_runs",
 ];
 
-fn cells(a: &Aggregate, wins: usize, failed: usize) -> [String; 12] {
+fn cells(a: &Aggregate, wins: usize, failed: usize) -> [String; 14] {
     [
         a.label.clone(),
         a.scenarios.to_string(),
@@ -283,6 +291,8 @@ fn cells(a: &Aggregate, wins: usize, failed: usize) -> [String; 12] {
         a.with_outage.to_string(),
         a.complete.to_string(),
         a.collisions.to_string(),
+        format!("{:.4}", a.bound_mean),
+        format!("{:.4}", a.gap_mean),
         wins.to_string(),
         failed.to_string(),
     ]
@@ -344,7 +354,7 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
     for b in (0..kept.len()).filter_map(best) {
         wins[b] += 1;
     }
-    let rows: Vec<[String; 12]> =
+    let rows: Vec<[String; 14]> =
         aggregates.iter().zip(wins.iter().zip(&failed)).map(|(a, (w, f))| cells(a, *w, *f)).collect();
 
     let mut csv = COLUMNS.join(",") + "\n";
@@ -361,7 +371,7 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
     }
     if let Some(out) = &o.out {
         let mut runs = String::from(
-            "router,scenario,name,connected_fraction,longest_outage,reward_mean,reward_min,router_effort,mission_complete,completion_time,collisions,steps,error\n",
+            "router,scenario,name,connected_fraction,coverage_bound,gap_to_bound,longest_outage,reward_mean,reward_min,router_effort,mission_complete,completion_time,collisions,steps,error\n",
         );
         for (r, router) in o.routers.iter().enumerate() {
             for (s, result) in results[r * n..(r + 1) * n].iter().enumerate() {
@@ -369,17 +379,22 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
                     Ok(summary) => summary,
                     Err(e) => {
                         let (label, file) = (csv_field(&router.label), csv_field(&files[s].display().to_string()));
-                        let _ = writeln!(runs, "{label},{file},,,,,,,,,,,{}", csv_field(e));
+                        let _ = writeln!(runs, "{label},{file},,,,,,,,,,,,,{}", csv_field(e));
                         continue;
                     }
                 };
+                let bound = summary.coverage_bound.map_or(String::new(), |b| b.to_string());
+                let gap =
+                    summary.coverage_bound.map_or(String::new(), |b| (b - summary.connected_fraction).to_string());
                 let _ = writeln!(
                     runs,
-                    "{},{},{},{},{},{},{},{},{},{},{},{},",
+                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},",
                     csv_field(&router.label),
                     csv_field(&files[s].display().to_string()),
                     csv_field(&summary.scenario),
                     summary.connected_fraction,
+                    bound,
+                    gap,
                     summary.longest_outage,
                     summary.reward_mean,
                     summary.reward_min,
@@ -402,7 +417,7 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
 }
 
 /// A plain-text table with aligned columns, one router per row.
-fn table(rows: &[[String; 12]]) -> String {
+fn table(rows: &[[String; 14]]) -> String {
     let headers = [
         "router",
         "n",
@@ -414,6 +429,8 @@ fn table(rows: &[[String; 12]]) -> String {
         "with outage",
         "complete",
         "collisions",
+        "bound",
+        "gap",
         "wins",
         "failed",
     ];

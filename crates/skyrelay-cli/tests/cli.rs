@@ -435,6 +435,8 @@ fn generate_train_compare() {
         "--router",
         "centroid",
         "--router",
+        "mec",
+        "--router",
         "lspi:p.json",
         "--router",
         "lspi-online:p.json",
@@ -453,8 +455,9 @@ fn generate_train_compare() {
     assert!(header.starts_with(
         "router,scenarios,connected_fraction_mean,connected_fraction_min,longest_outage_max,reward_mean,router_effort_mean,scenarios_with_outage"
     ));
-    assert_eq!(csv.lines().count(), 6);
-    assert_eq!(std::fs::read_to_string(dir.join("cmp/runs.csv")).unwrap().lines().count(), 16);
+    assert!(header.contains(",coverage_bound_mean,gap_to_bound_mean,"), "{header}");
+    assert_eq!(csv.lines().count(), 7);
+    assert_eq!(std::fs::read_to_string(dir.join("cmp/runs.csv")).unwrap().lines().count(), 19);
     assert!(std::fs::read_to_string(dir.join("cmp/compare.md")).unwrap().contains("| potential | 3 |"));
 
     // A scenario that fails (here: it overflows double precision) is

@@ -15,7 +15,7 @@ use skyrelay::router::{RouterContext, RouterController};
 use std::path::PathBuf;
 
 /// The controller spec for a built-in router name: `potential`,
-/// `centroid` (the scenario's gains when it flies that router, the
+/// `centroid`, `mec` (the scenario's gains when it flies that router, the
 /// defaults otherwise), `lspi[:POLICY]` (frozen, shielded),
 /// `lspi-bare[:POLICY]`, `lspi-online[:POLICY]`,
 /// `lspi-online-bare[:POLICY]` (docs/lspi.md).
@@ -37,7 +37,7 @@ pub fn builtin(name: &str, scenario: &Scenario) -> PyResult<RouterSpec> {
         "lspi-online-bare" => (true, false),
         _ => {
             return Err(value_error(format!(
-                "unknown router {name:?}, expected potential, centroid, lspi[:POLICY], lspi-bare[:POLICY], \
+                "unknown router {name:?}, expected potential, centroid, mec, lspi[:POLICY], lspi-bare[:POLICY], \
                  lspi-online[:POLICY], lspi-online-bare[:POLICY], or a callable"
             )));
         }

@@ -68,6 +68,7 @@
 
 pub mod agent;
 pub mod comms;
+pub mod enclosing;
 pub mod environment;
 pub mod fsio;
 pub mod generate;

@@ -25,6 +25,13 @@ pub struct Summary {
     pub target_times: Vec<Option<f64>>,
     /// Fraction of rows with the network connected (Def. 3.3).
     pub connected_fraction: f64,
+    /// Fraction of rows where the sensors' minimum enclosing circle has
+    /// radius at most the router's coverage radius: an upper bound on the
+    /// connected fraction of any single router on this run
+    /// ([`crate::enclosing`]); null when not computed (older files, or a
+    /// recorder made without a coverage radius).
+    #[serde(default)]
+    pub coverage_bound: Option<f64>,
     /// Per sensor, the fraction of rows in which it was covered.
     pub coverage_fraction: Vec<f64>,
     /// Longest run of consecutive rows not connected, times dt (s).
@@ -95,6 +102,11 @@ pub struct SummaryRecorder {
     previous_effort: Option<f64>,
     target_times: Vec<Option<f64>>,
     completion_time: Option<f64>,
+    /// `delta_r` (m) for the coverage bound, and the rows within it.
+    coverage_radius: Option<f64>,
+    bound_rows: usize,
+    /// Scratch: the sensors' xy positions of a row.
+    points: Vec<glam::DVec2>,
 }
 
 fn min_opt(a: Option<f64>, b: Option<f64>) -> Option<f64> {
@@ -105,9 +117,17 @@ fn min_opt(a: Option<f64>, b: Option<f64>) -> Option<f64> {
 }
 
 impl SummaryRecorder {
-    /// A recorder for a run of `scenario`.
+    /// A recorder for a run of `scenario`, with its coverage bound.
     pub fn for_scenario(scenario: &crate::scenario::Scenario) -> Self {
         Self::new(&scenario.name, scenario.integrator.method.name(), scenario.targets.len(), scenario.dt)
+            .with_coverage_bound(scenario.router.coverage_radius)
+    }
+
+    /// Also computes the coverage bound for a router of coverage radius
+    /// `delta_r` (m).
+    pub fn with_coverage_bound(mut self, delta_r: f64) -> Self {
+        self.coverage_radius = Some(delta_r);
+        self
     }
 
     /// A recorder for a scenario with `targets` targets and step `dt` (s).
@@ -131,6 +151,9 @@ impl SummaryRecorder {
             previous_effort: None,
             target_times: vec![None; targets],
             completion_time: None,
+            coverage_radius: None,
+            bound_rows: 0,
+            points: Vec::new(),
         }
     }
 
@@ -147,6 +170,7 @@ impl SummaryRecorder {
             completion_time: self.completion_time,
             target_times: self.target_times.clone(),
             connected_fraction: self.connected_rows as f64 / rows,
+            coverage_bound: self.coverage_radius.map(|_| self.bound_rows as f64 / rows),
             coverage_fraction: self.covered_rows.iter().map(|c| *c as f64 / rows).collect(),
             longest_outage: self.longest_outage as f64 * self.dt,
             min_obstacle_clearance: self.min_clearance,
@@ -181,6 +205,12 @@ impl Recorder for SummaryRecorder {
         } else {
             self.outage += 1;
             self.longest_outage = self.longest_outage.max(self.outage);
+        }
+        if let Some(delta_r) = self.coverage_radius {
+            self.points.clear();
+            self.points.extend(f.sensors.iter().map(|s| glam::DVec2::new(s.x, s.y)));
+            let fits = crate::enclosing::min_enclosing_circle(&self.points).is_none_or(|c| c.radius <= delta_r);
+            self.bound_rows += usize::from(fits);
         }
         self.min_clearance = min_opt(self.min_clearance, f.min_clearance);
         self.min_separation = min_opt(self.min_separation, f.min_separation);

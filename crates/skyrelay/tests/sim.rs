@@ -342,3 +342,58 @@ fn cancelling_stops_a_long_step_promptly() {
     let waited = stopped.duration_since(raised);
     assert!(waited < std::time::Duration::from_secs(2), "stopped {waited:?} after the flag");
 }
+
+/// The coverage bound in the summary is the fraction of rows whose
+/// sensors fit in a circle of the coverage radius, recomputed here by brute
+/// force over every circle on two or three of the recorded positions.
+#[test]
+fn the_coverage_bound_is_recomputed_from_the_recorded_positions() {
+    use skyrelay::glam::DVec2;
+    let mut s =
+        skyrelay::Scenario::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper.toml"))
+            .unwrap();
+    s.router.coverage_radius = 0.6;
+    let mut mem = MemoryRecorder::default();
+    let mut sum = SummaryRecorder::for_scenario(&s);
+    Simulation::new(&s).run(&mut (&mut mem, &mut sum)).unwrap();
+    let summary = sum.finish(0.0);
+    let smallest = |p: &[DVec2]| -> f64 {
+        let fits = |c: DVec2, r: f64| p.iter().all(|q| q.distance(c) <= r * (1.0 + 1e-12));
+        let mut best = f64::INFINITY;
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                let (c, r) = ((p[i] + p[j]) / 2.0, p[i].distance(p[j]) / 2.0);
+                if fits(c, r) {
+                    best = best.min(r);
+                }
+                for k in j + 1..p.len() {
+                    let (a, b) = (p[j] - p[i], p[k] - p[i]);
+                    let d = 2.0 * a.perp_dot(b);
+                    if d.abs() > 1e-12 {
+                        let c = p[i]
+                            + DVec2::new(
+                                b.y * a.length_squared() - a.y * b.length_squared(),
+                                a.x * b.length_squared() - b.x * a.length_squared(),
+                            ) / d;
+                        let r = c.distance(p[i]);
+                        if fits(c, r) {
+                            best = best.min(r);
+                        }
+                    }
+                }
+            }
+        }
+        best
+    };
+    let rows = mem.rows.len();
+    let within = (0..rows)
+        .filter(|&k| {
+            let pts: Vec<DVec2> = mem.sensors_at(k).iter().map(|f| DVec2::new(f.x, f.y)).collect();
+            smallest(&pts) <= 0.6
+        })
+        .count();
+    let bound = summary.coverage_bound.expect("computed for a scenario");
+    assert!((bound - within as f64 / rows as f64).abs() <= 1e-12, "{bound} vs {within}/{rows}");
+    assert!(bound < 1.0 && bound > 0.5, "a radius that the team sometimes outgrows: {bound}");
+    assert!(summary.connected_fraction <= bound, "no router beats the bound");
+}

@@ -10,6 +10,9 @@
 //! Built in, each in its own file:
 //! - [`potential`]: the potential router the paper simulated (eqs. 24-26);
 //! - [`centroid`]: a PD law to the sensors' centroid, a geometric baseline;
+//! - [`mec`]: a PD law to the centre of the sensors' minimum enclosing
+//!   circle, leading the team, with an acceleration limit: the strong
+//!   baseline;
 //! - the LSPI router (Algorithm 2), [`crate::lspi::pilot::LspiPilot`].
 //!
 //! [`registry`] maps a scenario's `controller = "..."` to one of them. A
@@ -18,6 +21,7 @@
 //! `examples/custom_router.rs`).
 
 pub mod centroid;
+pub mod mec;
 pub mod potential;
 pub mod registry;
 

@@ -10,6 +10,7 @@
 //! the registry.
 
 use super::centroid::{CentroidGains, CentroidRouter};
+use super::mec::{MecGains, MecRouter};
 use super::potential::{PotentialGains, PotentialRouter};
 use super::{Gain, RouterController};
 use crate::lspi::pilot::{LspiPilot, LspiSettings};
@@ -24,11 +25,13 @@ pub enum RouterSpec {
     Centroid(CentroidGains),
     /// Online LSPI (Algorithm 2), trained or learning.
     Lspi(Box<LspiSettings>),
+    /// A PD law to the sensors' minimum enclosing circle ([`super::mec`]).
+    Mec(MecGains),
 }
 
 impl RouterSpec {
     /// The names `controller` accepts, in the order of the variants.
-    pub const NAMES: [&'static str; 3] = ["potential", "centroid", "lspi"];
+    pub const NAMES: [&'static str; 4] = ["potential", "centroid", "lspi", "mec"];
 
     /// The controller's name, as in the scenario file.
     pub fn name(&self) -> &'static str {
@@ -36,6 +39,7 @@ impl RouterSpec {
             RouterSpec::Potential(_) => "potential",
             RouterSpec::Centroid(_) => "centroid",
             RouterSpec::Lspi(_) => "lspi",
+            RouterSpec::Mec(_) => "mec",
         }
     }
 
@@ -46,6 +50,7 @@ impl RouterSpec {
         match name {
             "potential" => Some(&PotentialGains::KEYS),
             "centroid" => Some(&CentroidGains::KEYS),
+            "mec" => Some(&MecGains::KEYS),
             _ => None,
         }
     }
@@ -56,6 +61,7 @@ impl RouterSpec {
         match name {
             "potential" => Some(RouterSpec::Potential(PotentialGains::from_values(values.try_into().ok()?))),
             "centroid" => Some(RouterSpec::Centroid(CentroidGains::from_values(values.try_into().ok()?))),
+            "mec" => Some(RouterSpec::Mec(MecGains::from_values(values.try_into().ok()?))),
             _ => None,
         }
     }
@@ -72,6 +78,7 @@ impl RouterSpec {
         let values = match self {
             RouterSpec::Potential(g) => g.values().to_vec(),
             RouterSpec::Centroid(g) => g.values().to_vec(),
+            RouterSpec::Mec(g) => g.values().to_vec(),
             RouterSpec::Lspi(_) => return None,
         };
         let keys = Self::gain_keys(self.name()).expect("a router with gains has their keys");
@@ -85,6 +92,7 @@ impl RouterSpec {
             RouterSpec::Potential(gains) => Box::new(PotentialRouter { gains: *gains }),
             RouterSpec::Centroid(gains) => Box::new(CentroidRouter { gains: *gains }),
             RouterSpec::Lspi(settings) => Box::new(LspiPilot::new(settings, seed)),
+            RouterSpec::Mec(gains) => Box::new(MecRouter::new(*gains)),
         }
     }
 }
@@ -99,6 +107,7 @@ mod tests {
             RouterSpec::Potential(PotentialGains::PAPER),
             RouterSpec::Centroid(CentroidGains::DEFAULT),
             RouterSpec::Lspi(Box::new(LspiSettings::untrained())),
+            RouterSpec::Mec(MecGains::DEFAULT),
         ];
         for (spec, name) in specs.iter().zip(RouterSpec::NAMES) {
             assert_eq!(spec.name(), name);

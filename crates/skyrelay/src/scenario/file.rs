@@ -160,6 +160,7 @@ pub struct RouterTable {
     pub controller: Option<S<String>>,
     pub potential: Option<S<GainTable>>,
     pub centroid: Option<S<GainTable>>,
+    pub mec: Option<S<GainTable>>,
     pub lspi: Option<S<LspiTable>>,
 }
 
@@ -169,6 +170,7 @@ impl RouterTable {
         match name {
             "potential" => self.potential.as_ref(),
             "centroid" => self.centroid.as_ref(),
+            "mec" => self.mec.as_ref(),
             _ => None,
         }
     }
