@@ -5,7 +5,7 @@
 # coverage radius 0.7 m). The mec gains were tuned on the training set
 # (generate --seed 1), never on these.
 #
-#   scripts/coverage-table.sh [WORK_DIR]     (default: runs/coverage; about a minute)
+#   scripts/coverage-table.sh [WORK_DIR]     (default: runs/coverage; about 2 minutes)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 work="${1:-runs/coverage}"
@@ -20,7 +20,14 @@ mkdir -p "$work/hard"
 for f in "$work"/big/*.toml; do
     sed 's/^coverage_radius = .*/coverage_radius = 0.7/' "$f" > "$work/hard/$(basename "$f")"
 done
-routers=(--router potential --router centroid --router mec --router lspi --router lspi-bare)
+# The learned router measured from the enclosing circle's centre instead
+# of the centroid (docs/coverage.md), trained like the shipped policy.
+"$bin" generate --count 200 --seed 1 --out "$work/train" -q
+printf '[lspi]\nreference = "mec"\n' > "$work/lspi-mec.toml"
+"$bin" train "$work/train" --episodes 200 --seed 1 --config "$work/lspi-mec.toml" \
+    --out "$work/lspi-mec.json" -q
+routers=(--router potential --router centroid --router mec --router lspi --router lspi-bare
+    --router "lspi:$work/lspi-mec.json" --router "lspi-bare:$work/lspi-mec.json")
 for set in eval2 eval3 hard; do
     "$bin" compare "$work/$set" "${routers[@]}" -q --out "$work/compare-$set"
 done

@@ -61,10 +61,34 @@ impl VelocityFrame {
     }
 }
 
+/// The point of the team the router's offset `e` is measured from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Reference {
+    /// The sensors' centroid `mean_i p_i` (default).
+    #[default]
+    Centroid,
+    /// The centre of the sensors' minimum enclosing circle
+    /// ([`crate::enclosing`]): what the coverage bound and the `mec` router
+    /// look at (docs/coverage.md).
+    Mec,
+}
+
+impl Reference {
+    /// The name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Reference::Centroid => "centroid",
+            Reference::Mec => "mec",
+        }
+    }
+}
+
 /// The router's decision problem as the learner sees it: everything needed
 /// to rebuild the features and actions of a policy (docs/model.md §5).
 ///
-/// - State `x = [e_x, e_y, w_x, w_y]`, with `e = p_r - mean_i p_i` (m) and
+/// - State `x = [e_x, e_y, w_x, w_y]`, with `e = p_r - c` (m), `c` the
+///   team's [`Reference`] point (the centroid `mean_i p_i` by default), and
 ///   `w` the router's xy velocity, relative to the team's mean velocity
 ///   ([`VelocityFrame`], m/s).
 /// - Actions: the `levels x levels` grid of xy accelerations with each
@@ -95,6 +119,8 @@ pub struct RouterMdp {
     pub gamma: f64,
     /// Learn on the mirror-reflected state (see above).
     pub mirror: bool,
+    /// The team's point `e` is measured from.
+    pub reference: Reference,
 }
 
 impl RouterMdp {
@@ -135,6 +161,7 @@ impl RouterMdp {
             grid: Self::default_grid(),
             gamma: Self::GAMMA,
             mirror: true,
+            reference: Reference::Centroid,
         }
     }
 
@@ -190,7 +217,14 @@ impl RouterMdp {
     /// The learner's state `x` (see [`RouterMdp`]).
     pub fn state(&self, router: &MobileRouter, sensors: &[MobileSensor]) -> [f64; STATE_DIM] {
         let (centroid, team_velocity) = team_mean(sensors);
-        let e = router.position.truncate() - centroid;
+        let c = match self.reference {
+            Reference::Centroid => centroid,
+            Reference::Mec => {
+                let points: Vec<DVec2> = sensors.iter().map(|s| s.position).collect();
+                crate::enclosing::min_enclosing_circle(&points).map_or(centroid, |circle| circle.center)
+            }
+        };
+        let e = router.position.truncate() - c;
         let mut w = router.velocity.truncate();
         if self.velocity == VelocityFrame::Relative {
             w -= team_velocity;
@@ -248,7 +282,15 @@ mod tests {
         assert_eq!(x[1], -0.5);
         assert!((x[2] - 0.2).abs() < 1e-15);
         assert!((x[3] + 0.3).abs() < 1e-15);
-        let abs = RouterMdp { velocity: VelocityFrame::Absolute, ..mdp }.state(&router, &sensors);
+        let abs = RouterMdp { velocity: VelocityFrame::Absolute, ..mdp.clone() }.state(&router, &sensors);
         assert_eq!([abs[2], abs[3]], [0.3, -0.1]);
+        // From the enclosing circle's centre: two sensors are a diameter,
+        // centre (0, 1), which here is also the centroid; a third sensor
+        // inside the circle moves the centroid but not the centre.
+        let three = [sensors[0], sensors[1], MobileSensor { position: DVec2::new(0.0, 1.5), ..sensors[0] }];
+        let mec = RouterMdp { reference: Reference::Mec, ..mdp.clone() }.state(&router, &three);
+        assert!((mec[0] - 0.5).abs() < 1e-12 && (mec[1] + 0.5).abs() < 1e-12, "{mec:?}");
+        let cen = mdp.state(&router, &three);
+        assert!((cen[1] - (0.5 - 3.5 / 3.0)).abs() < 1e-12, "{cen:?}");
     }
 }

@@ -10,7 +10,7 @@
 
 use super::features::{Axis, RbfGrid};
 use super::learner::LearnerState;
-use super::{RouterMdp, STATE_DIM, VelocityFrame, statistics};
+use super::{Reference, RouterMdp, STATE_DIM, VelocityFrame, statistics};
 use crate::fsio::{read_input, write_atomic};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -146,6 +146,10 @@ struct PolicyFile {
     velocity: String,
     gamma: f64,
     mirror: bool,
+    /// The team's reference point; absent means the centroid (files
+    /// before it, and centroid policies, which stay as they were).
+    #[serde(default, skip_serializing_if = "is_centroid")]
+    reference: Reference,
     /// One axis per state dimension: `e_x, e_y, w_x, w_y`.
     features: Vec<Axis>,
     theta: Vec<f64>,
@@ -158,6 +162,10 @@ struct PolicyFile {
     /// Version 3: the learner-statistics file beside it, if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     statistics: Option<StatisticsField>,
+}
+
+fn is_centroid(r: &Reference) -> bool {
+    *r == Reference::Centroid
 }
 
 /// The learner-statistics file of the policy file `path`: beside it, with
@@ -301,6 +309,7 @@ impl Policy {
             grid,
             gamma: file.gamma,
             mirror: file.mirror,
+            reference: file.reference,
         };
         check_mdp(&mdp).map_err(|e| invalid(e.to_string()))?;
         if file.theta.len() != mdp.n_features() {
@@ -348,6 +357,7 @@ impl Policy {
             velocity: self.mdp.velocity.name().into(),
             gamma: self.mdp.gamma,
             mirror: self.mdp.mirror,
+            reference: self.mdp.reference,
             features: self.mdp.grid.axes().to_vec(),
             theta: self.theta.clone(),
             checksum: String::new(),
@@ -506,6 +516,16 @@ mod tests {
         let mut bytes = text.clone().into_bytes();
         bytes[digit] = if bytes[digit] == b'9' { b'8' } else { bytes[digit] + 1 };
         assert!(err(std::str::from_utf8(&bytes).unwrap()).contains("checksum mismatch"));
+    }
+
+    #[test]
+    fn the_reference_point_round_trips_and_centroid_files_do_not_name_it() {
+        let p = sample();
+        assert!(!p.to_json().contains("reference"), "centroid policies keep their old text and checksum");
+        let mec = Policy { mdp: RouterMdp { reference: Reference::Mec, ..p.mdp.clone() }, ..p };
+        let text = mec.to_json();
+        assert!(text.contains("\"reference\": \"mec\""));
+        assert_eq!(Policy::from_json(&text, Path::new("m.json")).unwrap(), mec);
     }
 
     #[test]

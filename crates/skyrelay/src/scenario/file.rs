@@ -187,6 +187,7 @@ pub struct LspiTable {
     pub levels: Option<S<i64>>,
     pub velocity: Option<S<VelocityFrame>>,
     pub mirror: Option<S<bool>>,
+    pub reference: Option<S<crate::lspi::Reference>>,
     pub centres: Option<S<Vec<Vec<f64>>>>,
     pub widths: Option<S<Vec<f64>>>,
     pub gamma: Option<S<f64>>,

@@ -723,6 +723,7 @@ impl Ctx<'_> {
         self.agrees("velocity", &t.velocity, &mdp.velocity)?;
         self.agrees("gamma", &t.gamma, &mdp.gamma)?;
         self.agrees("mirror", &t.mirror, &mdp.mirror)?;
+        self.agrees("reference", &t.reference, &mdp.reference)?;
         self.agrees("centres", &t.centres, &centres)?;
         self.agrees("widths", &t.widths, &widths)
     }
@@ -791,7 +792,8 @@ impl Ctx<'_> {
             t.centres.as_ref().map(|c| c.span()).or(t.widths.as_ref().map(|w| w.span())).unwrap_or_default();
         let grid = RbfGrid::new(axes).map_err(|e| self.err(grid_span.clone(), e.to_string()))?;
         let mirror = t.mirror.as_ref().map_or(d.mirror, |m| *m.get_ref());
-        let mdp = RouterMdp { decision_period, accel, levels, velocity, grid, gamma, mirror };
+        let reference = t.reference.as_ref().map_or(d.reference, |r| *r.get_ref());
+        let mdp = RouterMdp { decision_period, accel, levels, velocity, grid, gamma, mirror, reference };
         check_mdp(&mdp).map_err(|e| self.err(grid_span, e.to_string()))?;
         Ok(mdp)
     }

@@ -94,6 +94,7 @@ fn lspi(l: &LspiSettings) -> String {
         keys.push(format!("levels = {}", m.levels));
         keys.push(format!("velocity = \"{}\"", m.velocity.name()));
         keys.push(format!("mirror = {}", m.mirror));
+        keys.push(format!("reference = \"{}\"", m.reference.name()));
         let centres: Vec<String> = m.grid.axes().iter().map(|a| list(a.centres.iter().copied())).collect();
         keys.push(format!("centres = [{}]", centres.join(", ")));
         keys.push(format!("widths = {}", list(m.grid.axes().iter().map(|a| a.width))));
