@@ -23,6 +23,7 @@ def test_arrays_have_the_documented_shapes(short_paper):
     assert r.connected.shape == (n,) and r.reward.shape == (n,)
     assert r.summary["steps"] == short_paper.steps
     assert r.summary["connected_fraction"] == pytest.approx(r.connected.mean())
+    assert r.summary["connected_fraction"] <= r.summary["coverage_bound"] <= 1.0
 
 
 def test_same_numbers_as_the_written_trajectory_bit_for_bit(short_paper, tmp_path):
@@ -85,7 +86,7 @@ def test_an_object_with_control_and_builtin_names(short_paper):
 
     r = skyrelay.run(short_paper, router=Hover())
     assert np.all(r.routers[:, 0, 6:] == 0.0)
-    for name in ["potential", "centroid", "lspi", "lspi-bare"]:
+    for name in ["potential", "centroid", "mec", "lspi", "lspi-bare"]:
         assert skyrelay.run(short_paper, router=name).summary["steps"] == 500
     assert skyrelay.run(short_paper, integrator="rk4").summary["integrator"] == "rk4"
 

@@ -137,7 +137,7 @@ fn run_each(
 /// means over every episode (the curve's baseline) and the report's text.
 fn report(
     rows: &[Row],
-    policy: &Policy,
+    (policy, path): (&Policy, &Path),
     scenarios: &[Scenario],
     files: &[PathBuf],
 ) -> Result<(Baseline, String), Failure> {
@@ -146,7 +146,8 @@ fn report(
     let k = SUMMARY_EPISODES.min(rows.len());
     let (first, last) = (&rows[..k], &rows[rows.len() - k..]);
     // Flown as a scenario would fly it: frozen, with the shield.
-    let frozen_settings = LspiSettings::from_policy(policy, PolicySource::Untrained, false).map_err(runtime)?;
+    let frozen_settings =
+        LspiSettings::from_policy(policy, PolicySource::File(path.to_path_buf()), false).map_err(runtime)?;
     let frozen = RouterChoice::lspi("final policy", frozen_settings);
     let frozen_runs = run_each(&frozen, last.iter().map(|r| r.scenario), scenarios, files)?;
     let span = |rows: &[Row]| format!("{}-{}", rows[0].episode, rows[rows.len() - 1].episode);
@@ -251,7 +252,7 @@ pub fn train(o: TrainOptions) -> Result<(), Failure> {
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
     save(&mut trained, &curve, &curve_path, Some(&o.out))?;
-    let (baseline, summary) = report(&curve.rows, &trained.policy, &scenarios, &files)?;
+    let (baseline, summary) = report(&curve.rows, (&trained.policy, &o.out), &scenarios, &files)?;
     draw_curve(&figure, "LSPI training", &curve.rows, &baseline)?;
     if !o.quiet {
         let info = trained.policy.training.as_ref().expect("trained");

@@ -310,12 +310,6 @@ impl LspiPilot {
         self.pending = Some(proposed);
         std::mem::swap(&mut self.psi, &mut self.psi_prev);
     }
-
-    /// Whether the shield admitted the action applied at the last decision
-    /// (true without a shield or before any decision).
-    pub fn last_action_admitted(&self) -> bool {
-        self.shield.is_none() || self.pending.is_none() || self.excess[self.action] <= self.admit
-    }
 }
 
 impl RouterController for LspiPilot {
