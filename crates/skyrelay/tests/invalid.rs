@@ -94,6 +94,12 @@ fn lspi_tables() {
     lspi_case("epsilon = { decay = 1.5 }", "epsilon decay must be in [0, 1]");
     lspi_case("solver = \"qr\"", "unknown variant `qr`");
     lspi_case("bogus = 1", "unknown field `bogus`");
+    lspi_case("learn = true, forgetting = 0.0", "forgetting must be in (0, 1]");
+    lspi_case("forgetting = 1.5", "forgetting must be in (0, 1]");
+    lspi_case("shield_margin = 1.0", "shield_margin must be in [0, 1)");
+    lspi_case("shield = \"on\"", "invalid type");
+    lspi_case("reference = \"mec\"", "does not match the policy's reference");
+    lspi_case("policy = \"none\", learn = true, reference = \"median\"", "unknown variant `median`");
 }
 
 #[test]

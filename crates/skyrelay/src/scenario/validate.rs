@@ -688,7 +688,7 @@ impl Ctx<'_> {
             Some(f) => return Err(self.err(f.span(), format!("forgetting must be in (0, 1], got {}", f.get_ref()))),
         };
         let margin = match &t.shield_margin {
-            None => Shield::MARGIN,
+            None => LspiSettings::default_shield(policy.as_ref()).margin,
             Some(m) if (0.0..1.0).contains(m.get_ref()) => *m.get_ref(),
             Some(m) => {
                 return Err(self.err(m.span(), format!("shield_margin must be in [0, 1), got {}", m.get_ref())));
@@ -696,8 +696,6 @@ impl Ctx<'_> {
         };
         // On by default whenever the router flies (frozen or learning);
         // training, in simulation, explores freely unless told otherwise.
-        let margin =
-            if t.shield_margin.is_some() { margin } else { LspiSettings::default_shield(policy.as_ref()).margin };
         let shield = t.shield.as_ref().map_or(!training, |s| *s.get_ref()).then_some(Shield { margin });
         let learner = LspiConfig { gamma: mdp.gamma, k_theta, beta_gamma, epsilon, solver, forgetting };
         // Learning on from a policy continues its statistics.
