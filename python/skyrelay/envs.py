@@ -63,6 +63,14 @@ def _counts(generate):
     return tuple(pair(merged[k]) for k in ("sensors", "obstacles", "targets"))
 
 
+def _source(scenario, generate):
+    """The fixed scenario or the generate counts, exactly one of them."""
+    scenario, counts = _scenario(scenario), _counts(generate)
+    if (scenario is None) == (counts is None):
+        raise ValueError("give scenario=... or generate={...} (exactly one)")
+    return scenario, counts
+
+
 def _spaces(max_sensors: int, action: str, n_actions: int):
     low = np.full(OBS_ROUTER + OBS_PER_SENSOR * max_sensors, -BOUND, dtype=np.float32)
     high = np.full_like(low, BOUND)
@@ -109,10 +117,7 @@ class RouterEnv(gym.Env):
         render_mode: str | None = None,
         render_width: int = 480,
     ):
-        scenario = _scenario(scenario)
-        counts = _counts(generate)
-        if (scenario is None) == (counts is None):
-            raise ValueError("give scenario=... or generate={...} (exactly one)")
+        scenario, counts = _source(scenario, generate)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode {render_mode!r}, expected None or 'rgb_array'")
         self._core = EnvCore(scenario, counts, action, max_accel, frame_skip, max_sensors)
@@ -165,10 +170,7 @@ class RouterVectorEnv(gym.vector.VectorEnv):
         frame_skip: int = 1,
         max_sensors: int | None = None,
     ):
-        scenario = _scenario(scenario)
-        counts = _counts(generate)
-        if (scenario is None) == (counts is None):
-            raise ValueError("give scenario=... or generate={...} (exactly one)")
+        scenario, counts = _source(scenario, generate)
         self._core = VecEnvCore(num_envs, scenario, counts, action, max_accel, frame_skip, max_sensors)
         probe = EnvCore(scenario, counts, action, max_accel, frame_skip, max_sensors)
         self.num_envs = num_envs

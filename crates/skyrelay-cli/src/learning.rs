@@ -7,8 +7,7 @@ use rayon::prelude::*;
 use skyrelay::Scenario;
 use skyrelay::fsio::write_atomic;
 use skyrelay::generate::{self, Counts};
-use skyrelay::lspi::pilot::{LspiSettings, PolicySource};
-use skyrelay::lspi::policy::Policy;
+use skyrelay::lspi::pilot::LspiSettings;
 use skyrelay::metrics::Summary;
 use skyrelay::output::{OutputError, prepare_run_dir};
 use skyrelay::router::registry::RouterSpec;
@@ -132,14 +131,7 @@ pub(crate) fn progress(total: u64, quiet: bool) -> ProgressBar {
 pub struct RouterChoice {
     /// The name as given (`potential`, `lspi:POLICY`, ...).
     pub label: String,
-    kind: Choice,
-}
-
-#[derive(Debug, Clone)]
-enum Choice {
-    /// A built-in router flown with gains, with its default gains.
-    Gains(RouterSpec),
-    Lspi(Box<LspiSettings>),
+    spec: RouterSpec,
 }
 
 impl RouterChoice {
@@ -147,18 +139,18 @@ impl RouterChoice {
     /// when it flies it).
     pub fn potential() -> Self {
         let spec = RouterSpec::with_default_gains("potential").expect("a built-in router");
-        RouterChoice { label: "potential".into(), kind: Choice::Gains(spec) }
+        RouterChoice { label: "potential".into(), spec }
     }
 
     /// An LSPI router as set up by `settings`.
     pub fn lspi(label: &str, settings: LspiSettings) -> Self {
-        RouterChoice { label: label.into(), kind: Choice::Lspi(Box::new(settings)) }
+        RouterChoice { label: label.into(), spec: RouterSpec::Lspi(Box::new(settings)) }
     }
 
-    /// Runs `scenario` with this router; the error names the file and
-    /// router.
+    /// Runs `scenario` with this router ([`RouterSpec::with_gains_of`] the
+    /// scenario's own); the error names the file and router.
     pub fn summarize(&self, scenario: &Scenario, file: &Path) -> Result<Summary, String> {
-        let controller = self.spec(scenario).build(scenario.seed);
+        let controller = self.spec.with_gains_of(&scenario.router.controller).build(scenario.seed);
         Simulation::builder(scenario)
             .router(controller)
             .build()
@@ -166,63 +158,11 @@ impl RouterChoice {
             .map(|(summary, _)| summary)
             .map_err(|e| format!("{} with {}: {e}", file.display(), self.label))
     }
-
-    /// The controller for `scenario`: a router flown with gains takes the
-    /// scenario's when it flies that controller (the defaults otherwise), an
-    /// LSPI router as chosen.
-    fn spec(&self, scenario: &Scenario) -> RouterSpec {
-        match &self.kind {
-            Choice::Gains(spec) if scenario.router.controller.name() == spec.name() => {
-                scenario.router.controller.clone()
-            }
-            Choice::Gains(spec) => spec.clone(),
-            Choice::Lspi(l) => RouterSpec::Lspi(l.clone()),
-        }
-    }
 }
 
-/// Parses `potential`, `centroid`, `lspi[:POLICY]` (frozen, with the
-/// shield; the shipped policy when no file is named), `lspi-bare[:POLICY]`
-/// (frozen, without the shield), `lspi-online[:POLICY]` (learning during
-/// each run with the shield, from scratch when no file is named, from the
-/// policy's saved statistics otherwise) or `lspi-online-bare[:POLICY]` (the
-/// same without the shield: the paper's bare Algorithm 2).
+/// Parses a router name ([`RouterSpec::from_name`]).
 pub fn parse_router(text: &str) -> Result<RouterChoice, String> {
-    let (name, file) = match text.split_once(':') {
-        Some((n, f)) => (n, Some(PathBuf::from(f))),
-        None => (text, None),
-    };
-    let gains = if file.is_none() { RouterSpec::with_default_gains(name) } else { None };
-    if let Some(spec) = gains {
-        return Ok(RouterChoice { label: text.to_string(), kind: Choice::Gains(spec) });
-    }
-    let (learn, shield) = match name {
-        "lspi" => (false, true),
-        "lspi-bare" => (false, false),
-        "lspi-online" => (true, true),
-        "lspi-online-bare" => (true, false),
-        _ => {
-            let gains: Vec<&str> =
-                RouterSpec::NAMES.into_iter().filter(|n| RouterSpec::gain_keys(n).is_some()).collect();
-            return Err(format!(
-                "unknown router `{text}`, expected {}, lspi[:POLICY], lspi-bare[:POLICY], lspi-online[:POLICY] or lspi-online-bare[:POLICY]",
-                gains.join(", ")
-            ));
-        }
-    };
-    let mut settings = match (&file, learn) {
-        (None, false) => LspiSettings::from_policy(Policy::builtin(), PolicySource::Builtin, false),
-        (None, true) => Ok(LspiSettings::untrained()),
-        (Some(f), _) => {
-            let policy = Policy::load(f).map_err(|e| e.to_string())?;
-            LspiSettings::from_policy(&policy, PolicySource::File(f.clone()), learn)
-        }
-    }
-    .map_err(|e| format!("{text}: {e}"))?;
-    if !shield {
-        settings.shield = None;
-    }
-    Ok(RouterChoice::lspi(text, settings))
+    Ok(RouterChoice { label: text.to_string(), spec: RouterSpec::from_name(text)? })
 }
 
 /// One router over all scenarios.

@@ -114,17 +114,7 @@ fn panel<DB: DrawingBackend>(
         .y_label_area_size(80)
         .build_cartesian_2d(x0..x1, lo - pad..hi + pad)
         .or_text()?;
-    chart
-        .configure_mesh()
-        .x_desc("episode")
-        .y_desc(y_desc)
-        .label_style(text(15, style::INK))
-        .axis_desc_style(text(17, style::INK))
-        .max_light_lines(2)
-        .light_line_style(RGBColor(240, 240, 240))
-        .bold_line_style(RGBColor(220, 220, 220))
-        .draw()
-        .or_text()?;
+    style::line_plot_mesh(&mut chart, "episode", y_desc)?;
     let faint = style::sensor(0).mix(0.35).filled();
     chart.draw_series(points.iter().zip(y).map(|(p, &v)| Circle::new((p.episode as f64, v), 2, faint))).or_text()?;
     let line = smoothed(y, win);

@@ -95,17 +95,7 @@ fn time_chart<'a, DB: DrawingBackend>(
         .y_label_area_size(80)
         .build_cartesian_2d(t0..t1, y_range.clone())
         .or_text()?;
-    chart
-        .configure_mesh()
-        .x_desc("time t (s)")
-        .y_desc(y_desc)
-        .label_style(text(15, style::INK))
-        .axis_desc_style(text(17, style::INK))
-        .max_light_lines(2)
-        .light_line_style(RGBColor(240, 240, 240))
-        .bold_line_style(RGBColor(220, 220, 220))
-        .draw()
-        .or_text()?;
+    style::line_plot_mesh(&mut chart, "time t (s)", y_desc)?;
     let spans = uncovered_spans(tr);
     let shade = style::OUTAGE.filled();
     chart

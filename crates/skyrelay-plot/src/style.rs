@@ -2,6 +2,7 @@
 
 use crate::{Drawn, OrText};
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font as plotters_register_font};
 use skyrelay::rundir::RunData;
@@ -21,6 +22,26 @@ pub fn register_font() {
         plotters_register_font(FAMILY, FontStyle::Normal, FONT)
             .unwrap_or_else(|_| unreachable!("the embedded font is a valid TrueType file"));
     });
+}
+
+/// The axes, grid and axis labels of the line plots (the time series and
+/// the learning curve).
+pub fn line_plot_mesh<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    x_desc: &str,
+    y_desc: &str,
+) -> Drawn {
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(text(15, INK))
+        .axis_desc_style(text(17, INK))
+        .max_light_lines(2)
+        .light_line_style(RGBColor(240, 240, 240))
+        .bold_line_style(RGBColor(220, 220, 220))
+        .draw()
+        .or_text()
 }
 
 /// Text of `size` pixels in `color`.

@@ -113,6 +113,23 @@ struct Env {
     scenario: Option<Scenario>,
 }
 
+/// Why an environment could not reset or step: bad input from Python
+/// (an action, a configuration; ValueError) or a simulation that failed
+/// (RuntimeError).
+enum EnvError {
+    Input(String),
+    Failed(String),
+}
+
+impl From<EnvError> for PyErr {
+    fn from(e: EnvError) -> PyErr {
+        match e {
+            EnvError::Input(m) => value_error(m),
+            EnvError::Failed(m) => runtime_error(m),
+        }
+    }
+}
+
 /// What a step gives back.
 #[derive(Clone, Copy, Default)]
 struct Outcome {
@@ -129,23 +146,24 @@ impl Env {
     /// Starts an episode: `seed` (or the next in this environment's
     /// sequence) draws a generated scenario; a fixed scenario is the same
     /// every time.
-    fn reset(&mut self, seed: Option<u64>) -> Result<(), String> {
+    fn reset(&mut self, seed: Option<u64>) -> Result<(), EnvError> {
         let seed = seed.unwrap_or(self.next_seed);
         self.next_seed = mix(seed);
         let scenario = match &self.source {
             Source::Fixed(s) => (**s).clone(),
             Source::Generated(counts) => {
-                let mut list = generate::scenarios(1, seed, counts, "env").map_err(|e| e.to_string())?;
+                let mut list =
+                    generate::scenarios(1, seed, counts, "env").map_err(|e| EnvError::Input(e.to_string()))?;
                 list.pop().expect("one scenario")
             }
         };
         if scenario.sensor_starts.len() > self.max_sensors {
-            return Err(format!(
+            return Err(EnvError::Input(format!(
                 "scenario {} has {} sensors, more than max_sensors = {}",
                 scenario.name,
                 scenario.sensor_starts.len(),
                 self.max_sensors
-            ));
+            )));
         }
         self.sim = Some(Simulation::builder(&scenario).router(Box::new(External::default())).build());
         self.scenario = Some(scenario);
@@ -153,29 +171,31 @@ impl Env {
     }
 
     /// The acceleration (m/s^2) of an action.
-    fn acceleration(&self, action: Action) -> Result<DVec3, String> {
+    fn acceleration(&self, action: Action) -> Result<DVec3, EnvError> {
+        let bad = |m: String| Err(EnvError::Input(m));
         match (&self.actions, action) {
             (Actions::Continuous(a), Action::Continuous(x, y)) => {
                 if !(x.is_finite() && y.is_finite()) {
-                    return Err(format!("action [{x}, {y}] is not finite"));
+                    return bad(format!("action [{x}, {y}] is not finite"));
                 }
                 Ok(DVec3::new(x.clamp(-1.0, 1.0) * a, y.clamp(-1.0, 1.0) * a, 0.0))
             }
             (Actions::Discrete(mdp), Action::Discrete(i)) => {
                 if i < 0 || i as usize >= mdp.n_actions() {
-                    return Err(format!("action {i} is outside 0..{}", mdp.n_actions()));
+                    return bad(format!("action {i} is outside 0..{}", mdp.n_actions()));
                 }
                 Ok(mdp.action(i as usize).extend(0.0))
             }
-            (Actions::Continuous(_), Action::Discrete(_)) => Err("this environment takes continuous actions".into()),
-            (Actions::Discrete(_), Action::Continuous(..)) => Err("this environment takes discrete actions".into()),
+            (Actions::Continuous(_), Action::Discrete(_)) => bad("this environment takes continuous actions".into()),
+            (Actions::Discrete(_), Action::Continuous(..)) => bad("this environment takes discrete actions".into()),
         }
     }
 
-    fn step(&mut self, action: Action) -> Result<Outcome, String> {
+    fn step(&mut self, action: Action) -> Result<Outcome, EnvError> {
         let u = self.acceleration(action)?;
-        let scenario = self.scenario.as_ref().ok_or("step before reset")?;
-        let sim = self.sim.as_mut().ok_or("step before reset")?;
+        let before_reset = || EnvError::Input("step before reset".into());
+        let scenario = self.scenario.as_ref().ok_or_else(before_reset)?;
+        let sim = self.sim.as_mut().ok_or_else(before_reset)?;
         let external = {
             let c: &mut dyn Any = sim.controllers_mut()[0].as_mut();
             c.downcast_mut::<External>().expect("the environment's own controller")
@@ -185,7 +205,7 @@ impl Env {
         let delta_r = scenario.router.coverage_radius;
         for _ in 0..self.frame_skip {
             let mut last = Last::default();
-            let status = sim.step(&mut last).map_err(|e: SimError| e.to_string())?;
+            let status = sim.step(&mut last).map_err(|e: SimError| EnvError::Failed(e.to_string()))?;
             let p = sim.routers()[0].position.truncate();
             let rho_c =
                 connectivity_reward(sim.sensors().iter().map(|s| p.distance(s.position)), delta_r, &scenario.reward);
@@ -388,7 +408,7 @@ impl EnvCore {
     /// Starts an episode; returns the first observation.
     #[pyo3(signature = (seed = None))]
     fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        self.env.reset(seed).map_err(value_error)?;
+        self.env.reset(seed)?;
         let mut obs = vec![0.0f32; self.env.obs_len()];
         self.env.observe(&mut obs);
         Ok(PyArray1::from_vec(py, obs))
@@ -403,7 +423,7 @@ impl EnvCore {
         action: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool)> {
         let action = parse_action(action, &self.env.actions)?;
-        let out = self.env.step(action).map_err(step_error)?;
+        let out = self.env.step(action)?;
         let mut obs = vec![0.0f32; self.env.obs_len()];
         self.env.observe(&mut obs);
         Ok((PyArray1::from_vec(py, obs), out.reward, out.terminated, out.truncated))
@@ -417,16 +437,6 @@ impl EnvCore {
     fn render<'py>(&self, py: Python<'py>, width: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
         let (h, w, img) = self.env.render(width.clamp(16, 4096));
         PyArray1::from_vec(py, img).reshape([h, w, 3])
-    }
-}
-
-/// A step error: bad actions are ValueError, a failed simulation
-/// RuntimeError.
-fn step_error(message: String) -> PyErr {
-    if message.contains("action") || message.contains("before reset") {
-        value_error(message)
-    } else {
-        runtime_error(message)
     }
 }
 
@@ -496,10 +506,9 @@ impl VecEnvCore {
             envs.par_iter_mut().zip(obs.par_chunks_mut(d)).zip(seeds).try_for_each(|((env, o), seed)| {
                 env.reset(seed)?;
                 env.observe(o);
-                Ok::<(), String>(())
+                Ok::<(), EnvError>(())
             })
-        })
-        .map_err(value_error)?;
+        })?;
         self.needs_reset.fill(false);
         PyArray1::from_vec(py, obs).reshape([self.envs.len(), d])
     }
@@ -567,10 +576,9 @@ impl VecEnvCore {
                         }
                         env.observe(o);
                     }
-                    Ok::<(), String>(())
+                    Ok::<(), EnvError>(())
                 })
-        })
-        .map_err(step_error)?;
+        })?;
         let rewards = PyArray1::from_iter(py, outcomes.iter().map(|o| o.reward));
         let terminated = PyArray1::from_iter(py, outcomes.iter().map(|o| o.terminated));
         let truncated = PyArray1::from_iter(py, outcomes.iter().map(|o| o.truncated));

@@ -8,53 +8,16 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use skyrelay::Scenario;
-use skyrelay::lspi::pilot::{LspiSettings, PolicySource};
-use skyrelay::lspi::policy::Policy;
 use skyrelay::router::registry::RouterSpec;
 use skyrelay::router::{RouterContext, RouterController};
-use std::path::PathBuf;
 
-/// The controller spec for a built-in router name: `potential`,
-/// `centroid`, `mec` (the scenario's gains when it flies that router, the
-/// defaults otherwise), `lspi[:POLICY]` (frozen, shielded),
-/// `lspi-bare[:POLICY]`, `lspi-online[:POLICY]`,
-/// `lspi-online-bare[:POLICY]` (docs/lspi.md).
+/// The controller spec for a built-in router name
+/// ([`RouterSpec::from_name`]), with the scenario's gains when it flies
+/// that router ([`RouterSpec::with_gains_of`]).
 pub fn builtin(name: &str, scenario: &Scenario) -> PyResult<RouterSpec> {
-    let (base, file) = match name.split_once(':') {
-        Some((b, f)) => (b, Some(PathBuf::from(f))),
-        None => (name, None),
-    };
-    if file.is_none()
-        && let Some(spec) = RouterSpec::with_default_gains(base)
-    {
-        let own = &scenario.router.controller;
-        return Ok(if own.name() == spec.name() { own.clone() } else { spec });
-    }
-    let (learn, shield) = match base {
-        "lspi" => (false, true),
-        "lspi-bare" => (false, false),
-        "lspi-online" => (true, true),
-        "lspi-online-bare" => (true, false),
-        _ => {
-            return Err(value_error(format!(
-                "unknown router {name:?}, expected potential, centroid, mec, lspi[:POLICY], lspi-bare[:POLICY], \
-                 lspi-online[:POLICY], lspi-online-bare[:POLICY], or a callable"
-            )));
-        }
-    };
-    let mut settings = match (&file, learn) {
-        (None, false) => LspiSettings::from_policy(Policy::builtin(), PolicySource::Builtin, false),
-        (None, true) => Ok(LspiSettings::untrained()),
-        (Some(f), _) => {
-            let policy = Policy::load(f).map_err(value_error)?;
-            LspiSettings::from_policy(&policy, PolicySource::File(f.clone()), learn)
-        }
-    }
-    .map_err(|e| value_error(format!("{name}: {e}")))?;
-    if !shield {
-        settings.shield = None;
-    }
-    Ok(RouterSpec::Lspi(Box::new(settings)))
+    let spec = RouterSpec::from_name(name)
+        .map_err(|e| value_error(if e.starts_with("unknown router") { format!("{e}, or a callable") } else { e }))?;
+    Ok(spec.with_gains_of(&scenario.router.controller))
 }
 
 /// A router flown by Python: `callable(obs)` or `obj.control(obs)` every

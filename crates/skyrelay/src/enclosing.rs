@@ -60,8 +60,13 @@ impl Circle {
 /// order; the order is a fixed pseudo-random shuffle, so the result is
 /// deterministic). `None` for no points.
 pub fn min_enclosing_circle(points: &[DVec2]) -> Option<Circle> {
-    let mut pts = points.to_vec();
-    shuffle(&mut pts);
+    min_enclosing_circle_in_place(&mut points.to_vec())
+}
+
+/// [`min_enclosing_circle`] without a copy: `points` is left reordered
+/// (for callers that keep a scratch buffer, e.g. once per recorded row).
+pub fn min_enclosing_circle_in_place(pts: &mut [DVec2]) -> Option<Circle> {
+    shuffle(pts);
     let first = *pts.first()?;
     let mut c = Circle { center: first, radius: 0.0 };
     for i in 1..pts.len() {

@@ -209,7 +209,8 @@ impl Recorder for SummaryRecorder {
         if let Some(delta_r) = self.coverage_radius {
             self.points.clear();
             self.points.extend(f.sensors.iter().map(|s| glam::DVec2::new(s.x, s.y)));
-            let fits = crate::enclosing::min_enclosing_circle(&self.points).is_none_or(|c| c.radius <= delta_r);
+            let fits =
+                crate::enclosing::min_enclosing_circle_in_place(&mut self.points).is_none_or(|c| c.radius <= delta_r);
             self.bound_rows += usize::from(fits);
         }
         self.min_clearance = min_opt(self.min_clearance, f.min_clearance);

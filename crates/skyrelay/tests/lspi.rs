@@ -149,15 +149,8 @@ fn fresh_settings() -> LspiSettings {
         solver: Solver::ShermanMorrison,
         forgetting: 1.0,
     };
-    LspiSettings {
-        mdp,
-        theta: None,
-        source: PolicySource::Untrained,
-        learn: true,
-        learner,
-        statistics: None,
-        shield: None,
-    }
+    // The untrained defaults (RouterMdp::defaults), this learner, no shield.
+    LspiSettings { mdp, learner, shield: None, ..LspiSettings::untrained() }
 }
 
 fn plan(episodes: u64, seed: u64) -> train::Plan {

@@ -13,7 +13,7 @@
 
 use super::{Gain, RouterContext, RouterController};
 use crate::agent::{MobileSensor, team_mean};
-use crate::enclosing::min_enclosing_circle;
+use crate::enclosing::min_enclosing_circle_in_place;
 use glam::{DVec2, DVec3};
 
 /// Gains of the coverage router (`[router.mec]`).
@@ -65,7 +65,7 @@ pub fn mec_control(
 ) -> DVec3 {
     points.clear();
     points.extend(sensors.iter().map(|s| s.position + s.velocity() * gains.lead));
-    let Some(circle) = min_enclosing_circle(points) else { return DVec3::ZERO };
+    let Some(circle) = min_enclosing_circle_in_place(points) else { return DVec3::ZERO };
     let (_, w) = team_mean(sensors);
     let u = (circle.center - position.truncate()) * gains.kp + (w - velocity.truncate()) * gains.kd;
     let n = u.length();

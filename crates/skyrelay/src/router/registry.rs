@@ -13,7 +13,9 @@ use super::centroid::{CentroidGains, CentroidRouter};
 use super::mec::{MecGains, MecRouter};
 use super::potential::{PotentialGains, PotentialRouter};
 use super::{Gain, RouterController};
-use crate::lspi::pilot::{LspiPilot, LspiSettings};
+use crate::lspi::pilot::{LspiPilot, LspiSettings, PolicySource};
+use crate::lspi::policy::Policy;
+use std::path::PathBuf;
 
 /// Which controller flies a router, with its parameters.
 #[derive(Debug, Clone, PartialEq)]
@@ -85,6 +87,61 @@ impl RouterSpec {
         Some(keys.iter().map(|g| g.key).zip(values).collect())
     }
 
+    /// A router named as `skyrelay compare --router` and Python's
+    /// `skyrelay.run(router=...)` name them: a router flown with gains by
+    /// its name (`potential`, `centroid`, `mec`: its default gains), or
+    /// `lspi[:POLICY]` (frozen, with the shield; the shipped policy when no
+    /// file is named), `lspi-bare[:POLICY]` (frozen, no shield),
+    /// `lspi-online[:POLICY]` (learning during the run with the shield,
+    /// from scratch when no file is named, from the policy's saved
+    /// statistics otherwise) or `lspi-online-bare[:POLICY]` (the same
+    /// without the shield: the paper's bare Algorithm 2). The error says
+    /// what was expected, or why the policy cannot be used.
+    pub fn from_name(text: &str) -> Result<RouterSpec, String> {
+        let (name, file) = match text.split_once(':') {
+            Some((n, f)) => (n, Some(PathBuf::from(f))),
+            None => (text, None),
+        };
+        if file.is_none()
+            && let Some(spec) = Self::with_default_gains(name)
+        {
+            return Ok(spec);
+        }
+        let (learn, shield) = match name {
+            "lspi" => (false, true),
+            "lspi-bare" => (false, false),
+            "lspi-online" => (true, true),
+            "lspi-online-bare" => (true, false),
+            _ => {
+                let gains: Vec<&str> = Self::NAMES.into_iter().filter(|n| Self::gain_keys(n).is_some()).collect();
+                return Err(format!(
+                    "unknown router `{text}`, expected {}, lspi[:POLICY], lspi-bare[:POLICY], lspi-online[:POLICY] or lspi-online-bare[:POLICY]",
+                    gains.join(", ")
+                ));
+            }
+        };
+        let mut settings = match (&file, learn) {
+            (None, false) => LspiSettings::from_policy(Policy::builtin(), PolicySource::Builtin, false),
+            (None, true) => Ok(LspiSettings::untrained()),
+            (Some(f), _) => {
+                let policy = Policy::load(f).map_err(|e| e.to_string())?;
+                LspiSettings::from_policy(&policy, PolicySource::File(f.clone()), learn)
+            }
+        }
+        .map_err(|e| format!("{text}: {e}"))?;
+        if !shield {
+            settings.shield = None;
+        }
+        Ok(RouterSpec::Lspi(Box::new(settings)))
+    }
+
+    /// This router for a scenario whose own controller is `own`: a router
+    /// flown with gains takes `own`'s gains when `own` is the same router
+    /// (its defaults otherwise); an LSPI router stays as chosen.
+    pub fn with_gains_of(&self, own: &RouterSpec) -> RouterSpec {
+        if self.gains().is_some() && own.name() == self.name() { own.clone() } else { self.clone() }
+    }
+
     /// The controller, at the start of a run; an LSPI router explores with
     /// a generator seeded by `seed`.
     pub fn build(&self, seed: u64) -> Box<dyn RouterController> {
@@ -122,5 +179,27 @@ mod tests {
             }
         }
         assert!(RouterSpec::gain_keys("lspi").is_none() && RouterSpec::with_gains("potential", &[1.0]).is_none());
+    }
+
+    #[test]
+    fn routers_by_name() {
+        assert_eq!(RouterSpec::from_name("mec"), Ok(RouterSpec::Mec(MecGains::DEFAULT)));
+        let bare = RouterSpec::from_name("lspi-online-bare").unwrap();
+        assert!(matches!(&bare, RouterSpec::Lspi(l) if l.learn && l.shield.is_none()));
+        assert!(
+            matches!(RouterSpec::from_name("lspi").unwrap(), RouterSpec::Lspi(l) if !l.learn && l.shield.is_some())
+        );
+        let err = RouterSpec::from_name("warp").unwrap_err();
+        assert!(err.contains("unknown router `warp`, expected potential, centroid, mec, lspi[:POLICY]"), "{err}");
+        assert!(RouterSpec::from_name("potential:x.json").is_err(), "gain routers take no policy");
+        // A scenario's own gains win for the same router only.
+        let own = RouterSpec::Potential(PotentialGains { eta: 2.0, ..PotentialGains::PAPER });
+        let potential = RouterSpec::from_name("potential").unwrap();
+        assert_eq!(potential.with_gains_of(&own), own);
+        assert_eq!(
+            RouterSpec::from_name("centroid").unwrap().with_gains_of(&own),
+            RouterSpec::Centroid(CentroidGains::DEFAULT)
+        );
+        assert_eq!(bare.with_gains_of(&own), bare);
     }
 }
