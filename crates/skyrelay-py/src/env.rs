@@ -33,6 +33,7 @@ use skyrelay::record::{Flow, Frame, RecordError, Recorder};
 use skyrelay::reward::{connectivity_reward, effort_cost};
 use skyrelay::router::{RouterContext, RouterController};
 use skyrelay::sim::{SimError, StepStatus};
+use skyrelay::train::mix;
 use skyrelay::{Scenario, Simulation};
 use std::any::Any;
 
@@ -82,14 +83,6 @@ enum Source {
     Fixed(Box<Scenario>),
     /// A generated scenario per episode, drawn from the episode's seed.
     Generated(Counts),
-}
-
-/// SplitMix64's finaliser.
-fn mix(mut x: u64) -> u64 {
-    x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    x ^ (x >> 31)
 }
 
 /// The action's meaning.

@@ -56,8 +56,10 @@ pub struct Trained {
     pub state: LearnerState,
 }
 
-/// SplitMix64's finaliser: a well-mixed 64-bit value of `x`.
-fn mix(mut x: u64) -> u64 {
+/// SplitMix64's finaliser: a well-mixed 64-bit value of `x`, for deriving
+/// seeds from seeds (training's episodes, the Python environments'
+/// episode sequence).
+pub fn mix(mut x: u64) -> u64 {
     x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
     x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
