@@ -34,7 +34,10 @@ pub struct Summary {
     pub coverage_bound: Option<f64>,
     /// Per sensor, the fraction of rows in which it was covered.
     pub coverage_fraction: Vec<f64>,
-    /// Longest run of consecutive rows not connected, times dt (s).
+    /// The longest outage (s): a run of rows not connected lasts from its
+    /// first row to the next connected row, or to the run's last row when
+    /// it never ends (a run never connected: its whole `sim_time`).
+    /// docs/model.md §10.
     pub longest_outage: f64,
     /// Minimum over rows, sensors, obstacles and walls of `rho_o -
     /// body_radius` (m); null with no obstacles and walls off.
@@ -90,8 +93,12 @@ pub struct SummaryRecorder {
     last_step: usize,
     connected_rows: usize,
     covered_rows: Vec<usize>,
-    outage: usize,
+    /// Step of the first row of the outage going on, if any.
+    outage_start: Option<usize>,
+    /// Longest finished outage, in steps.
     longest_outage: usize,
+    /// Times of the steps.
+    clock: crate::clock::Clock,
     min_clearance: Option<f64>,
     min_separation: Option<f64>,
     collisions: usize,
@@ -140,8 +147,9 @@ impl SummaryRecorder {
             last_step: 0,
             connected_rows: 0,
             covered_rows: Vec::new(),
-            outage: 0,
+            outage_start: None,
             longest_outage: 0,
+            clock: crate::clock::Clock::new(dt),
             min_clearance: None,
             min_separation: None,
             collisions: 0,
@@ -157,6 +165,13 @@ impl SummaryRecorder {
         }
     }
 
+    /// The longest outage in steps, counting one still going on up to the
+    /// last row.
+    fn longest_outage_steps(&self) -> usize {
+        let open = self.outage_start.map_or(0, |start| self.last_step - start);
+        self.longest_outage.max(open)
+    }
+
     /// The summary; `wall_time` (s) is the measured simulation time.
     pub fn finish(&self, wall_time: f64) -> Summary {
         let rows = self.rows.max(1) as f64;
@@ -165,14 +180,14 @@ impl SummaryRecorder {
             integrator: self.integrator.clone(),
             dt: self.dt,
             steps: self.last_step,
-            sim_time: self.last_step as f64 * self.dt,
+            sim_time: self.clock.time(self.last_step),
             mission_complete: self.completion_time.is_some(),
             completion_time: self.completion_time,
             target_times: self.target_times.clone(),
             connected_fraction: self.connected_rows as f64 / rows,
             coverage_bound: self.coverage_radius.map(|_| self.bound_rows as f64 / rows),
             coverage_fraction: self.covered_rows.iter().map(|c| *c as f64 / rows).collect(),
-            longest_outage: self.longest_outage as f64 * self.dt,
+            longest_outage: self.clock.time(self.longest_outage_steps()),
             min_obstacle_clearance: self.min_clearance,
             min_sensor_separation: self.min_separation,
             collisions: self.collisions,
@@ -201,10 +216,11 @@ impl Recorder for SummaryRecorder {
         }
         if f.connected {
             self.connected_rows += 1;
-            self.outage = 0;
-        } else {
-            self.outage += 1;
-            self.longest_outage = self.longest_outage.max(self.outage);
+            if let Some(start) = self.outage_start.take() {
+                self.longest_outage = self.longest_outage.max(f.step - start);
+            }
+        } else if self.outage_start.is_none() {
+            self.outage_start = Some(f.step);
         }
         if let Some(delta_r) = self.coverage_radius {
             self.points.clear();

@@ -5,6 +5,7 @@
 //! [`Recorder`].
 
 use crate::agent::{MobileRouter, MobileSensor, RouterId, SensorId, SensorInput};
+use crate::clock::Clock;
 use crate::comms::{CommsModel, DiskModel, NetworkView, router_distance};
 use crate::environment::{Prism, RepellerId};
 use crate::integrate::{HeldControls, IntegrateError, Integrator};
@@ -192,6 +193,8 @@ pub struct Simulation {
     /// Raised, the run stops at the next poll ([`Simulation::set_cancel`]).
     cancel: Option<Arc<AtomicBool>>,
     step: usize,
+    /// Times of the steps, `t_k = k dt` without decimal noise.
+    clock: Clock,
     begun: bool,
     finished: bool,
     /// Coverage at the previous row (held before `t_0`, docs/model.md §9).
@@ -266,6 +269,7 @@ impl Simulation {
             layout,
             cancel: None,
             step: 0,
+            clock: Clock::new(scenario.dt),
             begun: false,
             finished: false,
             controllers,
@@ -386,7 +390,8 @@ impl Simulation {
         }
         let k = self.step;
         let dt = self.scenario.dt;
-        let t = k as f64 * dt;
+        let clock = self.clock;
+        let t = clock.time(k);
         if self.cancelled() {
             self.finished = true;
             return Err(SimError::Cancelled { t });
@@ -470,7 +475,7 @@ impl Simulation {
         if let Err(error) = self.integrator.advance(&mut self.world.sensors, &mut self.world.routers, &held, dt) {
             self.finished = true;
             return Err(match error {
-                IntegrateError::Cancelled => SimError::Cancelled { t: t + dt },
+                IntegrateError::Cancelled => SimError::Cancelled { t: clock.time(k + 1) },
                 error => SimError::Integrate { t, error },
             });
         }

@@ -149,12 +149,24 @@ proptest! {
         prop_assert_eq!(rows.len(), summary.steps + 1);
         let connected: Vec<bool> = rows.iter().map(|r| r[col("connected")] == 1.0).collect();
         prop_assert_eq!(summary.connected_fraction, connected.iter().filter(|c| **c).count() as f64 / n);
-        let (mut longest, mut current) = (0usize, 0usize);
-        for c in &connected {
-            current = if *c { 0 } else { current + 1 };
-            longest = longest.max(current);
+        // An outage lasts from its first row's time to the next connected
+        // row's, or to the last row's when it never ends.
+        let times: Vec<f64> = rows.iter().map(|r| r[col("t")]).collect();
+        let (mut longest, mut start) = (0.0f64, None);
+        for (c, t) in connected.iter().zip(&times) {
+            match (c, start) {
+                (true, Some(t0)) => {
+                    longest = longest.max(t - t0);
+                    start = None;
+                }
+                (false, None) => start = Some(*t),
+                _ => {}
+            }
         }
-        prop_assert_eq!(summary.longest_outage, longest as f64 * s.dt);
+        if let Some(t0) = start {
+            longest = longest.max(times[times.len() - 1] - t0);
+        }
+        prop_assert!((summary.longest_outage - longest).abs() < 1e-9, "{} vs {}", summary.longest_outage, longest);
         for (i, fraction) in summary.coverage_fraction.iter().enumerate() {
             let c = col(&format!("s{}_covered", i + 1));
             prop_assert_eq!(*fraction, rows.iter().filter(|r| r[c] == 1.0).count() as f64 / n);

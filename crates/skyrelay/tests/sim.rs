@@ -191,13 +191,23 @@ fn summary_matches_the_rows() {
     assert_eq!(sum.steps + 1, mem.rows.len());
     let connected = mem.rows.iter().filter(|r| r.connected).count() as f64;
     assert_eq!(sum.connected_fraction, connected / rows);
-    let mut longest = 0;
-    let mut run_len = 0;
+    // An outage lasts from its first row to the next connected row, or to
+    // the last row when it never ends.
+    let (mut longest, mut start) = (0.0f64, None);
     for r in &mem.rows {
-        run_len = if r.connected { 0 } else { run_len + 1 };
-        longest = longest.max(run_len);
+        match (r.connected, start) {
+            (true, Some(t0)) => {
+                longest = longest.max(r.t - t0);
+                start = None;
+            }
+            (false, None) => start = Some(r.t),
+            _ => {}
+        }
     }
-    assert_eq!(sum.longest_outage, longest as f64 * s.dt);
+    if let Some(t0) = start {
+        longest = longest.max(mem.rows[mem.rows.len() - 1].t - t0);
+    }
+    assert!((sum.longest_outage - longest).abs() < 1e-9);
     let effort: f64 = mem.routers[..mem.routers.len() - 1].iter().map(|r| r.input.length_squared() * s.dt).sum();
     assert!((sum.router_effort - effort).abs() < 1e-12);
     let mean = mem.rows.iter().map(|r| r.reward).sum::<f64>() / rows;
