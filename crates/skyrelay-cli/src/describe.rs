@@ -154,6 +154,14 @@ pub fn run_report(s: &Scenario, sum: &Summary, out_dir: &Path) -> String {
         sum.integrator,
         sum.wall_time * 1e3
     );
+    if let Some(p) = &sum.provenance {
+        let policy = p.policy_checksum.as_ref().map_or(String::new(), |c| format!(" (policy {c})"));
+        let _ = writeln!(
+            out,
+            "  router:      {}{policy}, coverage radius {} m, seed {}",
+            p.router, p.coverage_radius, p.seed
+        );
+    }
     let measured = sum.target_times.iter().filter(|t| t.is_some()).count();
     match sum.completion_time {
         Some(t) => {

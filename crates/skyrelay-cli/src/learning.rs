@@ -4,7 +4,6 @@
 use crate::{Failure, bad, load};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
-use skyrelay::Scenario;
 use skyrelay::fsio::write_atomic;
 use skyrelay::generate::{self, Counts};
 use skyrelay::lspi::pilot::LspiSettings;
@@ -12,6 +11,7 @@ use skyrelay::metrics::Summary;
 use skyrelay::output::{OutputError, prepare_run_dir};
 use skyrelay::router::registry::RouterSpec;
 use skyrelay::sim::Simulation;
+use skyrelay::{Override, Scenario};
 use std::fmt::Write as _;
 use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
@@ -107,9 +107,12 @@ fn scenario_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
 
 /// The scenario files named on the command line (see [`scenario_files`]),
 /// each loaded and validated.
-pub(crate) fn load_scenarios(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, Vec<Scenario>), Failure> {
+pub(crate) fn load_scenarios(
+    paths: &[PathBuf],
+    overrides: &[Override],
+) -> Result<(Vec<PathBuf>, Vec<Scenario>), Failure> {
     let files = scenario_files(paths)?;
-    let scenarios = files.iter().map(|f| load(f)).collect::<Result<Vec<Scenario>, _>>()?;
+    let scenarios = files.iter().map(|f| load(f, overrides)).collect::<Result<Vec<Scenario>, _>>()?;
     Ok((files, scenarios))
 }
 
@@ -145,6 +148,12 @@ impl RouterChoice {
     /// An LSPI router as set up by `settings`.
     pub fn lspi(label: &str, settings: LspiSettings) -> Self {
         RouterChoice { label: label.into(), spec: RouterSpec::Lspi(Box::new(settings)) }
+    }
+
+    /// Makes `scenario` fly this router ([`RouterSpec::with_gains_of`]
+    /// the scenario's own).
+    pub fn fly_in(&self, scenario: &mut Scenario) {
+        scenario.router.controller = self.spec.with_gains_of(&scenario.router.controller);
     }
 
     /// Runs `scenario` with this router ([`RouterSpec::with_gains_of`] the
@@ -241,6 +250,7 @@ fn cells(a: &Aggregate, wins: usize, failed: usize) -> [String; 14] {
 /// Options of `skyrelay compare`.
 pub struct CompareOptions {
     pub scenarios: Vec<PathBuf>,
+    pub overrides: Vec<Override>,
     pub routers: Vec<RouterChoice>,
     pub jobs: Option<usize>,
     pub out: Option<PathBuf>,
@@ -250,7 +260,7 @@ pub struct CompareOptions {
 
 /// `skyrelay compare`.
 pub fn compare(o: CompareOptions) -> Result<(), Failure> {
-    let (files, scenarios) = load_scenarios(&o.scenarios)?;
+    let (files, scenarios) = load_scenarios(&o.scenarios, &o.overrides)?;
     if let Some(out) = &o.out {
         prepare_run_dir(out, o.force).map_err(output_failure)?;
     }

@@ -14,7 +14,7 @@ use skyrelay::generate::Counts;
 use skyrelay::integrate::Method;
 use skyrelay::output::{self, OutputError};
 use skyrelay::record::TrajectoryLayout;
-use skyrelay::{Scenario, ScenarioError};
+use skyrelay::{Override, Scenario, ScenarioError};
 use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -83,6 +83,8 @@ Invalid files get one message FILE:LINE:COL: what is wrong, and exit code 2.")]
     Check {
         /// The scenario file (TOML, see the README for the format).
         scenario: PathBuf,
+        #[command(flatten)]
+        set: Overrides,
     },
     /// Write random valid scenarios (varied teams, obstacles, targets) for
     /// training and evaluating routers.
@@ -146,6 +148,8 @@ and ends with the first and last 20 episodes beside the potential router's."
         /// The learning curve CSV [default: POLICY with extension .curve.csv].
         #[arg(long, value_name = "FILE")]
         curve: Option<PathBuf>,
+        #[command(flatten)]
+        set: Overrides,
         /// Overwrite an existing policy and curve.
         #[arg(long)]
         force: bool,
@@ -193,6 +197,8 @@ router's level on the same missions) and, with --learn, the policy and its stati
         /// The curve CSV [default: OUT with extension .curve.csv].
         #[arg(long, value_name = "FILE")]
         curve: Option<PathBuf>,
+        #[command(flatten)]
+        set: Overrides,
         /// Overwrite existing outputs.
         #[arg(long)]
         force: bool,
@@ -224,6 +230,9 @@ bound (the fraction of time the team fits in one coverage disk) and each router'
         /// Directory for compare.csv, compare.md and runs.csv.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
+        #[command(flatten)]
+        set: Overrides,
+
         /// Overwrite the results in a non-empty output directory.
         #[arg(long)]
         force: bool,
@@ -237,9 +246,16 @@ bound (the fraction of time the team fits in one coverage disk) and each router'
 struct RunArgs {
     /// The scenario file (TOML).
     scenario: PathBuf,
-    /// Output directory [default: runs/<scenario name>].
+    /// Output directory [default: runs/<scenario name>, or
+    /// runs/<scenario name>-<router> with --router].
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Fly this router instead of the file's controller (the names of
+    /// `compare --router`: potential, centroid, mec, lspi[:POLICY], ...).
+    #[arg(long, value_name = "NAME[:POLICY]", value_parser = learning::parse_router)]
+    router: Option<learning::RouterChoice>,
+    #[command(flatten)]
+    set: Overrides,
     /// Integrator, overriding the file's [integrator].method.
     #[arg(long, value_enum)]
     integrator: Option<IntegratorArg>,
@@ -260,6 +276,17 @@ struct RunArgs {
     /// Print nothing on success.
     #[arg(long, short)]
     quiet: bool,
+}
+
+/// `--set KEY=VALUE`, repeatable: scenario values replaced before
+/// validation (docs/studies.md).
+#[derive(Debug, Clone, Default, clap::Args)]
+struct Overrides {
+    /// Replace a scenario value: a dotted key of the file's layout and a
+    /// TOML value, e.g. router.coverage_radius=1.2, sensors.beta=[0.3,0.12,0.1],
+    /// integrator.method=rk4, sensor.0.speed=0.2 (repeat for several).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<Override>,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -311,7 +338,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run(args),
-        Command::Check { scenario } => check(&scenario),
+        Command::Check { scenario, set } => check(&scenario, &set.set),
         Command::Plot { run_dir, at, format, force, quiet } => {
             pictures::plot(&run_dir, at, format.into(), force, quiet)
         }
@@ -319,9 +346,10 @@ fn main() -> ExitCode {
         Command::Generate { count, seed, out, sensors, obstacles, targets, force, quiet } => {
             learning::generate(count, seed, Counts { sensors, obstacles, targets }, &out, force, quiet)
         }
-        Command::Train { scenarios, episodes, out, seed, config, policy, curve, force, quiet } => {
+        Command::Train { scenarios, episodes, out, seed, config, policy, curve, set, force, quiet } => {
             training::train(training::TrainOptions {
                 scenarios,
+                overrides: set.set,
                 episodes,
                 out,
                 seed,
@@ -332,23 +360,43 @@ fn main() -> ExitCode {
                 quiet,
             })
         }
-        Command::Fly { scenarios, policy, learn, out, missions, seed, no_shield, forgetting, curve, force, quiet } => {
-            training::fly(training::FlyOptions {
+        Command::Fly {
+            scenarios,
+            policy,
+            learn,
+            out,
+            missions,
+            seed,
+            no_shield,
+            forgetting,
+            curve,
+            set,
+            force,
+            quiet,
+        } => training::fly(training::FlyOptions {
+            scenarios,
+            overrides: set.set,
+            policy,
+            learn,
+            out,
+            missions,
+            seed,
+            no_shield,
+            forgetting,
+            curve,
+            force,
+            quiet,
+        }),
+        Command::Compare { scenarios, routers, jobs, out, set, force, quiet } => {
+            learning::compare(learning::CompareOptions {
                 scenarios,
-                policy,
-                learn,
+                overrides: set.set,
+                routers,
+                jobs,
                 out,
-                missions,
-                seed,
-                no_shield,
-                forgetting,
-                curve,
                 force,
                 quiet,
             })
-        }
-        Command::Compare { scenarios, routers, jobs, out, force, quiet } => {
-            learning::compare(learning::CompareOptions { scenarios, routers, jobs, out, force, quiet })
         }
     };
     match result {
@@ -386,12 +434,13 @@ fn bad(message: impl Into<String>) -> Failure {
     Failure::BadInput(anyhow::anyhow!(message.into()))
 }
 
-fn load(path: &Path) -> Result<Scenario, Failure> {
-    Scenario::load(path).map_err(|e| Failure::BadInput(e.into()))
+/// Reads `path` with `overrides` applied; a bad file or override is bad input.
+fn load(path: &Path, overrides: &[Override]) -> Result<Scenario, Failure> {
+    Scenario::load_with(path, overrides).map_err(|e| Failure::BadInput(e.into()))
 }
 
-fn check(path: &Path) -> Result<(), Failure> {
-    let scenario = load(path)?;
+fn check(path: &Path, overrides: &[Override]) -> Result<(), Failure> {
+    let scenario = load(path, overrides)?;
     print!("{}", describe::describe(path, &scenario));
     Ok(())
 }
@@ -417,11 +466,22 @@ fn check_trajectory_size(scenario: &Scenario, record_every: u64) -> Result<(), F
     )))
 }
 
-/// `runs/<name>`, for a name that is one plain path component.
-fn default_run_dir(name: &str) -> Result<PathBuf, Failure> {
+/// `runs/<name>`, for a name that is one plain path component; with a
+/// router, `runs/<name>-<router>` (the router's name with every character
+/// but letters, digits, `.`, `_` and `-` replaced by `_`), so that runs of
+/// one scenario with two routers never share a directory.
+fn default_run_dir(name: &str, router: Option<&str>) -> Result<PathBuf, Failure> {
     let mut parts = Path::new(name).components();
+    let dir = match router {
+        Some(r) => {
+            let safe: String =
+                r.chars().map(|c| if c.is_ascii_alphanumeric() || "._-".contains(c) { c } else { '_' }).collect();
+            format!("{name}-{safe}")
+        }
+        None => name.to_string(),
+    };
     match (parts.next(), parts.next()) {
-        (Some(std::path::Component::Normal(_)), None) => Ok(Path::new("runs").join(name)),
+        (Some(std::path::Component::Normal(_)), None) => Ok(Path::new("runs").join(dir)),
         _ => Err(Failure::BadInput(anyhow::anyhow!(
             "scenario name {name:?} cannot name a directory under runs/; pass --out DIR"
         ))),
@@ -429,7 +489,10 @@ fn default_run_dir(name: &str) -> Result<PathBuf, Failure> {
 }
 
 fn run(args: RunArgs) -> Result<(), Failure> {
-    let mut scenario = load(&args.scenario)?;
+    let mut scenario = load(&args.scenario, &args.set.set)?;
+    if let Some(router) = &args.router {
+        router.fly_in(&mut scenario);
+    }
     if let Some(d) = args.duration {
         scenario.set_duration(d).map_err(|m| Failure::BadInput(anyhow::anyhow!("--duration: {m}")))?;
     }
@@ -438,7 +501,7 @@ fn run(args: RunArgs) -> Result<(), Failure> {
     }
     let out = match args.out {
         Some(dir) => dir,
-        None => default_run_dir(&scenario.name)?,
+        None => default_run_dir(&scenario.name, args.router.as_ref().map(|r| r.label.as_str()))?,
     };
     check_trajectory_size(&scenario, args.record_every)?;
     // Ctrl-C (SIGINT) and SIGTERM stop the run at the next step; the run

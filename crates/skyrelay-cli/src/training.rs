@@ -198,6 +198,7 @@ fn draw_curve(path: &Path, title: &str, rows: &[Row], baseline: &Baseline) -> Re
 /// Options of `skyrelay train`.
 pub struct TrainOptions {
     pub scenarios: Vec<PathBuf>,
+    pub overrides: Vec<skyrelay::Override>,
     pub episodes: u64,
     pub out: PathBuf,
     pub seed: Option<u64>,
@@ -213,7 +214,7 @@ pub fn train(o: TrainOptions) -> Result<(), Failure> {
     if o.episodes == 0 {
         return Err(bad("--episodes 0: nothing to train, expected at least 1"));
     }
-    let (files, scenarios) = load_scenarios(&o.scenarios)?;
+    let (files, scenarios) = load_scenarios(&o.scenarios, &o.overrides)?;
     let curve_path = o.curve.clone().unwrap_or_else(|| o.out.with_extension("curve.csv"));
     let figure = figure_path(&curve_path);
     check_outputs(&[&o.out, &statistics_path(&o.out), &curve_path, &figure], o.force)?;
@@ -282,6 +283,7 @@ pub fn train(o: TrainOptions) -> Result<(), Failure> {
 /// Options of `skyrelay fly`.
 pub struct FlyOptions {
     pub scenarios: Vec<PathBuf>,
+    pub overrides: Vec<skyrelay::Override>,
     pub policy: String,
     pub learn: bool,
     pub out: Option<PathBuf>,
@@ -296,7 +298,7 @@ pub struct FlyOptions {
 
 /// `skyrelay fly`.
 pub fn fly(o: FlyOptions) -> Result<(), Failure> {
-    let (files, scenarios) = load_scenarios(&o.scenarios)?;
+    let (files, scenarios) = load_scenarios(&o.scenarios, &o.overrides)?;
     let missions = o.missions.unwrap_or(scenarios.len() as u64);
     if missions == 0 {
         return Err(bad("--missions 0: nothing to fly, expected at least 1"));

@@ -756,3 +756,56 @@ fn a_dangling_out_symlink_is_bad_input() {
     assert!(text(&out.stderr).contains("exists and is not a directory"), "{}", text(&out.stderr));
     assert!(!tmp.path().join("nowhere").exists());
 }
+
+#[test]
+fn set_overrides_values_and_run_router_names_its_directory() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 2.0);
+    let s = scenario.to_str().unwrap();
+    let sets =
+        ["--set", "router.coverage_radius=1.2", "--set", "integrator.method=rk4", "--set", "scenario.duration=1"];
+    let out = skyrelay(tmp.path(), &[&["run", s, "--router", "mec", "-q"][..], &sets].concat());
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    // Another router into its own default directory, beside the file's.
+    let out = skyrelay(tmp.path(), &["run", s, "--router", "centroid", "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let out = skyrelay(tmp.path(), &["run", s]);
+    assert!(text(&out.stdout).contains("router:      potential, coverage radius 1 m, seed 1"), "{}", text(&out.stdout));
+    let summary = |dir: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("runs").join(dir).join("summary.json")).unwrap())
+            .unwrap()
+    };
+    let mec = summary("paper-mec");
+    assert_eq!(mec["steps"], 100);
+    assert_eq!(mec["integrator"], "rk4");
+    let p = &mec["provenance"];
+    assert_eq!(
+        (p["router"].as_str(), p["coverage_radius"].as_f64(), p["seed"].as_u64()),
+        (Some("mec"), Some(1.2), Some(1))
+    );
+    assert_eq!(summary("paper-centroid")["provenance"]["router"], "centroid");
+    assert_eq!(summary("paper")["provenance"]["router"], "potential");
+    assert_ne!(summary("paper")["provenance"]["scenario_hash"], mec["provenance"]["scenario_hash"]);
+    let lspi = skyrelay(tmp.path(), &["run", s, "--router", "lspi", "--out", "lspi", "-q"]);
+    assert_eq!(lspi.status.code(), Some(0), "{}", text(&lspi.stderr));
+    let l: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("lspi/summary.json")).unwrap()).unwrap();
+    assert!(l["provenance"]["policy_checksum"].as_str().unwrap().starts_with("fnv1a64:"));
+
+    // A bad override: exit 2 naming it, on every command that reads scenarios.
+    for args in [
+        &["run", s, "--set", "router.coverage_radius=0"][..],
+        &["check", s, "--set", "router.coverage_radius=0"],
+        &["compare", s, "--router", "potential", "--set", "router.coverage_radius=0"],
+        &["train", s, "--episodes", "1", "--out", "p.json", "--set", "router.coverage_radius=0"],
+        &["fly", s, "--set", "router.coverage_radius=0"],
+    ] {
+        let out = skyrelay(tmp.path(), args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = text(&out.stderr);
+        assert!(err.contains("short.toml: --set router.coverage_radius=0: coverage_radius (m) must be > 0"), "{err}");
+    }
+    let out = skyrelay(tmp.path(), &["check", s, "--set", "nokey"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("expected KEY=VALUE"), "{}", text(&out.stderr));
+}

@@ -67,6 +67,7 @@
 //! ```
 
 pub mod agent;
+pub mod clock;
 pub mod comms;
 pub mod enclosing;
 pub mod environment;
@@ -89,7 +90,7 @@ pub mod sim;
 pub mod train;
 pub mod world;
 
-pub use scenario::{Scenario, ScenarioError};
+pub use scenario::{Override, Scenario, ScenarioError};
 
 /// The vector types of the public API (`glam`'s `DVec2`, `DVec3`),
 /// re-exported so that code implementing the extension traits uses the

@@ -56,6 +56,48 @@ pub struct Summary {
     pub wall_time: f64,
     /// `steps / wall_time`; not deterministic.
     pub steps_per_second: f64,
+    /// What ran: null in files written before it, and from a recorder
+    /// made without a scenario ([`SummaryRecorder::new`]).
+    #[serde(default)]
+    pub provenance: Option<Provenance>,
+}
+
+/// Which run a summary describes (docs/model.md §8): enough to tell two
+/// results apart and to run one again.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// The router controllers that flew, by name, `+`-joined in router order.
+    pub router: String,
+    /// The weights a learned router started from
+    /// ([`crate::lspi::policy::theta_checksum`]); null for the others.
+    pub policy_checksum: Option<String>,
+    /// The scenario's seed.
+    pub seed: u64,
+    /// Integration method.
+    pub integrator: String,
+    /// `delta_r` (m).
+    pub coverage_radius: f64,
+    /// The skyrelay version that ran it.
+    pub skyrelay_version: String,
+    /// FNV-1a (64 bits, hex) of the scenario as run
+    /// ([`crate::Scenario::to_toml`] after overrides): equal hashes, equal
+    /// scenarios.
+    pub scenario_hash: String,
+}
+
+impl Provenance {
+    /// The provenance of a run of `scenario`, before its routers are known.
+    pub fn of(scenario: &crate::scenario::Scenario) -> Provenance {
+        Provenance {
+            router: scenario.router.controller.name().to_string(),
+            policy_checksum: None,
+            seed: scenario.seed,
+            integrator: scenario.integrator.method.name().to_string(),
+            coverage_radius: scenario.router.coverage_radius,
+            skyrelay_version: env!("CARGO_PKG_VERSION").to_string(),
+            scenario_hash: crate::lspi::policy::checksum_of(scenario.to_toml().as_bytes()),
+        }
+    }
 }
 
 /// `2^-64`: rewards are summed scaled by it, so that the sum of up to 2^64
@@ -114,6 +156,7 @@ pub struct SummaryRecorder {
     bound_rows: usize,
     /// Scratch: the sensors' xy positions of a row.
     points: Vec<glam::DVec2>,
+    provenance: Option<Provenance>,
 }
 
 fn min_opt(a: Option<f64>, b: Option<f64>) -> Option<f64> {
@@ -126,8 +169,11 @@ fn min_opt(a: Option<f64>, b: Option<f64>) -> Option<f64> {
 impl SummaryRecorder {
     /// A recorder for a run of `scenario`, with its coverage bound.
     pub fn for_scenario(scenario: &crate::scenario::Scenario) -> Self {
-        Self::new(&scenario.name, scenario.integrator.method.name(), scenario.targets.len(), scenario.dt)
-            .with_coverage_bound(scenario.router.coverage_radius)
+        let mut recorder =
+            Self::new(&scenario.name, scenario.integrator.method.name(), scenario.targets.len(), scenario.dt)
+                .with_coverage_bound(scenario.router.coverage_radius);
+        recorder.provenance = Some(Provenance::of(scenario));
+        recorder
     }
 
     /// Also computes the coverage bound for a router of coverage radius
@@ -162,6 +208,7 @@ impl SummaryRecorder {
             coverage_radius: None,
             bound_rows: 0,
             points: Vec::new(),
+            provenance: None,
         }
     }
 
@@ -196,11 +243,22 @@ impl SummaryRecorder {
             router_effort: self.effort,
             wall_time,
             steps_per_second: if wall_time > 0.0 { self.last_step as f64 / wall_time } else { 0.0 },
+            provenance: self.provenance.clone(),
         }
     }
 }
 
 impl Recorder for SummaryRecorder {
+    /// Records the routers that fly in the provenance.
+    fn begin(&mut self, layout: &crate::record::RunLayout) -> Result<(), RecordError> {
+        if let Some(p) = &mut self.provenance {
+            p.router = layout.controllers.join("+");
+            let policies: Vec<&str> = layout.policies.iter().flatten().map(String::as_str).collect();
+            p.policy_checksum = (!policies.is_empty()).then(|| policies.join("+"));
+        }
+        Ok(())
+    }
+
     fn frame(&mut self, f: &Frame<'_>) -> Result<Flow, RecordError> {
         if let Some(e) = self.previous_effort {
             self.effort += e;

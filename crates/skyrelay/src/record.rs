@@ -46,6 +46,8 @@ pub struct RunLayout {
     pub trajectory: TrajectoryLayout,
     /// The router controllers' names, in router order.
     pub controllers: Vec<String>,
+    /// Each controller's [`crate::router::RouterController::policy_checksum`].
+    pub policies: Vec<Option<String>>,
 }
 
 /// The columns of `trajectory.csv` (docs/model.md §8), defined once for the

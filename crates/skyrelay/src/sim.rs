@@ -262,6 +262,7 @@ impl Simulation {
             targets: scenario.targets.len(),
             trajectory: TrajectoryLayout { sensors: l, routers: k },
             controllers: controllers.iter().map(|c| c.name().to_string()).collect(),
+            policies: controllers.iter().map(|c| c.policy_checksum()).collect(),
         };
         Simulation {
             integrator: Integrator::new(i.method, i.rtol, i.atol),

@@ -155,6 +155,8 @@ pub struct LspiPilot {
     psi: Vec<f64>,
     psi_prev: Vec<f64>,
     episode: EpisodeStats,
+    /// [`super::policy::theta_checksum`] of the starting weights.
+    start_checksum: String,
 }
 
 impl LspiPilot {
@@ -167,6 +169,7 @@ impl LspiPilot {
         let preference = mdp.preference();
         let m = mdp.n_features();
         let theta = settings.theta.as_deref().map_or_else(|| vec![0.0; m], <[f64]>::to_vec);
+        let start_checksum = super::policy::theta_checksum(&theta);
         // A learner owns theta; a frozen pilot keeps it here.
         let (theta, learner) = if settings.learn {
             let config = LspiConfig { gamma: mdp.gamma, ..settings.learner };
@@ -194,6 +197,7 @@ impl LspiPilot {
             psi: vec![0.0; n],
             psi_prev: vec![0.0; n],
             episode: EpisodeStats::default(),
+            start_checksum,
             mdp,
         }
     }
@@ -315,6 +319,10 @@ impl LspiPilot {
 impl RouterController for LspiPilot {
     fn name(&self) -> &str {
         "lspi"
+    }
+
+    fn policy_checksum(&self) -> Option<String> {
+        Some(self.start_checksum.clone())
     }
 
     /// Starts an episode with control step `dt` (s): no pending

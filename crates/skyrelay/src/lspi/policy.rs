@@ -190,9 +190,15 @@ pub fn checksum_of(bytes: &[u8]) -> String {
     fnv1a64(bytes.iter().copied())
 }
 
-/// Version 1's checksum: the little-endian bytes of each `theta` value.
-fn checksum_v1(theta: &[f64]) -> String {
+/// The checksum of a policy's weights (FNV-1a of the little-endian bytes
+/// of each `theta` value; version 1's file checksum): what a run's
+/// provenance records of the policy it flew, whatever file held it.
+pub fn theta_checksum(theta: &[f64]) -> String {
     fnv1a64(theta.iter().flat_map(|t| t.to_bits().to_le_bytes()))
+}
+
+fn checksum_v1(theta: &[f64]) -> String {
+    theta_checksum(theta)
 }
 
 /// Version 2's checksum: the compact JSON of the whole file with an empty

@@ -126,4 +126,12 @@ pub trait RouterController: Debug + Send + Any {
     fn observe(&mut self, outcome: &StepOutcome) {
         let _ = outcome;
     }
+
+    /// For a run's provenance (`summary.json`): the checksum of the
+    /// weights a learned controller starts the run from, e.g. the LSPI
+    /// router's [`crate::lspi::policy::theta_checksum`]. The default, for
+    /// controllers without weights: `None`.
+    fn policy_checksum(&self) -> Option<String> {
+        None
+    }
 }

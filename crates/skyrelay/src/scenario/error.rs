@@ -29,6 +29,16 @@ pub enum ScenarioError {
         /// The text of the offending line, for a caret display.
         source_line: String,
     },
+    /// A `--set KEY=VALUE` gives a value the scenario cannot take.
+    #[error("{}: --set {setting}: {message}", path.display())]
+    Override {
+        /// The scenario file it was applied to.
+        path: PathBuf,
+        /// The override, `KEY=VALUE`.
+        setting: String,
+        /// What is wrong and what was expected.
+        message: String,
+    },
 }
 
 impl ScenarioError {

@@ -8,10 +8,12 @@
 
 mod error;
 pub mod file;
+mod overrides;
 mod validate;
 mod write;
 
 pub use error::ScenarioError;
+pub use overrides::{Override, OverrideError};
 
 use crate::environment::{Prism, Target, Workspace};
 use crate::integrate::IntegratorParams;
@@ -174,6 +176,13 @@ fn check_time_grid(duration: f64, dt: f64) -> Result<(), TimeGridError> {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        Self::load_with(path, &[])
+    }
+
+    /// Reads a scenario file, replaces the values `overrides` name
+    /// (`--set KEY=VALUE`) and validates the result, the overridden values
+    /// exactly as if the file held them.
+    pub fn load_with(path: &Path, overrides: &[Override]) -> Result<Scenario, ScenarioError> {
         let bytes = crate::fsio::read_input(path, MAX_FILE_BYTES)
             .map_err(|source| ScenarioError::Io { path: path.to_path_buf(), source })?;
         let text = String::from_utf8(bytes).map_err(|e| {
@@ -182,7 +191,7 @@ impl Scenario {
             let prefix = String::from_utf8_lossy(&e.as_bytes()[..valid]).into_owned();
             ScenarioError::at(path, &prefix, valid..valid, "the file is not valid UTF-8 text, expected a TOML file")
         })?;
-        Self::from_toml(&text, path)
+        validate::parse_with(&text, path, overrides)
     }
 
     /// Reads a learner configuration for `skyrelay train --config`: a TOML
@@ -201,6 +210,15 @@ impl Scenario {
     /// gives the default `name`.
     pub fn from_toml(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
         validate::parse(text, path)
+    }
+
+    /// This scenario with `overrides` applied and checked as
+    /// [`Scenario::load_with`] does (errors name `<name>.toml`).
+    pub fn with_overrides(&self, overrides: &[Override]) -> Result<Scenario, ScenarioError> {
+        if overrides.is_empty() {
+            return Ok(self.clone());
+        }
+        validate::parse_with(&self.to_toml(), Path::new(&format!("{}.toml", self.name)), overrides)
     }
 
     /// A scenario from typed values: `sensor_starts` in `workspace` with

@@ -2,6 +2,7 @@
 //! defaults). Each check names the value it rejects by its span.
 
 use super::file::{self, S, ScenarioFile, ShapeKind, ShapeTable};
+use super::overrides::{self, Override};
 use super::*;
 use crate::environment::{Prism, Target};
 use crate::geometry::Shape;
@@ -15,6 +16,7 @@ use crate::lspi::shield::Shield;
 use crate::lspi::{RouterMdp, STATE_DIM, steps_per_decision};
 use crate::router::Gain;
 use crate::sensor::{ActuatorLimits, AdvanceRule, FieldOfView};
+use serde::Deserialize;
 use std::collections::HashMap;
 use std::ops::Range;
 use std::sync::Arc;
@@ -25,20 +27,35 @@ const POINT_SLACK: f64 = 1e-9;
 
 /// Parses and validates scenario text.
 pub(super) fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
-    let cx = Ctx { text, path };
-    let document = DeTable::parse(text).map_err(|e| cx.toml_error(&e))?;
+    parse_with(text, path, &[])
+}
+
+/// Parses scenario text, applies `overrides` ([`super::overrides`]) to the
+/// document and validates the result.
+pub(super) fn parse_with(text: &str, path: &Path, overrides: &[Override]) -> Result<Scenario, ScenarioError> {
+    let (combined, spans) = overrides::appended(text, overrides);
+    let labels: Vec<(Range<usize>, String)> =
+        spans.iter().cloned().zip(overrides.iter().map(Override::to_string)).collect();
+    let cx = Ctx { text: &combined, path, file_len: text.len(), overrides: &labels };
+    let mut document = DeTable::parse(&combined[..text.len()]).map_err(|e| cx.toml_error(&e))?;
+    overrides::apply(document.get_mut(), &combined, overrides, &spans)
+        .map_err(|(i, overrides::Misplaced(message))| cx.err(spans[i].clone(), message))?;
     reject_non_finite(&cx, document.get_ref())?;
-    let raw: ScenarioFile = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
     // Where a `sensor` key is, for a list of sensors written empty
     // (`sensor = []`), which serde cannot locate.
     let sensor_key = document.get_ref().iter().find(|(k, _)| k.get_ref().as_ref() == "sensor").map(|(k, _)| k.span());
+    let raw = ScenarioFile::deserialize(toml::de::Deserializer::from(document)).map_err(|e| cx.toml_error(&e))?;
     cx.scenario(raw, sensor_key)
 }
 
-/// Where messages point: the file's name and text.
+/// Where messages point: the file's name and text (followed, after
+/// `file_len` bytes, by the overrides' values).
 struct Ctx<'a> {
     text: &'a str,
     path: &'a Path,
+    file_len: usize,
+    /// Each override's span in `text` and its `KEY=VALUE`.
+    overrides: &'a [(Range<usize>, String)],
 }
 
 type Result<T, E = ScenarioError> = std::result::Result<T, E>;
@@ -67,6 +84,12 @@ fn reject_non_finite(cx: &Ctx<'_>, table: &DeTable<'_>) -> Result<()> {
 
 impl Ctx<'_> {
     fn err(&self, span: Range<usize>, message: impl Into<String>) -> ScenarioError {
+        if span.start > self.file_len
+            && let Some((_, setting)) = self.overrides.iter().rev().find(|(s, _)| s.start <= span.start)
+        {
+            let (path, setting) = (self.path.to_path_buf(), setting.clone());
+            return ScenarioError::Override { path, setting, message: message.into() };
+        }
         ScenarioError::at(self.path, self.text, span, message)
     }
 
@@ -862,7 +885,7 @@ impl Ctx<'_> {
 
 /// Parses a `skyrelay train --config` file: one `[lspi]` table.
 pub(super) fn parse_lspi_config(text: &str, path: &Path, dt: f64) -> Result<LspiSettings, ScenarioError> {
-    let cx = Ctx { text, path };
+    let cx = Ctx { text, path, file_len: text.len(), overrides: &[] };
     let document = DeTable::parse(text).map_err(|e| cx.toml_error(&e))?;
     reject_non_finite(&cx, document.get_ref())?;
     let raw: file::LspiConfigFile = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
