@@ -7,6 +7,7 @@
 mod describe;
 mod learning;
 mod pictures;
+mod sweep;
 mod training;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -240,6 +241,60 @@ bound (the fraction of time the team fits in one coverage disk) and each router'
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Run a study: every scenario x router x grid point x seed of a sweep
+    /// file, with means, bootstrap confidence intervals and paired
+    /// differences; resumable, and shardable across machines.
+    #[command(after_help = "Example:  skyrelay sweep sweeps/coverage-radius.toml --out runs/radius
+See docs/studies.md for the sweep file, the output files and a Slurm job array.
+A killed sweep resumes with --resume and ends with the same files.")]
+    Sweep(SweepCommand),
+    /// Join the directories of a sharded sweep (`sweep --shard I/N`) into
+    /// the files one unsharded sweep writes.
+    #[command(
+        name = "sweep-merge",
+        after_help = "Example:  skyrelay sweep-merge runs/radius-1 runs/radius-2 --out runs/radius"
+    )]
+    SweepMerge {
+        /// The shards' output directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Directory for the merged files (new or empty, unless --force).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Write into a non-empty directory.
+        #[arg(long)]
+        force: bool,
+        /// Print nothing on success.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+}
+
+/// `skyrelay sweep`'s options.
+#[derive(Debug, clap::Args)]
+struct SweepCommand {
+    /// The sweep file (TOML: [sweep] scenarios, routers, seeds; [set]; [grid]).
+    sweep: PathBuf,
+    /// Output directory: journal.jsonl, cells.csv, summary.csv, paired.csv,
+    /// sweep.png, sweep.svg.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Parallel runs [default: one per core].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Run only shard I of N (cells i with i mod N = I - 1), e.g. for a
+    /// Slurm job array; join the shards with `skyrelay sweep-merge`.
+    #[arg(long, value_name = "I/N", default_value = "1/1")]
+    shard: skyrelay::study::journal::Shard,
+    /// Continue the sweep recorded in DIR's journal where it stopped.
+    #[arg(long)]
+    resume: bool,
+    /// Start over in a non-empty directory (without --resume).
+    #[arg(long, conflicts_with = "resume")]
+    force: bool,
+    /// No progress bar or report.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -398,6 +453,16 @@ fn main() -> ExitCode {
                 quiet,
             })
         }
+        Command::Sweep(c) => sweep::sweep(sweep::SweepArgs {
+            sweep: c.sweep,
+            out: c.out,
+            jobs: c.jobs,
+            shard: c.shard,
+            resume: c.resume,
+            force: c.force,
+            quiet: c.quiet,
+        }),
+        Command::SweepMerge { dirs, out, force, quiet } => sweep::merge(&dirs, &out, force, quiet),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -809,3 +809,153 @@ fn set_overrides_values_and_run_router_names_its_directory() {
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("expected KEY=VALUE"), "{}", text(&out.stderr));
 }
+
+/// A small sweep: 3 generated scenarios + the paper's, 2 routers, 2 radii,
+/// 2 seeds, 4 s runs.
+fn small_sweep(dir: &Path) -> PathBuf {
+    let paper = scenarios().join("paper.toml");
+    let text = format!(
+        "[sweep]\nname = \"small\"\nscenarios = [{paper:?}]\ngenerate = {{ count = 3, seed = 5, sensors = \"2..4\" }}\n\
+         routers = [\"potential\", \"mec\"]\nseeds = [1, 2]\nbootstrap = 500\n\n[set]\nscenario.duration = 4\n\n\
+         [grid]\n\"router.coverage_radius\" = [0.9, 1.1]\n"
+    );
+    let path = dir.join("small.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn csv_rows(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(str::to_string).collect();
+    (header, lines.map(|l| l.split(',').map(str::to_string).collect()).collect())
+}
+
+#[test]
+fn sweep_writes_cells_and_statistics_that_recompute() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = small_sweep(tmp.path());
+    let out = skyrelay(tmp.path(), &["sweep", sweep.to_str().unwrap(), "--out", "full"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let dir = tmp.path().join("full");
+    for f in ["cells.csv", "summary.csv", "paired.csv", "sweep.png", "sweep.svg", "journal.jsonl"] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    // 2 radii x (1 file + 3 generated) x 2 seeds x 2 routers.
+    let (h, cells) = csv_rows(&dir.join("cells.csv"));
+    assert_eq!(cells.len(), 2 * 4 * 2 * 2);
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap_or_else(|| panic!("{name}"));
+    assert!(cells.iter().all(|c| c[col("steps")] == "400" && c[col("error")].is_empty()));
+    let (sh, summary) = csv_rows(&dir.join("summary.csv"));
+    let scol = |name: &str| sh.iter().position(|c| c == name).unwrap();
+    // Every mean and std recomputed from cells.csv.
+    for row in &summary {
+        let metric = &row[scol("metric")];
+        let values: Vec<f64> = cells
+            .iter()
+            .filter(|c| c[col("router")] == row[0] && c[col("router.coverage_radius")] == row[1])
+            .filter_map(|c| c[col(metric)].parse::<f64>().ok())
+            .collect();
+        assert_eq!(row[scol("n")], values.len().to_string(), "{row:?}");
+        if values.is_empty() {
+            continue;
+        }
+        let mean = values.iter().sum::<f64>() / values.len() as f64;
+        let got: f64 = row[scol("mean")].parse().unwrap();
+        assert!((got - mean).abs() <= 1e-12 * mean.abs().max(1.0), "{row:?} vs {mean}");
+        let (lo, hi): (f64, f64) = (row[scol("ci_low")].parse().unwrap(), row[scol("ci_high")].parse().unwrap());
+        let (min, max) = values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+        assert!(min <= lo && lo <= mean + 1e-12 && mean - 1e-12 <= hi && hi <= max, "{row:?}");
+        if values.len() > 1 {
+            let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (values.len() - 1) as f64;
+            let std: f64 = row[scol("std")].parse().unwrap();
+            assert!((std - var.sqrt()).abs() <= 1e-9 * var.sqrt().max(1.0), "{row:?}");
+        }
+    }
+    // Paired: mean differences recomputed.
+    let (ph, paired) = csv_rows(&dir.join("paired.csv"));
+    let pcol = |name: &str| ph.iter().position(|c| c == name).unwrap();
+    let row = paired.iter().find(|r| r[pcol("metric")] == "connected_fraction" && r[2] == "0.9").unwrap();
+    let pick = |router: &str| -> Vec<f64> {
+        cells
+            .iter()
+            .filter(|c| c[col("router")] == router && c[col("router.coverage_radius")] == "0.9")
+            .map(|c| c[col("connected_fraction")].parse().unwrap())
+            .collect()
+    };
+    let d: Vec<f64> = pick("mec").iter().zip(pick("potential")).map(|(a, b)| a - b).collect();
+    let mean = d.iter().sum::<f64>() / d.len() as f64;
+    assert!((row[pcol("mean_difference")].parse::<f64>().unwrap() - mean).abs() < 1e-12);
+    let wins = d.iter().filter(|x| **x > 0.0).count();
+    assert_eq!(row[pcol("wins")], wins.to_string());
+
+    // Killed (a torn last journal line, no tables) and resumed: the same files.
+    let journal = std::fs::read_to_string(dir.join("journal.jsonl")).unwrap();
+    let killed = tmp.path().join("killed");
+    std::fs::create_dir(&killed).unwrap();
+    let keep: Vec<&str> = journal.lines().take(9).collect();
+    let torn = &journal.lines().nth(9).unwrap()[..40];
+    std::fs::write(killed.join("journal.jsonl"), keep.join("\n") + "\n" + torn).unwrap();
+    let out = skyrelay(tmp.path(), &["sweep", sweep.to_str().unwrap(), "--out", "killed", "--resume"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("24 run now, 8 from the journal"), "{}", text(&out.stdout));
+    // Four shards, merged.
+    let mut shards = Vec::new();
+    for k in 1..=4 {
+        let name = format!("shard{k}");
+        let out = skyrelay(
+            tmp.path(),
+            &["sweep", sweep.to_str().unwrap(), "--out", &name, "--shard", &format!("{k}/4"), "-q"],
+        );
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        assert!(!tmp.path().join(&name).join("summary.csv").exists());
+        shards.push(name);
+    }
+    let mut args = vec!["sweep-merge"];
+    args.extend(shards.iter().map(String::as_str));
+    let out = skyrelay(tmp.path(), &[&args[..], &["--out", "merged"][..]].concat());
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    for f in ["cells.csv", "summary.csv", "paired.csv", "journal.jsonl", "sweep.svg"] {
+        let full = std::fs::read(dir.join(f)).unwrap();
+        assert!(full == std::fs::read(killed.join(f)).unwrap(), "{f} differs after resuming");
+        assert!(full == std::fs::read(tmp.path().join("merged").join(f)).unwrap(), "{f} differs after merging");
+    }
+    // Three shards of four are not the sweep.
+    let out = skyrelay(tmp.path(), &["sweep-merge", "shard1", "shard2", "shard3", "--out", "part"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("8 of 32 cells are in none of the shards"), "{}", text(&out.stderr));
+    // Resuming with another sweep's journal is refused; so is a full directory.
+    let other = std::fs::read_to_string(&sweep).unwrap().replace("0.9, 1.1", "0.9, 1.2");
+    std::fs::write(tmp.path().join("other.toml"), other).unwrap();
+    let out = skyrelay(tmp.path(), &["sweep", "other.toml", "--out", "full", "--resume"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("the journal is of another sweep"), "{}", text(&out.stderr));
+    let out = skyrelay(tmp.path(), &["sweep", "other.toml", "--out", "full"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn bad_sweep_files_exit_2_with_the_place() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = small_sweep(tmp.path());
+    let good = std::fs::read_to_string(&sweep).unwrap();
+    for (old, new, expected) in [
+        ("routers = [\"potential\", \"mec\"]", "routers = [\"potential\", \"warp\"]", ":5:"),
+        ("[0.9, 1.1]", "[0.9, -1.0]", "router.coverage_radius=-1.0 on"),
+        ("[0.9, 1.1]", "0.9", "must be a list of values"),
+        ("scenario.duration = 4", "scenario.duraton = 4", "unknown field `duraton`"),
+        ("bootstrap = 500", "bootstrap = 0", "bootstrap must be"),
+        ("seeds = [1, 2]", "seeds = [-1]", "seed must be an integer"),
+        ("name = \"small\"", "name = \"small\"\ncolour = 1", "unknown field `colour`"),
+    ] {
+        assert!(good.contains(old), "{old}");
+        std::fs::write(&sweep, good.replacen(old, new, 1)).unwrap();
+        let out = skyrelay(tmp.path(), &["sweep", sweep.to_str().unwrap(), "--out", "x"]);
+        assert_eq!(out.status.code(), Some(2), "{new}");
+        let err = text(&out.stderr);
+        assert!(err.contains("small.toml:") && err.contains(expected), "{new}: {err}");
+        assert!(!tmp.path().join("x").exists(), "nothing is written for a bad sweep");
+    }
+    let out = skyrelay(tmp.path(), &["sweep", sweep.to_str().unwrap(), "--out", "x", "--shard", "5/4"]);
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -30,6 +30,7 @@
 pub mod curve;
 pub mod replay;
 pub mod series;
+pub mod study;
 mod style;
 pub mod top;
 pub mod view3d;
@@ -215,23 +216,54 @@ pub(crate) fn write_png(
     }
 }
 
+/// A figure that can be drawn on any backend (a closure cannot be generic
+/// over the backend).
+pub(crate) trait Painter {
+    fn paint<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Drawn;
+}
+
+/// Draws `painter` at `size` pixels and writes it to `path` in `format`,
+/// atomically (see [`render`]).
+pub(crate) fn write_with(
+    path: &Path,
+    format: Format,
+    size: (u32, u32),
+    painter: &impl Painter,
+) -> Result<(), PlotError> {
+    style::register_font();
+    match format {
+        Format::Png => write_png(path, size, |root| painter.paint(root)),
+        Format::Svg => {
+            let mut text = String::new();
+            {
+                let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+                painter
+                    .paint(&root)
+                    .and_then(|()| root.present().or_text())
+                    .map_err(|message| PlotError::Draw { path: path.to_path_buf(), message })?;
+            }
+            skyrelay::fsio::write_atomic(path, text.as_bytes()).map_err(|e| PlotError::written(path, e))
+        }
+    }
+}
+
 /// Draws plot `name` and writes it to `path` atomically: to a temporary
 /// file in the same directory, renamed into place once complete. (A PNG is
 /// encoded by plotters straight to a file, so it is drawn to the temporary
 /// path itself, which keeps its extension for the encoder.)
 fn render(path: &Path, format: Format, name: &str, run: &RunData, at: &[f64]) -> Result<(), PlotError> {
-    style::register_font();
-    let size = size_of(name, run, at);
-    let failed = |message| PlotError::Draw { path: path.to_path_buf(), message };
-    match format {
-        Format::Png => write_png(path, size, |root| draw(root, name, run, at)),
-        Format::Svg => {
-            let mut text = String::new();
-            {
-                let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
-                draw(&root, name, run, at).and_then(|()| root.present().or_text()).map_err(failed)?;
-            }
-            skyrelay::fsio::write_atomic(path, text.as_bytes()).map_err(|e| PlotError::written(path, e))
-        }
+    write_with(path, format, size_of(name, run, at), &RunPlot { name, run, at })
+}
+
+/// Plot `name` of a run.
+struct RunPlot<'a> {
+    name: &'a str,
+    run: &'a RunData,
+    at: &'a [f64],
+}
+
+impl Painter for RunPlot<'_> {
+    fn paint<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Drawn {
+        draw(area, self.name, self.run, self.at)
     }
 }

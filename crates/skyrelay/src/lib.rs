@@ -87,6 +87,7 @@ pub mod scenario;
 pub mod scene;
 pub mod sensor;
 pub mod sim;
+pub mod study;
 pub mod train;
 pub mod world;
 
