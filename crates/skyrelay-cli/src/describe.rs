@@ -92,13 +92,14 @@ pub fn describe(path: &Path, s: &Scenario) -> String {
     let p = &s.sensors;
     let _ = writeln!(
         out,
-        "  sensors:    {} (d_sens {} m, d_col {} m, d_obj {} m, beta {:?}, body radius {} m)",
+        "  sensors:    {} (d_sens {} m, d_col {} m, d_obj {} m, beta {:?}, body radius {} m, cohesion radius {} m)",
         s.sensor_starts.len(),
         p.sensing_distance,
         p.collision_distance,
         p.obstacle_distance,
         p.beta,
-        p.body_radius
+        p.body_radius,
+        p.eq10_delta_r(s.router.coverage_radius) / 2.0
     );
     let lim = &p.limits;
     if lim.v_max.is_some() || lim.a_max.is_some() || lim.omega_max.is_some() {

@@ -68,6 +68,11 @@ pub struct SensorParams {
     pub advance: AdvanceRule,
     /// Actuator limits; none by default.
     pub limits: ActuatorLimits,
+    /// The pair distance (m) beyond which two sensors attract in eq. (10),
+    /// `delta_r / 2` in the paper; `None` keeps the paper's coupling to the
+    /// router's coverage radius (docs/studies.md: a study varying one
+    /// without the other sets it).
+    pub cohesion_radius: Option<f64>,
 }
 
 impl SensorParams {
@@ -86,7 +91,15 @@ impl SensorParams {
         fov: FieldOfView::DEFAULT,
         advance: AdvanceRule::All,
         limits: ActuatorLimits { v_max: None, a_max: None, omega_max: None },
+        cohesion_radius: None,
     };
+
+    /// The `delta_r` of eq. (10) for a router of coverage radius
+    /// `coverage_radius` (m): twice the cohesion radius when one is set
+    /// (exactly: doubling and halving are exact), else `coverage_radius`.
+    pub fn eq10_delta_r(&self, coverage_radius: f64) -> f64 {
+        self.cohesion_radius.map_or(coverage_radius, |c| 2.0 * c)
+    }
 }
 
 /// Repulsive terms with `rho` below this use it instead (docs/model.md §9).
@@ -262,7 +275,8 @@ pub struct SensorCommand {
 pub struct SensorContext<'a> {
     /// Shared sensor parameters.
     pub params: &'a SensorParams,
-    /// `delta_r` (m).
+    /// `delta_r` (m) of eq. (10): the router's coverage radius, or twice
+    /// the sensors' cohesion radius ([`SensorParams::eq10_delta_r`]).
     pub coverage_radius: f64,
     /// `o1, o2` of the current target, `None` once the mission is complete.
     pub target: Option<[DVec2; 2]>,

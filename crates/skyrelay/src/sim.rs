@@ -574,7 +574,7 @@ impl Simulation {
         let sc = &self.scenario;
         let cx = SensorContext {
             params: &sc.sensors,
-            coverage_radius: sc.router.coverage_radius,
+            coverage_radius: sc.sensors.eq10_delta_r(sc.router.coverage_radius),
             target: self.mission.current.map(|j| self.world.targets[j.0].points),
             repellers: &self.world.repellers,
             dt: sc.dt,

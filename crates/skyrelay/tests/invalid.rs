@@ -177,6 +177,12 @@ fn sensor_parameters() {
     case("half_angle = 0.5236", "half_angle = 3.5", "half_angle must be in (0, pi]");
     case("range = 0.6", "range = 0.0", "fov range (m) must be > 0");
     case("advance = \"all\"", "advance = \"all\"\nv_max = 0.0 #<", "v_max (m/s) must be > 0");
+    case("advance = \"all\"", "advance = \"all\"\ncohesion_radius = 0.0 #<", "cohesion_radius (m) must be > 0");
+    case("advance = \"all\"", "advance = \"all\"\ncohesion_radius = 0.2 #<", "must be above d_col = 0.2 m");
+    // With a cohesion radius, d_col is checked against it, not delta_r / 2.
+    let (text, _) = mutate("advance = \"all\"", "advance = \"all\"\ncohesion_radius = 0.5");
+    let text = text.replacen("coverage_radius = 1.0", "coverage_radius = 0.3", 1);
+    assert!(Scenario::from_toml(&text, Path::new("ok.toml")).is_ok());
 }
 
 #[test]

@@ -80,3 +80,23 @@ fn errors_in_the_file_still_point_at_the_file() {
     // An override can mend the file.
     assert_eq!(Scenario::load_with(&file, &set(&["scenario.dt=0.01"])).unwrap(), common::load("paper.toml"));
 }
+
+#[test]
+fn a_cohesion_radius_decouples_the_sensors_from_the_coverage_radius() {
+    use skyrelay::record::MemoryRecorder;
+    let sensors_path = |s: &Scenario| {
+        let mut mem = MemoryRecorder::default();
+        skyrelay::Simulation::new(s).run(&mut mem).unwrap();
+        mem.sensors.iter().map(|f| (f.x, f.y, f.theta)).collect::<Vec<_>>()
+    };
+    let paper = paper_with(&[]).unwrap();
+    // cohesion_radius = delta_r / 2 is the paper's coupling, exactly.
+    let same = paper_with(&["sensors.cohesion_radius=0.5"]).unwrap();
+    assert_eq!(sensors_path(&same), sensors_path(&paper));
+    // A wider router with the cohesion held: the same sensor paths.
+    let wide = paper_with(&["sensors.cohesion_radius=0.5", "router.coverage_radius=1.4"]).unwrap();
+    assert_eq!(sensors_path(&wide), sensors_path(&paper));
+    // Without it, the team spreads further apart.
+    let coupled = paper_with(&["router.coverage_radius=1.4"]).unwrap();
+    assert_ne!(sensors_path(&coupled), sensors_path(&paper));
+}

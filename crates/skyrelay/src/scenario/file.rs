@@ -127,6 +127,7 @@ pub struct SensorsTable {
     pub v_max: Option<S<f64>>,
     pub a_max: Option<S<f64>>,
     pub omega_max: Option<S<f64>>,
+    pub cohesion_radius: Option<S<f64>>,
 }
 
 /// `fov = { range, half_angle }`.

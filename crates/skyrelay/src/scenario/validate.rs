@@ -457,11 +457,22 @@ impl Ctx<'_> {
     fn sensor_params(&self, s: &file::SensorsTable, coverage_radius: f64) -> Result<SensorParams> {
         let sensing_distance = self.positive(&s.d_sens, "d_sens (m)")?;
         let collision_distance = self.positive(&s.d_col, "d_col (m)")?;
-        if collision_distance >= coverage_radius / 2.0 {
-            return Err(self.err(
-                s.d_col.span(),
-                format!("d_col = {collision_distance} m must be below coverage_radius / 2 = {} m, or the cases of eq. (10) overlap", coverage_radius / 2.0),
-            ));
+        let cohesion_radius =
+            s.cohesion_radius.as_ref().map(|c| self.positive(c, "cohesion_radius (m)")).transpose()?;
+        match (&s.cohesion_radius, cohesion_radius) {
+            (Some(c), Some(radius)) if collision_distance >= radius => {
+                return Err(self.err(
+                    c.span(),
+                    format!("cohesion_radius = {radius} m must be above d_col = {collision_distance} m, or the cases of eq. (10) overlap"),
+                ));
+            }
+            (None, _) if collision_distance >= coverage_radius / 2.0 => {
+                return Err(self.err(
+                    s.d_col.span(),
+                    format!("d_col = {collision_distance} m must be below coverage_radius / 2 = {} m (or a larger [sensors] cohesion_radius), or the cases of eq. (10) overlap", coverage_radius / 2.0),
+                ));
+            }
+            _ => {}
         }
         let obstacle_distance = self.positive(&s.d_obj, "d_obj (m)")?;
         let beta = *s.beta.get_ref();
@@ -511,6 +522,7 @@ impl Ctx<'_> {
             fov,
             advance,
             limits,
+            cohesion_radius,
         })
     }
 

@@ -145,7 +145,12 @@ impl Scenario {
             AdvanceRule::Any => "any",
         };
         let _ = writeln!(t, "advance = \"{advance}\"");
-        let limits = [("v_max", s.limits.v_max), ("a_max", s.limits.a_max), ("omega_max", s.limits.omega_max)];
+        let limits = [
+            ("v_max", s.limits.v_max),
+            ("a_max", s.limits.a_max),
+            ("omega_max", s.limits.omega_max),
+            ("cohesion_radius", s.cohesion_radius),
+        ];
         for (key, value) in limits {
             if let Some(v) = value {
                 let _ = writeln!(t, "{key} = {}", num(v));
