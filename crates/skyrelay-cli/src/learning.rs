@@ -11,7 +11,13 @@ use skyrelay::metrics::Summary;
 use skyrelay::output::{OutputError, prepare_run_dir};
 use skyrelay::router::registry::RouterSpec;
 use skyrelay::sim::Simulation;
+use skyrelay::study::metric::{METRICS, Metric};
+use skyrelay::study::stats::Bootstrap;
+use skyrelay::study::tables::{self, Group, Paired};
+use skyrelay::study::{CellResult, Instance, PlanInfo};
 use skyrelay::{Override, Scenario};
+use skyrelay_plot::study::Distribution;
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
@@ -57,10 +63,7 @@ pub(crate) fn threads(jobs: Option<usize>, runs: usize, quiet: bool) -> usize {
     used
 }
 
-/// A CSV field, quoted (RFC 4180) when it holds a comma, quote or newline.
-pub(crate) fn csv_field(text: &str) -> String {
-    if text.contains([',', '"', '\n', '\r']) { format!("\"{}\"", text.replace('"', "\"\"")) } else { text.to_string() }
-}
+pub(crate) use skyrelay::study::tables::csv_field;
 
 /// Writes `text` to `dir/name` through a temporary file.
 fn write_file(dir: &Path, name: &str, text: &str) -> Result<(), Failure> {
@@ -211,25 +214,62 @@ fn aggregate(label: &str, runs: &[&Summary]) -> Aggregate {
     }
 }
 
-const COLUMNS: [&str; 14] = [
-    "router",
-    "scenarios",
-    "connected_fraction_mean",
-    "connected_fraction_min",
-    "longest_outage_max",
-    "reward_mean",
-    "router_effort_mean",
-    "scenarios_with_outage",
-    "missions_complete",
-    "collisions",
-    "coverage_bound_mean",
-    "gap_to_bound_mean",
-    "wins_reward",
-    "failed_runs",
-];
+/// The metrics whose spread and interval `compare` reports, and whose
+/// paired difference against the first router it gives.
+const INTERVAL_METRICS: [&str; 3] = ["connected_fraction", "longest_outage", "reward_mean"];
 
-fn cells(a: &Aggregate, wins: usize, failed: usize) -> [String; 14] {
-    [
+/// The columns of `compare.csv` and `compare.md`: the first 14 as before
+/// the statistics, then per metric of [`INTERVAL_METRICS`] its mean, std
+/// and interval, then its paired difference against the first router.
+fn columns() -> Vec<String> {
+    let mut c: Vec<String> = [
+        "router",
+        "scenarios",
+        "connected_fraction_mean",
+        "connected_fraction_min",
+        "longest_outage_max",
+        "reward_mean",
+        "router_effort_mean",
+        "scenarios_with_outage",
+        "missions_complete",
+        "collisions",
+        "coverage_bound_mean",
+        "gap_to_bound_mean",
+        "wins_reward",
+        "failed_runs",
+    ]
+    .map(String::from)
+    .to_vec();
+    for m in INTERVAL_METRICS {
+        c.extend(["mean", "std", "ci_low", "ci_high"].map(|s| format!("{m}_{s}")));
+    }
+    for m in INTERVAL_METRICS {
+        c.extend(["diff", "diff_ci_low", "diff_ci_high", "diff_wins"].map(|s| format!("{m}_{s}")));
+    }
+    c
+}
+
+/// The statistics columns of router `r`: estimates, then paired
+/// differences (empty for the baseline itself).
+fn statistics(r: usize, groups: &[Group], paired: &[Paired]) -> Vec<String> {
+    let f = |x: f64| if x.is_finite() { format!("{x:.4}") } else { String::new() };
+    let mut out = Vec::new();
+    for name in INTERVAL_METRICS {
+        let k = METRICS.iter().position(|m| m.name == name).expect("a metric");
+        let e = &groups[r].estimates[k];
+        out.extend([f(e.mean), f(e.std), f(e.ci_low), f(e.ci_high)]);
+    }
+    for name in INTERVAL_METRICS {
+        match paired.iter().find(|d| d.router == r && d.metric.name == name) {
+            Some(d) => out.extend([f(d.mean_difference), f(d.ci_low), f(d.ci_high), d.wins.to_string()]),
+            None => out.extend([String::new(), String::new(), String::new(), String::new()]),
+        }
+    }
+    out
+}
+
+fn cells(a: &Aggregate, wins: usize, failed: usize) -> Vec<String> {
+    vec![
         a.label.clone(),
         a.scenarios.to_string(),
         format!("{:.4}", a.connected_mean),
@@ -304,24 +344,48 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
     for b in (0..kept.len()).filter_map(best) {
         wins[b] += 1;
     }
-    let rows: Vec<[String; 14]> =
-        aggregates.iter().zip(wins.iter().zip(&failed)).map(|(a, (w, f))| cells(a, *w, *f)).collect();
+    // The kept runs as a one-point study: intervals and paired differences.
+    let info = PlanInfo {
+        name: "compare".into(),
+        routers: o.routers.iter().map(|r| r.label.clone()).collect(),
+        axes: Vec::new(),
+        instances: kept.iter().map(|&s| Instance::of(&files[s].display().to_string(), &scenarios[s])).collect(),
+        set: o.overrides.iter().map(Override::to_string).collect(),
+        scenario_hashes: Vec::new(),
+        bootstrap: Bootstrap::DEFAULT.resamples,
+        confidence: Bootstrap::DEFAULT.confidence,
+        bootstrap_seed: 0,
+    };
+    let study: BTreeMap<usize, CellResult> = kept
+        .iter()
+        .enumerate()
+        .flat_map(|(j, &s)| (0..routers).map(move |r| (j, s, r)))
+        .map(|(j, s, r)| (info.cell(0, j, r), Ok(ok(r, s).clone())))
+        .collect();
+    let groups = tables::groups(&info, &study);
+    let paired = tables::paired(&info, &study);
+    let rows: Vec<Vec<String>> = aggregates
+        .iter()
+        .enumerate()
+        .map(|(r, a)| [cells(a, wins[r], failed[r]), statistics(r, &groups, &paired)].concat())
+        .collect();
 
-    let mut csv = COLUMNS.join(",") + "\n";
+    let names = columns();
+    let mut csv = names.join(",") + "\n";
     for r in &rows {
         csv += &(r.iter().map(|c| csv_field(c)).collect::<Vec<_>>().join(",") + "\n");
     }
-    let mut md = format!("| {} |\n|{}\n", COLUMNS.join(" | "), "---|".repeat(COLUMNS.len()));
+    let mut md = format!("| {} |\n|{}\n", names.join(" | "), "---|".repeat(names.len()));
     for r in &rows {
         md += &format!("| {} |\n", r.join(" | "));
     }
     if !o.quiet {
         println!("{} scenarios x {} routers\n", kept.len(), routers);
-        print!("{}", table(&rows));
+        print!("{}", table(&names, &rows));
     }
     if let Some(out) = &o.out {
         let mut runs = String::from(
-            "router,scenario,name,connected_fraction,coverage_bound,gap_to_bound,longest_outage,reward_mean,reward_min,router_effort,mission_complete,completion_time,collisions,steps,error\n",
+            "router,scenario,name,connected_fraction,coverage_bound,gap_to_bound,longest_outage,reward_mean,reward_min,router_effort,mission_complete,completion_time,collisions,steps,seed,integrator,coverage_radius,policy_checksum,skyrelay_version,scenario_hash,error\n",
         );
         for (r, router) in o.routers.iter().enumerate() {
             for (s, result) in results[r * n..(r + 1) * n].iter().enumerate() {
@@ -329,16 +393,17 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
                     Ok(summary) => summary,
                     Err(e) => {
                         let (label, file) = (csv_field(&router.label), csv_field(&files[s].display().to_string()));
-                        let _ = writeln!(runs, "{label},{file},,,,,,,,,,,,,{}", csv_field(e));
+                        let _ = writeln!(runs, "{label},{file},,,,,,,,,,,,,,,,,,,{}", csv_field(e));
                         continue;
                     }
                 };
                 let bound = summary.coverage_bound.map_or(String::new(), |b| b.to_string());
                 let gap =
                     summary.coverage_bound.map_or(String::new(), |b| (b - summary.connected_fraction).to_string());
+                let p = summary.provenance.as_ref().expect("a scenario's run records its provenance");
                 let _ = writeln!(
                     runs,
-                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},",
+                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},",
                     csv_field(&router.label),
                     csv_field(&files[s].display().to_string()),
                     csv_field(&summary.scenario),
@@ -352,40 +417,85 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
                     summary.mission_complete,
                     summary.completion_time.map_or(String::new(), |t| t.to_string()),
                     summary.collisions,
-                    summary.steps
+                    summary.steps,
+                    p.seed,
+                    csv_field(&p.integrator),
+                    p.coverage_radius,
+                    p.policy_checksum.clone().unwrap_or_default(),
+                    p.skyrelay_version,
+                    p.scenario_hash,
                 );
             }
         }
         write_file(out, "runs.csv", &runs)?;
         write_file(out, "compare.md", &md)?;
         write_file(out, "compare.csv", &csv)?;
+        write_file(out, "paired.csv", &tables::paired_csv(&info, &study))?;
+        let panels: Vec<(String, Vec<Distribution>)> = INTERVAL_METRICS
+            .iter()
+            .map(|name| {
+                let m = Metric::named(name).expect("a metric");
+                let routers = (0..routers)
+                    .map(|r| Distribution {
+                        label: info.routers[r].clone(),
+                        values: tables::values(&info, &study, &m, 0, r).into_iter().flatten().collect(),
+                    })
+                    .collect();
+                (name.to_string(), routers)
+            })
+            .collect();
+        let title = format!("{} scenarios: each router's runs (box: quartiles and median)", kept.len());
+        skyrelay_plot::study::write_distributions(
+            &out.join("compare.png"),
+            skyrelay_plot::Format::Png,
+            &title,
+            &panels,
+        )
+        .map_err(runtime)?;
         if !o.quiet {
-            println!("\nwrote {}/compare.csv, compare.md, runs.csv", out.display());
+            println!("\nwrote {}/compare.csv, compare.md, paired.csv, runs.csv, compare.png", out.display());
         }
     }
     Ok(())
 }
 
-/// A plain-text table with aligned columns, one router per row.
-fn table(rows: &[[String; 14]]) -> String {
-    let headers = [
+/// A plain-text table with aligned columns, one router per row: the
+/// files' column names, intervals joined as `[low, high]`.
+fn table(names: &[String], rows: &[Vec<String>]) -> String {
+    let shown = [
         "router",
-        "n",
-        "connected",
-        "min conn.",
-        "max outage s",
-        "reward",
-        "effort",
-        "with outage",
-        "complete",
-        "collisions",
-        "bound",
-        "gap",
-        "wins",
-        "failed",
+        "scenarios",
+        "connected_fraction_mean",
+        "connected_fraction_ci",
+        "longest_outage_max",
+        "reward_mean",
+        "reward_mean_ci",
+        "router_effort_mean",
+        "gap_to_bound_mean",
+        "wins_reward",
+        "failed_runs",
+        "connected_fraction_diff",
+        "reward_mean_diff",
     ];
-    let mut widths: Vec<usize> = headers.iter().map(|h| h.len()).collect();
-    for r in rows {
+    let at = |row: &[String], name: &str| -> String {
+        let get = |n: &str| names.iter().position(|c| c == n).map_or(String::new(), |i| row[i].clone());
+        let interval = |stem: &str| {
+            let (lo, hi) = (get(&format!("{stem}_low")), get(&format!("{stem}_high")));
+            if lo.is_empty() { String::new() } else { format!("[{lo}, {hi}]") }
+        };
+        match name {
+            "connected_fraction_ci" | "reward_mean_ci" => interval(name),
+            "connected_fraction_diff" | "reward_mean_diff" => {
+                let d = get(name);
+                if d.is_empty() { "-".into() } else { format!("{d} {}", interval(&format!("{name}_ci"))) }
+            }
+            "reward_mean" => get("reward_mean"),
+            _ => get(name),
+        }
+    };
+    let cells: Vec<Vec<String>> = rows.iter().map(|r| shown.iter().map(|n| at(r, n)).collect()).collect();
+    let mut widths: Vec<usize> = shown.iter().map(|h| h.len()).collect();
+    for r in &cells {
         for (w, c) in widths.iter_mut().zip(r) {
             *w = (*w).max(c.len());
         }
@@ -393,9 +503,15 @@ fn table(rows: &[[String; 14]]) -> String {
     let line = |cells: Vec<&str>| {
         cells.iter().zip(&widths).map(|(c, w)| format!("{c:>w$}")).collect::<Vec<_>>().join("  ") + "\n"
     };
-    let mut out = line(headers.to_vec());
-    for r in rows {
+    let mut out = line(shown.to_vec());
+    for r in &cells {
         out += &line(r.iter().map(String::as_str).collect());
+    }
+    if rows.len() > 1 {
+        out += &format!(
+            "(_diff: paired difference against {} on the same scenarios, 95 % bootstrap interval)\n",
+            rows[0][0]
+        );
     }
     out
 }
@@ -403,13 +519,6 @@ fn table(rows: &[[String; 14]]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn csv_fields_are_quoted_when_needed() {
-        assert_eq!(csv_field("plain"), "plain");
-        assert_eq!(csv_field("lspi:a,b.json"), "\"lspi:a,b.json\"");
-        assert_eq!(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
-    }
 
     #[test]
     fn ranges_parse() {

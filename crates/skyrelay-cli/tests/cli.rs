@@ -459,6 +459,22 @@ fn generate_train_compare() {
     assert_eq!(csv.lines().count(), 7);
     assert_eq!(std::fs::read_to_string(dir.join("cmp/runs.csv")).unwrap().lines().count(), 19);
     assert!(std::fs::read_to_string(dir.join("cmp/compare.md")).unwrap().contains("| potential | 3 |"));
+    // Statistics: each mean inside its interval; differences against the first router.
+    let names: Vec<&str> = header.split(',').collect();
+    let at = |row: &[&str], name: &str| row[names.iter().position(|n| *n == name).unwrap()].to_string();
+    for line in csv.lines().skip(1) {
+        let row: Vec<&str> = line.split(',').collect();
+        let (lo, mean, hi): (f64, f64, f64) = (
+            at(&row, "connected_fraction_ci_low").parse().unwrap(),
+            at(&row, "connected_fraction_mean").parse().unwrap(),
+            at(&row, "connected_fraction_ci_high").parse().unwrap(),
+        );
+        assert!(lo <= mean && mean <= hi, "{line}");
+        assert_eq!(at(&row, "connected_fraction_diff").is_empty(), row[0] == "potential", "{line}");
+    }
+    assert!(dir.join("cmp/compare.png").is_file() && dir.join("cmp/paired.csv").is_file());
+    let stdout = text(&out.stdout);
+    assert!(stdout.contains("wins_reward") && stdout.contains("connected_fraction_diff"), "{stdout}");
 
     // A scenario that fails (here: it overflows double precision) is
     // reported and left out for every router; the others are compared.
@@ -474,10 +490,8 @@ fn generate_train_compare() {
         text(&out.stderr)
     );
     let csv = std::fs::read_to_string(dir.join("cmp2/compare.csv")).unwrap();
-    assert!(
-        csv.lines().nth(1).unwrap().starts_with("potential,3,") && csv.lines().nth(1).unwrap().ends_with(",1"),
-        "{csv}"
-    );
+    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    assert!(row[0] == "potential" && row[1] == "3" && row[13] == "1", "{csv}");
     let runs = std::fs::read_to_string(dir.join("cmp2/runs.csv")).unwrap();
     // The potential router's run overflows; the scenario is out for both.
     assert!(runs.lines().any(|l| l.starts_with("potential,gen/zz-overflow.toml,,") && l.contains("double precision")));

@@ -173,7 +173,7 @@ pub fn write_distributions(
     title: &str,
     panels: &[(String, Vec<Distribution>)],
 ) -> Result<(), PlotError> {
-    let size = (PANEL.0 * panels.len().max(1) as u32, PANEL.1 + 160);
+    let size = (PANEL.0 * panels.len().max(1) as u32, PANEL.1 + 60);
     crate::write_with(path, format, size, &DistributionPainter { title, panels })
 }
 
@@ -203,7 +203,7 @@ impl crate::Painter for DistributionPainter<'_> {
             let names: Vec<String> = routers.iter().map(|r| r.label.clone()).collect();
             let mut chart = ChartBuilder::on(area)
                 .margin(15)
-                .x_label_area_size(120)
+                .x_label_area_size(50)
                 .y_label_area_size(80)
                 .build_cartesian_2d(-0.6..(n as f64 - 0.4), y0..y1)
                 .or_text()?;
@@ -219,10 +219,10 @@ impl crate::Painter for DistributionPainter<'_> {
                         String::new()
                     }
                 })
-                .x_label_style(text(14, style::INK).transform(FontTransform::Rotate90))
                 .label_style(text(15, style::INK))
                 .axis_desc_style(text(17, style::INK))
                 .disable_x_mesh()
+                .max_light_lines(2)
                 .light_line_style(RGBColor(240, 240, 240))
                 .bold_line_style(RGBColor(220, 220, 220))
                 .draw()

@@ -308,3 +308,17 @@ pub fn paired_csv(info: &PlanInfo, results: &BTreeMap<usize, CellResult>) -> Str
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_fields_are_quoted_when_needed() {
+        assert_eq!(csv_field("plain"), "plain");
+        assert_eq!(csv_field("lspi:a,b.json"), "\"lspi:a,b.json\"");
+        assert_eq!(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
+        assert_eq!(number(Some(0.1 + 0.2)), "0.30000000000000004");
+        assert_eq!((number(None), number(Some(f64::NAN))), (String::new(), String::new()));
+    }
+}
