@@ -507,6 +507,9 @@ fn load(path: &Path, overrides: &[Override]) -> Result<Scenario, Failure> {
 fn check(path: &Path, overrides: &[Override]) -> Result<(), Failure> {
     let scenario = load(path, overrides)?;
     print!("{}", describe::describe(path, &scenario));
+    for w in scenario.start_warnings() {
+        println!("  warning:    {w}");
+    }
     Ok(())
 }
 

@@ -973,3 +973,26 @@ fn bad_sweep_files_exit_2_with_the_place() {
     let out = skyrelay(tmp.path(), &["sweep", sweep.to_str().unwrap(), "--out", "x", "--shard", "5/4"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn check_warns_about_a_start_the_router_cannot_serve() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = scenarios().join("paper.toml");
+    let p = paper.to_str().unwrap();
+    let out = skyrelay(tmp.path(), &["check", p]);
+    assert!(!text(&out.stdout).contains("warning"), "{}", text(&out.stdout));
+    let out = skyrelay(tmp.path(), &["check", p, "--set", "router.position=[1.9, -1.9, 1.0]"]);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(
+        text(&out.stdout).contains("warning:    the router starts covering none of the 3 sensors"),
+        "{}",
+        text(&out.stdout)
+    );
+    let out = skyrelay(tmp.path(), &["check", p, "--set", "router.coverage_radius=0.1", "--set", "sensors.d_col=0.04"]);
+    assert!(
+        text(&out.stdout).contains("no router position covers the whole team"),
+        "{}{}",
+        text(&out.stdout),
+        text(&out.stderr)
+    );
+}

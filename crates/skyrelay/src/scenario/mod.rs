@@ -267,3 +267,74 @@ impl Scenario {
         Ok(())
     }
 }
+
+/// A valid scenario whose start is likely not what its author meant
+/// (`skyrelay check` prints these as warnings; a run goes ahead).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum StartWarning {
+    /// The router starts covering none of the sensors (Def. 3.1): the run
+    /// begins disconnected until it gets there.
+    #[error(
+        "the router starts covering none of the {sensors} sensors: the nearest is {nearest:.3} m away in xy, beyond coverage_radius = {radius} m, so the run starts disconnected"
+    )]
+    NoSensorCovered {
+        /// Team size.
+        sensors: usize,
+        /// The nearest sensor's xy distance to the router (m).
+        nearest: f64,
+        /// `delta_r` (m).
+        radius: f64,
+    },
+    /// No router position can cover the whole team at `t = 0`: the
+    /// sensors' minimum enclosing circle is wider than the coverage disk.
+    #[error(
+        "no router position covers the whole team at t = 0: the sensors' enclosing circle has radius {team:.3} m > coverage_radius = {radius} m, so the run starts disconnected whatever the router does"
+    )]
+    TeamWiderThanCoverage {
+        /// The sensors' minimum enclosing circle's radius (m).
+        team: f64,
+        /// `delta_r` (m).
+        radius: f64,
+    },
+}
+
+impl Scenario {
+    /// What is odd about the start: a router that covers no sensor, a team
+    /// no single router can cover (Def. 3.1-3.3 at `t = 0`).
+    pub fn start_warnings(&self) -> Vec<StartWarning> {
+        let radius = self.router.coverage_radius;
+        let router = self.router.position.truncate();
+        let points: Vec<DVec2> = self.sensor_starts.iter().map(|s| s.position).collect();
+        let mut out = Vec::new();
+        let nearest = points.iter().map(|p| p.distance(router)).fold(f64::INFINITY, f64::min);
+        if nearest > radius {
+            out.push(StartWarning::NoSensorCovered { sensors: points.len(), nearest, radius });
+        }
+        if let Some(c) = crate::enclosing::min_enclosing_circle(&points)
+            && c.radius > radius
+        {
+            out.push(StartWarning::TeamWiderThanCoverage { team: c.radius, radius });
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod start_tests {
+    use super::*;
+
+    #[test]
+    fn starts_the_router_cannot_serve_are_named() {
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper.toml")).unwrap();
+        let paper = Scenario::from_toml(&text, Path::new("paper.toml")).unwrap();
+        assert_eq!(paper.start_warnings(), vec![]);
+        let mut far = paper.clone();
+        far.router.position.x += 5.0;
+        assert!(matches!(far.start_warnings()[..], [StartWarning::NoSensorCovered { sensors: 3, .. }]));
+        let mut narrow = paper.clone();
+        narrow.router.coverage_radius = 0.05;
+        let w = narrow.start_warnings();
+        assert!(w.iter().any(|w| matches!(w, StartWarning::TeamWiderThanCoverage { .. })), "{w:?}");
+    }
+}
