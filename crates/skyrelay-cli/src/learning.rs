@@ -35,18 +35,12 @@ fn output_failure(e: OutputError) -> Failure {
 
 /// `A..B` or `N` as an inclusive range.
 pub fn parse_range(text: &str) -> Result<RangeInclusive<usize>, String> {
-    let number = |s: &str| s.trim().parse::<usize>().map_err(|_| format!("`{s}` is not a whole number"));
-    match text.split_once("..") {
-        Some((a, b)) => {
-            let b = b.strip_prefix('=').unwrap_or(b);
-            let (a, b) = (number(a)?, number(b)?);
-            if a > b {
-                return Err(format!("{a}..{b} is empty, expected A <= B"));
-            }
-            Ok(a..=b)
-        }
-        None => number(text).map(|n| n..=n),
-    }
+    skyrelay::study::plan::parse_range(text)
+}
+
+/// `A..B` or `X` as an inclusive range of numbers.
+pub fn parse_float_range(text: &str) -> Result<RangeInclusive<f64>, String> {
+    skyrelay::study::plan::parse_float_range(text)
 }
 
 /// The threads for `runs` independent runs: `--jobs` (default: one per

@@ -11,7 +11,7 @@ mod sweep;
 mod training;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use skyrelay::generate::Counts;
+use skyrelay::generate::{Counts, Knobs};
 use skyrelay::integrate::Method;
 use skyrelay::output::{self, OutputError};
 use skyrelay::record::TrajectoryLayout;
@@ -109,6 +109,8 @@ Invalid files get one message FILE:LINE:COL: what is wrong, and exit code 2.")]
         /// Targets per scenario.
         #[arg(long, value_name = "A..B", default_value = "1..3", value_parser = learning::parse_range)]
         targets: RangeInclusive<usize>,
+        #[command(flatten)]
+        knobs: KnobArgs,
         /// Write into a non-empty directory.
         #[arg(long)]
         force: bool,
@@ -333,6 +335,26 @@ struct RunArgs {
     quiet: bool,
 }
 
+/// `generate`'s ranges of sizes ([`Knobs`]): `A..B` or one value.
+#[derive(Debug, Clone, clap::Args)]
+struct KnobArgs {
+    /// The router's coverage radius (m) [default: 1.0; at least 0.4].
+    #[arg(long, value_name = "A..B", value_parser = learning::parse_float_range)]
+    coverage_radius: Option<RangeInclusive<f64>>,
+    /// Duration (s) [default: 60].
+    #[arg(long, value_name = "A..B", value_parser = learning::parse_float_range)]
+    duration: Option<RangeInclusive<f64>>,
+    /// The workspace's side lengths in x and y (m) [default: 3..5].
+    #[arg(long, value_name = "A..B", value_parser = learning::parse_float_range)]
+    workspace: Option<RangeInclusive<f64>>,
+    /// The sensing distance d_sens (m) [default: 0.5].
+    #[arg(long, value_name = "A..B", value_parser = learning::parse_float_range)]
+    sensing_distance: Option<RangeInclusive<f64>>,
+    /// The sensors' speed limit v_max (m/s) [default: none].
+    #[arg(long, value_name = "A..B", value_parser = learning::parse_float_range)]
+    v_max: Option<RangeInclusive<f64>>,
+}
+
 /// `--set KEY=VALUE`, repeatable: scenario values replaced before
 /// validation (docs/studies.md).
 #[derive(Debug, Clone, Default, clap::Args)]
@@ -398,8 +420,15 @@ fn main() -> ExitCode {
             pictures::plot(&run_dir, at, format.into(), force, quiet)
         }
         Command::View { run_dir, out, force, quiet } => pictures::view(&run_dir, out, force, quiet),
-        Command::Generate { count, seed, out, sensors, obstacles, targets, force, quiet } => {
-            learning::generate(count, seed, Counts { sensors, obstacles, targets }, &out, force, quiet)
+        Command::Generate { count, seed, out, sensors, obstacles, targets, knobs, force, quiet } => {
+            let knobs = Knobs {
+                coverage_radius: knobs.coverage_radius,
+                duration: knobs.duration,
+                workspace: knobs.workspace,
+                sensing_distance: knobs.sensing_distance,
+                v_max: knobs.v_max,
+            };
+            learning::generate(count, seed, Counts { sensors, obstacles, targets, knobs }, &out, force, quiet)
         }
         Command::Train { scenarios, episodes, out, seed, config, policy, curve, set, force, quiet } => {
             training::train(training::TrainOptions {

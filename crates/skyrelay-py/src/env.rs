@@ -319,6 +319,7 @@ fn make_env(
             sensors: sensors.0..=sensors.1,
             obstacles: obstacles.0..=obstacles.1,
             targets: targets.0..=targets.1,
+            ..Counts::default()
         }),
         _ => return Err(value_error("give a scenario or generate counts, not both")),
     };

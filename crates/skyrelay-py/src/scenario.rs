@@ -224,8 +224,12 @@ pub fn generate(
     targets: (usize, usize),
     prefix: Option<String>,
 ) -> PyResult<Vec<PyScenario>> {
-    let counts =
-        Counts { sensors: sensors.0..=sensors.1, obstacles: obstacles.0..=obstacles.1, targets: targets.0..=targets.1 };
+    let counts = Counts {
+        sensors: sensors.0..=sensors.1,
+        obstacles: obstacles.0..=obstacles.1,
+        targets: targets.0..=targets.1,
+        ..Counts::default()
+    };
     let prefix = prefix.unwrap_or_else(|| format!("gen-s{seed}"));
     let list = generate_scenarios(count, seed, &counts, &prefix).map_err(value_error)?;
     Ok(list

@@ -31,8 +31,9 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use std::f64::consts::PI;
 use std::ops::RangeInclusive;
 
-/// How many of each thing a generated scenario has.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// How many of each thing a generated scenario has, and the ranges its
+/// sizes are drawn from.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Counts {
     /// Mobile sensors, at least 1.
     pub sensors: RangeInclusive<usize>,
@@ -40,12 +41,49 @@ pub struct Counts {
     pub obstacles: RangeInclusive<usize>,
     /// Targets.
     pub targets: RangeInclusive<usize>,
+    /// Ranges of sizes and limits.
+    pub knobs: Knobs,
 }
 
 impl Default for Counts {
-    /// 2-5 sensors, 0-6 obstacles, 1-3 targets.
+    /// 2-5 sensors, 0-6 obstacles, 1-3 targets, the default [`Knobs`].
     fn default() -> Self {
-        Counts { sensors: 2..=5, obstacles: 0..=6, targets: 1..=3 }
+        Counts { sensors: 2..=5, obstacles: 0..=6, targets: 1..=3, knobs: Knobs::default() }
+    }
+}
+
+/// Ranges of a generated scenario's sizes, each drawn uniformly (to 4
+/// decimals). A knob left at `None` keeps what the generator has always
+/// done, so files generated without knobs stay the same: `workspace`
+/// replaces the bounds of the side lengths it always draws; the others,
+/// when set, are drawn after everything else, in the order of the fields.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Knobs {
+    /// The router's coverage radius `delta_r` (m); default 1.0. At least
+    /// twice `d_col` (0.4 m), eq. (10).
+    pub coverage_radius: Option<RangeInclusive<f64>>,
+    /// Duration (s); default 60.
+    pub duration: Option<RangeInclusive<f64>>,
+    /// The workspace's side lengths in x and y (m), each drawn; default
+    /// 3 to 5 m. At least 2 m.
+    pub workspace: Option<RangeInclusive<f64>>,
+    /// `d_sens` (m), the sensing distance of eq. (7); default 0.5.
+    pub sensing_distance: Option<RangeInclusive<f64>>,
+    /// The sensors' speed limit `v_max` (m/s); default none.
+    pub v_max: Option<RangeInclusive<f64>>,
+}
+
+impl Knobs {
+    /// Each knob's name (as `generate --NAME` and `[sweep.generate]` key),
+    /// range and smallest allowed value.
+    fn ranges(&self) -> [(&'static str, &Option<RangeInclusive<f64>>, f64); 5] {
+        [
+            ("coverage-radius", &self.coverage_radius, 0.4),
+            ("duration", &self.duration, 0.01),
+            ("workspace", &self.workspace, 2.0),
+            ("sensing-distance", &self.sensing_distance, 1e-3),
+            ("v-max", &self.v_max, 1e-3),
+        ]
     }
 }
 
@@ -104,6 +142,16 @@ fn check(count: usize, counts: &Counts) -> Result<(), GenerateError> {
     }
     if *counts.sensors.start() == 0 {
         return Err(GenerateError::BadCounts("--sensors must start at 1 or more".into()));
+    }
+    for (name, range, min) in counts.knobs.ranges() {
+        let Some(r) = range else { continue };
+        let (a, b) = (*r.start(), *r.end());
+        if !(a.is_finite() && b.is_finite() && a <= b) {
+            return Err(GenerateError::BadCounts(format!("--{name} {a}..{b} is not a range, expected A <= B")));
+        }
+        if a < min || b > 1e4 {
+            return Err(GenerateError::BadCounts(format!("--{name} {a}..{b} must lie in [{min}, 10000]")));
+        }
     }
     Ok(())
 }
@@ -243,7 +291,8 @@ fn place<T>(
 
 /// One draw; `None` when something could not be placed.
 fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) -> Option<Scenario> {
-    let (hx, hy) = (r4(uniform(rng, 1.5, 2.5)), r4(uniform(rng, 1.5, 2.5)));
+    let (lo, hi) = counts.knobs.workspace.as_ref().map_or((1.5, 2.5), |r| (r.start() / 2.0, r.end() / 2.0));
+    let (hx, hy) = (r4(uniform(rng, lo, hi)), r4(uniform(rng, lo, hi)));
     let n_sensors = count(rng, &counts.sensors);
     let n_obstacles = count(rng, &counts.obstacles);
     let n_targets = count(rng, &counts.targets);
@@ -281,16 +330,27 @@ fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) ->
     );
     // Drawn last, after everything else, as the files have always had it.
     let heights: Vec<f64> = obstacles.iter().map(|_| r4(uniform(rng, 0.3, 1.0))).collect();
+    let k = &counts.knobs;
+    let mut knob = |r: &Option<RangeInclusive<f64>>| r.as_ref().map(|r| r4(uniform(rng, *r.start(), *r.end())));
+    let (coverage_radius, duration, sensing_distance, v_max) =
+        (knob(&k.coverage_radius), knob(&k.duration), knob(&k.sensing_distance), knob(&k.v_max));
 
     let workspace = Workspace { min: DVec3::new(-hx, -hy, 0.0), max: DVec3::new(hx, hy, 1.5), walls: true };
     let starts = sensors.iter().map(|(p, heading)| SensorStart { position: *p, heading: *heading, speed: 0.0 });
     let router = RouterParams {
         position: router.extend(altitude),
         velocity: DVec3::new(vx, vy, 0.0),
-        coverage_radius: 1.0,
+        coverage_radius: coverage_radius.unwrap_or(1.0),
         controller: RouterSpec::Potential(PotentialGains::PAPER),
     };
     let mut s = Scenario::new(name, workspace, starts.collect(), router);
+    if let Some(d) = duration {
+        s.duration = d.max(s.dt);
+    }
+    if let Some(d) = sensing_distance {
+        s.sensors.sensing_distance = d;
+    }
+    s.sensors.limits.v_max = v_max;
     s.seed = u64::from(seed);
     s.base_station = DVec3::new(r4(bx), r4(by), 0.0);
     for (o, height) in obstacles.iter().zip(heights) {
@@ -308,7 +368,7 @@ mod tests {
 
     #[test]
     fn generated_scenarios_are_valid_varied_and_reproducible() {
-        let counts = Counts { sensors: 1..=6, obstacles: 0..=8, targets: 0..=3 };
+        let counts = Counts { sensors: 1..=6, obstacles: 0..=8, targets: 0..=3, ..Counts::default() };
         let a = scenarios(30, 5, &counts, "g").unwrap();
         assert_eq!(a, scenarios(30, 5, &counts, "g").unwrap());
         assert_ne!(a, scenarios(30, 6, &counts, "g").unwrap());
@@ -322,6 +382,32 @@ mod tests {
         let all: std::collections::HashSet<_> = parsed.iter().flat_map(kinds).collect();
         assert_eq!(all.len(), 3, "boxes, circles and polygons");
         assert_eq!(a[0].name, "g-0001");
+    }
+
+    #[test]
+    fn knobs_draw_within_their_ranges_and_leave_the_rest() {
+        let knobs = Knobs {
+            coverage_radius: Some(0.8..=1.2),
+            duration: Some(20.0..=30.0),
+            workspace: Some(6.0..=8.0),
+            sensing_distance: Some(0.3..=0.3),
+            v_max: Some(0.2..=0.4),
+        };
+        let plain = scenarios(20, 9, &Counts::default(), "g").unwrap();
+        let tuned = scenarios(20, 9, &Counts { knobs, ..Counts::default() }, "g").unwrap();
+        for (p, s) in plain.iter().zip(&tuned) {
+            assert!((0.8..=1.2).contains(&s.router.coverage_radius) && (20.0..=30.0).contains(&s.duration));
+            let side = s.workspace.max - s.workspace.min;
+            assert!((6.0..=8.0).contains(&side.x) && (6.0..=8.0).contains(&side.y), "{side}");
+            assert_eq!(s.sensors.sensing_distance, 0.3);
+            assert!(s.sensors.limits.v_max.is_some_and(|v| (0.2..=0.4).contains(&v)));
+            // Without knobs: the generator's old values.
+            assert_eq!((p.router.coverage_radius, p.duration, p.sensors.limits.v_max), (1.0, 60.0, None));
+        }
+        let bad = Counts { knobs: Knobs { coverage_radius: Some(0.1..=1.0), ..Knobs::default() }, ..Counts::default() };
+        assert!(
+            scenarios(1, 0, &bad, "x").unwrap_err().to_string().contains("--coverage-radius 0.1..1 must lie in [0.4")
+        );
     }
 
     #[test]

@@ -42,6 +42,11 @@ struct GenerateTable {
     sensors: Option<S<toml::Value>>,
     obstacles: Option<S<toml::Value>>,
     targets: Option<S<toml::Value>>,
+    coverage_radius: Option<S<toml::Value>>,
+    duration: Option<S<toml::Value>>,
+    workspace: Option<S<toml::Value>>,
+    sensing_distance: Option<S<toml::Value>>,
+    v_max: Option<S<toml::Value>>,
 }
 
 /// The whole file; `[set]` and `[grid]` are read from the document with
@@ -357,10 +362,31 @@ impl Cx<'_> {
                 parse_range(&text).map_err(|m| self.err(v.span(), format!("{m}; expected \"A..B\" or a whole number")))
             }
         };
+        let knob = |v: &Option<S<toml::Value>>| match v {
+            None => Ok(None),
+            Some(v) => {
+                let text = match v.get_ref() {
+                    toml::Value::String(s) => s.clone(),
+                    toml::Value::Integer(i) => i.to_string(),
+                    toml::Value::Float(f) => f.to_string(),
+                    _ => String::new(),
+                };
+                parse_float_range(&text)
+                    .map(Some)
+                    .map_err(|m| self.err(v.span(), format!("{m}; expected \"A..B\" or a number")))
+            }
+        };
         let counts = Counts {
             sensors: range(&t.sensors, defaults.sensors)?,
             obstacles: range(&t.obstacles, defaults.obstacles)?,
             targets: range(&t.targets, defaults.targets)?,
+            knobs: generate::Knobs {
+                coverage_radius: knob(&t.coverage_radius)?,
+                duration: knob(&t.duration)?,
+                workspace: knob(&t.workspace)?,
+                sensing_distance: knob(&t.sensing_distance)?,
+                v_max: knob(&t.v_max)?,
+            },
         };
         Ok((count, counts, seed))
     }
@@ -424,6 +450,24 @@ impl Cx<'_> {
             _ if prefix.is_empty() => Err(self.err(value.span(), "expected a table of dotted keys")),
             _ => f(prefix, value),
         }
+    }
+}
+
+/// `A..B`, `A..=B` or `X` as an inclusive range of finite numbers.
+pub fn parse_float_range(text: &str) -> Result<std::ops::RangeInclusive<f64>, String> {
+    let number = |s: &str| {
+        s.trim().parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| format!("`{s}` is not a finite number"))
+    };
+    match text.split_once("..") {
+        Some((a, b)) => {
+            let b = b.strip_prefix('=').unwrap_or(b);
+            let (a, b) = (number(a)?, number(b)?);
+            if a > b {
+                return Err(format!("{a}..{b} is empty, expected A <= B"));
+            }
+            Ok(a..=b)
+        }
+        None => number(text).map(|x| x..=x),
     }
 }
 
