@@ -22,7 +22,7 @@ fn cases() -> u32 {
 }
 
 fn random_scenario(seed: u64, duration: f64) -> Scenario {
-    let counts = Counts { sensors: 1..=6, obstacles: 0..=6, targets: 0..=3 };
+    let counts = Counts { sensors: 1..=6, obstacles: 0..=6, targets: 0..=3, ..Counts::default() };
     let mut s = generate::scenarios(1, seed, &counts, "prop").expect("generation works").remove(0);
     s.set_duration(duration).unwrap();
     s
