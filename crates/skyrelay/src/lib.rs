@@ -42,6 +42,10 @@
 //!   and reading a run directory back (for plots and viewers).
 //! - [`lspi`], [`train`]: online LSPI (Algorithm 2) and its training loop;
 //!   [`generate`]: random scenarios.
+//! - [`study`]: sweeps over scenarios, routers, grid values and seeds, with
+//!   bootstrap intervals, a durable journal and shards (`docs/studies.md`);
+//!   [`scenario::Override`] changes a value of a scenario by its dotted key.
+//! - [`clock`]: the times of the control steps, without decimal noise.
 //!
 //! Extending it: a router controller, a communication model or a recorder
 //! of your own is one type implementing [`router::RouterController`],
