@@ -5,8 +5,8 @@
 use crate::value_error;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
-use skyrelay::Scenario;
 use skyrelay::generate::{Counts, scenarios as generate_scenarios};
+use skyrelay::{Override, Scenario};
 use std::path::PathBuf;
 
 /// A validated scenario.
@@ -49,49 +49,6 @@ fn toml_value(v: &Bound<'_, PyAny>) -> Option<toml::Value> {
     v.extract::<f64>().ok().map(toml::Value::Float)
 }
 
-/// Sets the dotted `key` (`router.coverage_radius`, `sensor.0.speed`) in
-/// `doc`: tables by name, arrays of tables by index.
-fn set_dotted(doc: &mut toml::Value, key: &str, value: toml::Value) -> Result<(), String> {
-    let parts: Vec<&str> = key.split('.').collect();
-    if parts.iter().any(|p| p.is_empty()) {
-        return Err("expected a dotted key like \"router.coverage_radius\"".into());
-    }
-    let (last, path) = parts.split_last().expect("at least one part");
-    let mut here = doc;
-    for part in path {
-        here = step(here, part)?;
-    }
-    match here {
-        toml::Value::Table(t) => {
-            t.insert((*last).to_string(), value);
-            Ok(())
-        }
-        toml::Value::Array(a) => {
-            let i: usize = last.parse().map_err(|_| format!("`{last}` is not an index into a list"))?;
-            let n = a.len();
-            *a.get_mut(i).ok_or_else(|| format!("index {i} is past the list's {n} entries"))? = value;
-            Ok(())
-        }
-        _ => Err(format!("`{}` is a value, not a table", path.join("."))),
-    }
-}
-
-/// One level down: a table's key (a new table when absent) or a list's
-/// index.
-fn step<'a>(here: &'a mut toml::Value, part: &str) -> Result<&'a mut toml::Value, String> {
-    match here {
-        toml::Value::Table(t) => {
-            Ok(t.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new())))
-        }
-        toml::Value::Array(a) => {
-            let i: usize = part.parse().map_err(|_| format!("`{part}` is not an index into a list"))?;
-            let n = a.len();
-            a.get_mut(i).ok_or_else(|| format!("index {i} is past the list's {n} entries"))
-        }
-        _ => Err(format!("`{part}` is inside a value, not a table")),
-    }
-}
-
 #[pymethods]
 impl PyScenario {
     /// Reads and validates a scenario file; a bad one raises ValueError
@@ -117,27 +74,27 @@ impl PyScenario {
     }
 
     /// A copy with dotted keys set, e.g. `{"router.coverage_radius": 1.2,
-    /// "seed": 3, "sensor.0.speed": 0.1}`, each validated like the file;
-    /// the first that does not validate raises ValueError naming it.
+    /// "scenario.seed": 3, "sensor.0.speed": 0.1}`: the overrides of
+    /// `skyrelay run --set` (docs/studies.md), validated like the file; one
+    /// that does not validate raises ValueError naming it.
     fn with_overrides(&self, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
-        let mut doc = toml::Value::Table(toml::from_str(&self.inner.to_toml()).map_err(value_error)?);
-        let mut current = self.clone();
+        let mut list = Vec::new();
         for (k, v) in overrides.iter() {
             let key: String = k.extract().map_err(|_| value_error("override keys must be strings"))?;
             let value = toml_value(&v)
-                .ok_or_else(|| value_error(format!("override {key}: {} is not a number, bool, string or list", v)))?;
-            set_dotted(&mut doc, &key, value).map_err(|e| value_error(format!("override {key}: {e}")))?;
-            let text = toml::to_string(&doc).map_err(value_error)?;
-            let inner = Scenario::from_toml(&text, &self.source).map_err(|e| {
-                let message = match &e {
-                    skyrelay::ScenarioError::Invalid { message, .. } => message.clone(),
-                    other => other.to_string(),
-                };
-                value_error(format!("override {key} = {v}: {message}"))
-            })?;
-            current = PyScenario { inner, source: self.source.clone() };
+                .ok_or_else(|| value_error(format!("override {key}: {v} is not a number, bool, string or list")))?;
+            list.push(
+                Override::new(&key, &value.to_string())
+                    .map_err(|e| value_error(format!("override {key}: {}", e.message)))?,
+            );
         }
-        Ok(current)
+        let inner = self.inner.with_overrides(&list).map_err(|e| match e {
+            skyrelay::ScenarioError::Override { setting, message, .. } => {
+                value_error(format!("override {setting}: {message}"))
+            }
+            other => value_error(other),
+        })?;
+        Ok(PyScenario { inner, source: self.source.clone() })
     }
 
     /// Scenario name.

@@ -351,30 +351,23 @@ impl Cx<'_> {
         };
         let seed = t.seed.as_ref().map_or(Ok(0), |s| self.seed(s))?;
         let defaults = Counts::default();
+        // A range is written "A..B" or as one number.
+        let text = |v: &toml::Value| match v {
+            toml::Value::String(s) => s.clone(),
+            toml::Value::Integer(i) => i.to_string(),
+            toml::Value::Float(f) => f.to_string(),
+            _ => String::new(),
+        };
         let range = |v: &Option<S<toml::Value>>, default: std::ops::RangeInclusive<usize>| match v {
             None => Ok(default),
-            Some(v) => {
-                let text = match v.get_ref() {
-                    toml::Value::String(s) => s.clone(),
-                    toml::Value::Integer(i) => i.to_string(),
-                    _ => String::new(),
-                };
-                parse_range(&text).map_err(|m| self.err(v.span(), format!("{m}; expected \"A..B\" or a whole number")))
-            }
+            Some(v) => parse_range(&text(v.get_ref()))
+                .map_err(|m| self.err(v.span(), format!("{m}; expected \"A..B\" or a whole number"))),
         };
         let knob = |v: &Option<S<toml::Value>>| match v {
             None => Ok(None),
-            Some(v) => {
-                let text = match v.get_ref() {
-                    toml::Value::String(s) => s.clone(),
-                    toml::Value::Integer(i) => i.to_string(),
-                    toml::Value::Float(f) => f.to_string(),
-                    _ => String::new(),
-                };
-                parse_float_range(&text)
-                    .map(Some)
-                    .map_err(|m| self.err(v.span(), format!("{m}; expected \"A..B\" or a number")))
-            }
+            Some(v) => parse_float_range(&text(v.get_ref()))
+                .map(Some)
+                .map_err(|m| self.err(v.span(), format!("{m}; expected \"A..B\" or a number"))),
         };
         let counts = Counts {
             sensors: range(&t.sensors, defaults.sensors)?,
@@ -455,9 +448,21 @@ impl Cx<'_> {
 
 /// `A..B`, `A..=B` or `X` as an inclusive range of finite numbers.
 pub fn parse_float_range(text: &str) -> Result<std::ops::RangeInclusive<f64>, String> {
-    let number = |s: &str| {
+    parse_range_with(text, |s| {
         s.trim().parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| format!("`{s}` is not a finite number"))
-    };
+    })
+}
+
+/// `A..B`, `A..=B` or `N` as an inclusive range.
+pub fn parse_range(text: &str) -> Result<std::ops::RangeInclusive<usize>, String> {
+    parse_range_with(text, |s| s.trim().parse::<usize>().map_err(|_| format!("`{s}` is not a whole number")))
+}
+
+/// `A..B`, `A..=B` or `X`, each end read by `number`; `A <= B`.
+fn parse_range_with<T: PartialOrd + Copy + std::fmt::Display>(
+    text: &str,
+    number: impl Fn(&str) -> Result<T, String>,
+) -> Result<std::ops::RangeInclusive<T>, String> {
     match text.split_once("..") {
         Some((a, b)) => {
             let b = b.strip_prefix('=').unwrap_or(b);
@@ -468,21 +473,5 @@ pub fn parse_float_range(text: &str) -> Result<std::ops::RangeInclusive<f64>, St
             Ok(a..=b)
         }
         None => number(text).map(|x| x..=x),
-    }
-}
-
-/// `A..B`, `A..=B` or `N` as an inclusive range.
-pub fn parse_range(text: &str) -> Result<std::ops::RangeInclusive<usize>, String> {
-    let number = |s: &str| s.trim().parse::<usize>().map_err(|_| format!("`{s}` is not a whole number"));
-    match text.split_once("..") {
-        Some((a, b)) => {
-            let b = b.strip_prefix('=').unwrap_or(b);
-            let (a, b) = (number(a)?, number(b)?);
-            if a > b {
-                return Err(format!("{a}..{b} is empty, expected A <= B"));
-            }
-            Ok(a..=b)
-        }
-        None => number(text).map(|n| n..=n),
     }
 }
