@@ -996,3 +996,23 @@ fn check_warns_about_a_start_the_router_cannot_serve() {
         text(&out.stderr)
     );
 }
+
+#[test]
+fn a_sweep_file_without_a_sweep_table_and_paths_from_the_working_directory() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    std::fs::write(
+        tmp.path().join("flat.toml"),
+        "scenarios = [\"scenarios/paper.toml\"]\nrouters = [\"potential\", \"centroid\"]\n\n[grid]\nscenario.duration = [1, 2]\n",
+    )
+    .unwrap();
+    // Run from the repository root: the scenario path is not beside the file.
+    let out = skyrelay(
+        &root,
+        &["sweep", tmp.path().join("flat.toml").to_str().unwrap(), "--out", tmp.path().join("o").to_str().unwrap()],
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let (_, cells) = csv_rows(&tmp.path().join("o/cells.csv"));
+    assert_eq!(cells.len(), 4);
+    assert_eq!(cells.iter().map(|c| c[6].as_str()).collect::<Vec<_>>(), ["3", "3", "3", "3"], "sensors column");
+}

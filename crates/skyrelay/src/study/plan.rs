@@ -31,6 +31,13 @@ struct SweepTable {
     bootstrap: Option<S<i64>>,
     confidence: Option<S<f64>>,
     bootstrap_seed: Option<S<Seed>>,
+    /// `[set]` and `[grid]` may also be written inside `[sweep]` (or, in a
+    /// file without `[sweep]`, at the top); they are read from the
+    /// document.
+    #[allow(dead_code)]
+    set: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    grid: Option<serde::de::IgnoredAny>,
 }
 
 /// `[sweep.generate]`: `skyrelay generate`'s options.
@@ -118,9 +125,27 @@ impl Plan {
     pub fn from_toml(text: &str, path: &Path) -> Result<Plan, StudyError> {
         let cx = Cx { text, path };
         let document = DeTable::parse(text).map_err(|e| cx.toml(&e))?;
-        let raw: SweepFile = toml::from_str(text).map_err(|e| cx.toml(&e))?;
+        // `[sweep]` holds the keys; a file without it has them at the top.
+        let nested = document.get_ref().contains_key("sweep");
+        let sweep: S<SweepTable> = if nested {
+            toml::from_str::<SweepFile>(text).map_err(|e| cx.toml(&e))?.sweep
+        } else {
+            let table: SweepTable = toml::from_str(text).map_err(|e| cx.toml(&e))?;
+            Spanned::new(0..0, table)
+        };
         let base = path.parent().map_or_else(PathBuf::new, Path::to_path_buf);
-        let sw = raw.sweep.get_ref();
+        let sw = sweep.get_ref();
+        // `[set]` / `[grid]` at the top, or inside `[sweep]`, not both.
+        let table_of = |name: &str| -> Result<Option<&S<DeValue<'_>>>, StudyError> {
+            let top = document.get_ref().get(name);
+            let inner = document.get_ref().get("sweep").and_then(|v| v.get_ref().as_table()).and_then(|t| t.get(name));
+            match (top, inner) {
+                (Some(_), Some(v)) => {
+                    Err(cx.err(v.span(), format!("[{name}] is given twice, at the top and in [sweep]")))
+                }
+                (a, b) => Ok(a.or(b)),
+            }
+        };
 
         let name = match &sw.name {
             Some(n) if n.get_ref().trim().is_empty() || n.get_ref().contains(char::is_control) => {
@@ -151,11 +176,11 @@ impl Plan {
         };
         let bootstrap_seed = sw.bootstrap_seed.as_ref().map_or(Ok(0), |s| cx.seed(s))?;
 
-        let set = match document.get_ref().get("set") {
+        let set = match table_of("set")? {
             Some(v) => cx.flatten_set(v)?,
             None => Vec::new(),
         };
-        let axes = match document.get_ref().get("grid") {
+        let axes = match table_of("grid")? {
             Some(v) => cx.flatten_grid(v)?,
             None => Vec::new(),
         };
@@ -190,15 +215,13 @@ impl Plan {
             }
         }
         if instances.is_empty() {
-            return Err(
-                cx.err(raw.sweep.span(), "no scenarios: expected `scenarios = [...]` or a [sweep.generate] table")
-            );
+            return Err(cx.err(sweep.span(), "no scenarios: expected `scenarios = [...]` or a [sweep.generate] table"));
         }
         let points: usize = axes.iter().map(|a| a.values.len()).product();
         let cells = points.checked_mul(instances.len()).and_then(|c| c.checked_mul(routers.len()));
         if cells.is_none_or(|c| c > MAX_CELLS) {
             return Err(cx.err(
-                raw.sweep.span(),
+                sweep.span(),
                 format!(
                     "{points} grid points x {} scenarios x {} routers is more than the {MAX_CELLS} cells one sweep may have",
                     instances.len(),
@@ -261,6 +284,14 @@ fn point_values(axes: &[Axis], p: usize) -> Vec<usize> {
     super::mixed_radix(&sizes, p)
 }
 
+/// `path` relative to the sweep file's directory `base` when it is there,
+/// else as written (relative to the working directory), for sweep files
+/// kept apart from the scenarios they name.
+fn relative(base: &Path, path: &Path) -> PathBuf {
+    let beside = base.join(path);
+    if beside.exists() || path.is_absolute() || !path.exists() { beside } else { path.to_path_buf() }
+}
+
 /// What [`Cx::leaves`] calls with each leaf and its dotted key.
 type LeafFn<'f> = dyn FnMut(&str, &S<DeValue<'_>>) -> Result<(), StudyError> + 'f;
 
@@ -300,8 +331,8 @@ impl Cx<'_> {
                 }
                 // A policy path is relative to the sweep file.
                 let resolved = match label.split_once(':') {
-                    Some((n, f)) if Path::new(f).is_relative() => format!("{n}:{}", base.join(f).display()),
-                    _ => label.clone(),
+                    Some((n, f)) => format!("{n}:{}", relative(base, Path::new(f)).display()),
+                    None => label.clone(),
                 };
                 let spec = RouterSpec::from_name(&resolved).map_err(|m| self.err(r.span(), m))?;
                 Ok(RouterEntry { label, spec })
@@ -319,7 +350,7 @@ impl Cx<'_> {
         let mut files = Vec::new();
         for entry in list.get_ref() {
             let written = Path::new(entry.get_ref());
-            let path = base.join(written);
+            let path = relative(base, written);
             if path.is_dir() {
                 let mut inside: Vec<PathBuf> = std::fs::read_dir(&path)
                     .map_err(|e| self.err(entry.span(), format!("cannot read the directory {}: {e}", path.display())))?
