@@ -291,6 +291,8 @@ struct SweepCommand {
     /// Continue the sweep recorded in DIR's journal where it stopped.
     #[arg(long)]
     resume: bool,
+    #[command(flatten)]
+    set: Overrides,
     /// Start over in a non-empty directory (without --resume).
     #[arg(long, conflicts_with = "resume")]
     force: bool,
@@ -487,6 +489,7 @@ fn main() -> ExitCode {
             out: c.out,
             jobs: c.jobs,
             shard: c.shard,
+            overrides: c.set.set,
             resume: c.resume,
             force: c.force,
             quiet: c.quiet,

@@ -24,6 +24,7 @@ pub struct SweepArgs {
     pub out: PathBuf,
     pub jobs: Option<usize>,
     pub shard: Shard,
+    pub overrides: Vec<skyrelay::Override>,
     pub resume: bool,
     pub force: bool,
     pub quiet: bool,
@@ -40,7 +41,7 @@ pub(crate) fn study_failure(e: StudyError) -> Failure {
 
 /// `skyrelay sweep`.
 pub fn sweep(a: SweepArgs) -> Result<(), Failure> {
-    let plan = Plan::load(&a.sweep).map_err(study_failure)?;
+    let plan = Plan::load_with(&a.sweep, &a.overrides).map_err(study_failure)?;
     let shard_cells = (0..plan.cells()).filter(|i| a.shard.has(*i)).count();
     let jobs = threads(a.jobs, shard_cells, a.quiet);
     let cancel = Arc::new(AtomicBool::new(false));

@@ -972,6 +972,11 @@ fn bad_sweep_files_exit_2_with_the_place() {
     }
     let out = skyrelay(tmp.path(), &["sweep", sweep.to_str().unwrap(), "--out", "x", "--shard", "5/4"]);
     assert_eq!(out.status.code(), Some(2));
+    std::fs::write(&sweep, &good).unwrap();
+    let out = skyrelay(tmp.path(), &["sweep", sweep.to_str().unwrap(), "--out", "x", "--set", "scenario.dt=-1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("--set scenario.dt=-1 on"), "{}", text(&out.stderr));
+    assert!(!tmp.path().join("x").exists());
 }
 
 #[test]

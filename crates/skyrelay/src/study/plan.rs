@@ -114,15 +114,27 @@ impl Plan {
     /// Reads the sweep file at `path`; scenario files and policies it
     /// names are relative to its directory.
     pub fn load(path: &Path) -> Result<Plan, StudyError> {
+        Plan::load_with(path, &[])
+    }
+
+    /// Reads the sweep file at `path` with `extra` overrides (`sweep
+    /// --set`) applied to every cell after its `[set]` and before its grid
+    /// values.
+    pub fn load_with(path: &Path, extra: &[Override]) -> Result<Plan, StudyError> {
         let bytes = crate::fsio::read_input(path, crate::scenario::MAX_FILE_BYTES)
             .map_err(|source| StudyError::Io { path: path.to_path_buf(), source })?;
         let text = String::from_utf8_lossy(&bytes).into_owned();
-        Plan::from_toml(&text, path)
+        Plan::from_toml_with(&text, path, extra)
     }
 
     /// Reads sweep text; `path` names it in messages, gives the default
     /// name, and its directory is where relative paths start.
     pub fn from_toml(text: &str, path: &Path) -> Result<Plan, StudyError> {
+        Plan::from_toml_with(text, path, &[])
+    }
+
+    /// [`Plan::from_toml`] with `extra` overrides ([`Plan::load_with`]).
+    pub fn from_toml_with(text: &str, path: &Path, extra: &[Override]) -> Result<Plan, StudyError> {
         let cx = Cx { text, path };
         let document = DeTable::parse(text).map_err(|e| cx.toml(&e))?;
         // `[sweep]` holds the keys; a file without it has them at the top.
@@ -237,11 +249,17 @@ impl Plan {
         for p in 0..points {
             let chosen = point_values(&axes, p);
             let mut overrides: Vec<Override> = set.iter().map(|(o, _)| o.clone()).collect();
+            overrides.extend(extra.iter().cloned());
             overrides.extend(
                 axes.iter().zip(&chosen).map(|(a, &v)| Override::new(&a.key, &a.values[v].0).expect("checked")),
             );
             for (instance, base_scenario, span) in &instances {
                 let scenario = base_scenario.with_overrides(&overrides).map_err(|e| match e {
+                    ScenarioError::Override { setting, message, .. }
+                        if extra.iter().any(|o| o.to_string() == setting) =>
+                    {
+                        StudyError::Refused(format!("--set {setting} on {}: {message}", instance.scenario))
+                    }
                     ScenarioError::Override { setting, message, .. } => {
                         let at = set
                             .iter()
@@ -267,7 +285,7 @@ impl Plan {
             routers: routers.iter().map(|r| r.label.clone()).collect(),
             axes: axes.iter().map(|a| (a.key.clone(), a.values.iter().map(|v| v.1.clone()).collect())).collect(),
             instances: instances.into_iter().map(|(i, _, _)| i).collect(),
-            set: set.iter().map(|(o, _)| o.to_string()).collect(),
+            set: set.iter().map(|(o, _)| o.clone()).chain(extra.iter().cloned()).map(|o| o.to_string()).collect(),
             scenario_hashes: hashes,
             bootstrap: bootstrap.resamples,
             confidence: bootstrap.confidence,
