@@ -396,7 +396,7 @@ impl EnvCore {
     /// The current time (s).
     #[getter]
     fn t(&self) -> f64 {
-        self.env.sim.as_ref().map_or(0.0, |s| s.step_index() as f64 * s.scenario().dt)
+        self.env.sim.as_ref().map_or(0.0, |s| skyrelay::clock::Clock::new(s.scenario().dt).time(s.step_index()))
     }
 
     /// Starts an episode; returns the first observation.

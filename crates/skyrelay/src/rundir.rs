@@ -202,8 +202,9 @@ impl RunData {
                 scene.targets.len()
             ));
         }
-        // The last row is always recorded, at t = steps dt exactly.
-        if last != s.sim_time || s.sim_time != s.steps as f64 * s.dt {
+        // The last row is always recorded, at t = steps dt exactly (the
+        // decimal clock's time, `crate::clock`).
+        if last != s.sim_time || s.sim_time != crate::clock::Clock::new(s.dt).time(s.steps) {
             return Some(format!(
                 "the summary says {} steps ({} s) but the trajectory ends at t = {last} s: it is cut short or from another run",
                 s.steps, s.sim_time
