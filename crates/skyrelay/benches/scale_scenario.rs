@@ -23,10 +23,13 @@ pub fn scale_scenario(l: usize, r: usize, duration: f64) -> Scenario {
     // A coverage radius over twice the team's extent: no pair is far enough
     // apart for the connectivity attraction of eq. (10), which with
     // hundreds of sensors would fling the team together.
+    // The sensors' cohesion (eq. 10) is held at that reach, while the
+    // router's disk stops at 20 m: its reward, zeta exp(delta_r / tau)
+    // per sensor, would overflow for a 100 m team.
     let router = RouterParams {
         position: DVec3::new(0.0, 0.0, 1.0),
         velocity: DVec3::ZERO,
-        coverage_radius: 3.0 * side as f64,
+        coverage_radius: (3.0 * side as f64).min(20.0),
         controller: RouterSpec::Potential(PotentialGains::PAPER),
     };
     let mut s = Scenario::new(&format!("scale-{l}-{r}"), workspace, starts, router);
@@ -41,6 +44,7 @@ pub fn scale_scenario(l: usize, r: usize, duration: f64) -> Scenario {
         .collect();
     let target = Shape::Box(OrientedBox::new(DVec2::splat(half - 1.5), DVec2::splat(0.4), 0.0));
     s.targets = vec![Target::new(Prism { footprint: target, height: 0.3 })];
+    s.sensors.cohesion_radius = Some(1.5 * side as f64);
     s.sensors.limits = ActuatorLimits { v_max: Some(0.3), a_max: Some(0.5), omega_max: Some(2.0) };
     s.validate().unwrap_or_else(|e| panic!("{e}"))
 }

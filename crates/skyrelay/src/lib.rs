@@ -92,6 +92,7 @@ pub mod scene;
 pub mod sensor;
 pub mod sim;
 pub mod study;
+pub mod swarm;
 pub mod train;
 pub mod world;
 

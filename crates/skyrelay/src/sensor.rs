@@ -298,14 +298,7 @@ pub fn sensor_control(
 ) -> SensorCommand {
     let p = sensors[i].position;
     let prm = cx.params;
-
-    let (e_t, g_t) = match cx.target {
-        Some(points) => {
-            let (rho_t, o_far) = target_distance(p, points);
-            (target_error(rho_t, prm.sensing_distance), target_gradient(p, rho_t, o_far, prm.sensing_distance))
-        }
-        None => (0.0, DVec2::ZERO),
-    };
+    let (e_t, g_t) = target_term(p, cx);
 
     let (mut e_c, mut g_c) = (0.0_f64, DVec2::ZERO);
     for (l, other) in sensors.iter().enumerate() {
@@ -328,14 +321,32 @@ pub fn sensor_control(
             g_o += obstacle_gradient(p, rep, prox.distance, prox.closest, prm.obstacle_distance);
         }
     }
+    command(&sensors[i], cx, GainErrors { target: e_t, connectivity: e_c, obstacle: e_o }, [g_t, g_c, g_o])
+}
 
-    let errors = GainErrors { target: e_t, connectivity: e_c, obstacle: e_o };
+/// Eqs. (7)-(8) for a sensor at `p`: the target error and unscaled
+/// gradient (zero once the mission is complete).
+pub fn target_term(p: DVec2, cx: &SensorContext<'_>) -> (f64, DVec2) {
+    match cx.target {
+        Some(points) => {
+            let (rho_t, o_far) = target_distance(p, points);
+            let d = cx.params.sensing_distance;
+            (target_error(rho_t, d), target_gradient(p, rho_t, o_far, d))
+        }
+        None => (0.0, DVec2::ZERO),
+    }
+}
+
+/// Algorithm 1's gains from the `errors`, the field of eq. (9) from the
+/// unscaled gradients `[target, connectivity, obstacle]`, and the controls
+/// of eqs. (13)-(14) with the actuator limits.
+pub fn command(sensor: &MobileSensor, cx: &SensorContext<'_>, errors: GainErrors, g: [DVec2; 3]) -> SensorCommand {
+    let prm = cx.params;
     let gains = adaptive_gains(errors, prm.beta);
-    let gradient = g_t * gains.target + g_c * gains.connectivity + g_o * gains.obstacle;
-    let s = &sensors[i];
-    let heading_trig = s.heading.sin_cos();
-    let raw = control_law(gradient, s.heading, heading_trig, s.speed, prm.k0, prm.k1);
-    let input = apply_limits(raw, s.speed, &prm.limits, cx.dt);
+    let gradient = g[0] * gains.target + g[1] * gains.connectivity + g[2] * gains.obstacle;
+    let heading_trig = sensor.heading.sin_cos();
+    let raw = control_law(gradient, sensor.heading, heading_trig, sensor.speed, prm.k0, prm.k1);
+    let input = apply_limits(raw, sensor.speed, &prm.limits, cx.dt);
     SensorCommand { input, gains, errors, gradient, heading_trig }
 }
 

@@ -193,6 +193,11 @@ pub struct Simulation {
     /// Raised, the run stops at the next poll ([`Simulation::set_cancel`]).
     cancel: Option<Arc<AtomicBool>>,
     step: usize,
+    /// The large-team sensor stage ([`crate::swarm`]), from
+    /// [`crate::swarm::SWARM_THRESHOLD`] sensors.
+    swarm: Option<crate::swarm::Swarm>,
+    /// The row's smallest sensor separation, from the swarm stage.
+    swarm_separation: f64,
     /// Times of the steps, `t_k = k dt` without decimal noise.
     clock: Clock,
     begun: bool,
@@ -270,6 +275,8 @@ impl Simulation {
             layout,
             cancel: None,
             step: 0,
+            swarm: (l >= crate::swarm::SWARM_THRESHOLD).then(crate::swarm::Swarm::default),
+            swarm_separation: f64::INFINITY,
             clock: Clock::new(scenario.dt),
             begun: false,
             finished: false,
@@ -582,6 +589,24 @@ impl Simulation {
         let body = sc.sensors.body_radius;
         self.gains.clear();
         self.repeller_contact_now.clear();
+        if let Some(swarm) = &mut self.swarm {
+            // Large teams: the same commands at near-linear cost.
+            if self.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed)) {
+                return;
+            }
+            let sensors = &self.world.sensors;
+            let cancel = self.cancel.as_deref();
+            for (i, o) in swarm.step(sensors, &cx, body, cancel).iter().enumerate() {
+                self.inputs[i] = o.command.input;
+                self.heading_trig[i] = o.command.heading_trig;
+                self.gains.push(o.command.gains);
+                self.repeller_contact_now.extend(o.contacts.iter().map(|&k| (i, k)));
+            }
+            let (rep, sep) = swarm.nearest(sensors, &self.world.repellers, cancel);
+            self.min_repeller_distance = rep;
+            self.swarm_separation = sep;
+            return;
+        }
         // Kept in a local: a field would be stored on every comparison.
         let mut min_distance = f64::INFINITY;
         for i in 0..self.world.sensors.len() {
@@ -647,6 +672,10 @@ impl Simulation {
         let mut previous = self.pair_contact.iter().copied().peekable();
         let mut previous_rep = self.repeller_contact.iter().copied().peekable();
         let mut now_rep = self.repeller_contact_now.iter().copied().peekable();
+        let swarm = self.swarm.as_ref().map(|s| s.outcomes());
+        if swarm.is_some() {
+            min_separation = self.swarm_separation;
+        }
         for i in 0..l {
             if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancelled() {
                 break;
@@ -661,6 +690,19 @@ impl Simulation {
                     };
                     self.events.push(Event { t, kind: EventKind::Collision { sensor, with } });
                 }
+            }
+            if let Some(outcomes) = swarm {
+                for &m in &outcomes[i].touching {
+                    while previous.next_if(|p| *p < (i, m)).is_some() {}
+                    if previous.next_if_eq(&(i, m)).is_none() {
+                        self.events.push(Event {
+                            t,
+                            kind: EventKind::Collision { sensor, with: Contact::Sensor(SensorId(m)) },
+                        });
+                    }
+                    self.pair_contact_now.push((i, m));
+                }
+                continue;
             }
             let p = sensors[i].position;
             for (m, other) in sensors.iter().enumerate().skip(i + 1) {

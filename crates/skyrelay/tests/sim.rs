@@ -317,8 +317,8 @@ fn very_small_and_very_large_steps_stay_finite() {
     }
 }
 
-/// A step of a huge team takes seconds; a raised cancellation flag stops it
-/// within a few hundred sensors, not at the end of the step (found by the
+/// A huge team (14,400 sensors): a raised cancellation flag stops the run
+/// promptly, within its step, not at the end of the run (found by the
 /// robustness audit: Ctrl-C waited 31 s with 10^5 sensors).
 #[test]
 fn cancelling_stops_a_long_step_promptly() {
@@ -347,8 +347,10 @@ fn cancelling_stops_a_long_step_promptly() {
     let out = sim.run(&mut mem);
     let stopped = std::time::Instant::now();
     let raised = raiser.join().unwrap();
-    assert!(matches!(out, Err(SimError::Cancelled { t: 0.0 })), "{out:?}");
-    assert!(mem.rows.is_empty(), "no row of the cancelled step is recorded");
+    // With the large-team stage a step of this team takes milliseconds, so
+    // the flag may land in any step; none of that step's row is recorded.
+    let Err(SimError::Cancelled { t }) = out else { panic!("{out:?}") };
+    assert_eq!(mem.rows.len(), (t / s.dt).round() as usize, "only whole rows before the cancelled step");
     let waited = stopped.duration_since(raised);
     assert!(waited < std::time::Duration::from_secs(2), "stopped {waited:?} after the flag");
 }

@@ -1,0 +1,558 @@
+//! The sensor stage for large teams at near-linear cost (docs/model.md §6,
+//! "Large teams"): the same equations as [`crate::sensor::sensor_control`],
+//! without visiting every pair of sensors and every sensor-obstacle pair.
+//!
+//! - Eq. (10)'s attraction is linear in `p_i - p_l` for every pair farther
+//!   apart than `c = delta_r / 2`, so its sum is `L (p_i - p_mean)` minus
+//!   the sum over the pairs within `c` (found in a grid of cell `c`). When
+//!   the whole team lies within `c` of `p_i` (its farthest sensor, below)
+//!   there is no far pair and nothing is subtracted.
+//! - `e_c` (Algorithm 1, line 2) needs the farthest sensor from `p_i`,
+//!   which is a vertex of the team's convex hull, and the nearest ones
+//!   (within `d_col`).
+//! - Repulsion (`rho_s <= d_col`), sensor collisions (`< 2 body_radius`),
+//!   the obstacles within `d_obj` and the obstacle contacts are local:
+//!   a fine grid of sensors and a grid of the obstacles' inflated bounding
+//!   boxes find them. Walls are always visited.
+//!
+//! The errors, gains and the obstacle and repulsion sums are the direct
+//! computation's bit for bit (the same terms, added in the same order;
+//! the skipped terms are exact zeros); the attraction differs from the
+//! direct sum by rounding only (a property test bounds it by 1e-9 of the
+//! sum of the terms' magnitudes). Sensors are independent within a step,
+//! so they are computed in parallel, with the same bits for any number of
+//! threads.
+
+use crate::agent::MobileSensor;
+use crate::environment::Repeller;
+use crate::geometry::Shape;
+use crate::sensor::{
+    GainErrors, SensorCommand, SensorContext, command, connectivity_error, obstacle_error, obstacle_gradient,
+    pair_gradient, target_term,
+};
+use glam::DVec2;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// The team size from which [`crate::sim::Simulation`] uses this module
+/// (measured: below it the direct loops are as fast).
+pub const SWARM_THRESHOLD: usize = 48;
+
+/// How many sensors the searches handle between looks at the cancel flag.
+const POLL: usize = 256;
+
+/// Points binned in a uniform grid; each cell's items in index order.
+#[derive(Debug, Clone, Default)]
+struct Grid {
+    origin: DVec2,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    /// Offsets of each cell's items in `items` (`nx ny + 1` of them).
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl Grid {
+    /// Bins `points` in cells of side at least `cell` (larger when the
+    /// points' extent would need more than about `4 n + 16` cells).
+    fn build(&mut self, points: impl Iterator<Item = DVec2> + Clone, n: usize, cell: f64) {
+        let (lo, hi) = points.clone().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(a, b), p| (a.min(p), b.max(p)));
+        let extent = (hi - lo).max(DVec2::splat(1e-9));
+        let budget = (4 * n + 16) as f64;
+        let mut side = cell.max(1e-9);
+        if (extent.x / side + 1.0) * (extent.y / side + 1.0) > budget {
+            side = side.max((extent.x * extent.y / budget).sqrt()).max(extent.x.max(extent.y) / budget);
+        }
+        self.origin = lo;
+        self.cell = side;
+        self.nx = ((extent.x / side) as usize + 1).max(1);
+        self.ny = ((extent.y / side) as usize + 1).max(1);
+        let cells = self.nx * self.ny;
+        self.start.clear();
+        self.start.resize(cells + 1, 0);
+        for p in points.clone() {
+            let c = self.index(p);
+            self.start[c + 1] += 1;
+        }
+        for c in 0..cells {
+            self.start[c + 1] += self.start[c];
+        }
+        self.items.clear();
+        self.items.resize(n, 0);
+        let mut fill: Vec<u32> = self.start[..cells].to_vec();
+        for (i, p) in points.enumerate() {
+            let c = self.index(p);
+            self.items[fill[c] as usize] = i as u32;
+            fill[c] += 1;
+        }
+    }
+
+    fn coords(&self, p: DVec2) -> (usize, usize) {
+        let q = (p - self.origin) / self.cell;
+        let clamp = |v: f64, n: usize| if v <= 0.0 { 0 } else { (v as usize).min(n - 1) };
+        (clamp(q.x, self.nx), clamp(q.y, self.ny))
+    }
+
+    fn index(&self, p: DVec2) -> usize {
+        let (x, y) = self.coords(p);
+        y * self.nx + x
+    }
+
+    /// The smallest distance from `p` to an item other than `skip`, if
+    /// below `best`: rings of cells around `p`'s, stopping once the next
+    /// ring is at least `best` away.
+    fn nearest(&self, p: DVec2, skip: usize, points: &[MobileSensor], mut best: f64) -> f64 {
+        let (cx, cy) = self.coords(p);
+        let rings = self.nx.max(self.ny);
+        for r in 0..=rings {
+            if r > 0 && (r - 1) as f64 * self.cell >= best {
+                break;
+            }
+            let (x0, x1) = (cx.saturating_sub(r), (cx + r).min(self.nx - 1));
+            let (y0, y1) = (cy.saturating_sub(r), (cy + r).min(self.ny - 1));
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    // Only the ring's own cells.
+                    if x.abs_diff(cx) != r && y.abs_diff(cy) != r {
+                        continue;
+                    }
+                    let c = y * self.nx + x;
+                    for &m in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
+                        if m as usize != skip {
+                            best = best.min(p.distance(points[m as usize].position));
+                        }
+                    }
+                }
+            }
+        }
+        best
+    }
+
+    /// Every item whose cell meets the square `p +- radius`, cell by cell.
+    fn near(&self, p: DVec2, radius: f64, mut f: impl FnMut(usize)) {
+        let (x0, y0) = self.coords(p - DVec2::splat(radius));
+        let (x1, y1) = self.coords(p + DVec2::splat(radius));
+        for y in y0..=y1 {
+            let row = y * self.nx;
+            for c in row + x0..=row + x1 {
+                for &i in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
+                    f(i as usize);
+                }
+            }
+        }
+    }
+}
+
+/// Obstacles binned by their bounding boxes inflated by a query radius: a
+/// point's cell lists every obstacle within that radius of it.
+#[derive(Debug, Clone, Default)]
+struct ObstacleGrid {
+    origin: DVec2,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    start: Vec<u32>,
+    items: Vec<u32>,
+    /// The repellers visited from every point (walls).
+    always: Vec<u32>,
+}
+
+/// A footprint's bounding box, `None` for a wall.
+fn bounds(shape: &Shape) -> Option<(DVec2, DVec2)> {
+    match shape {
+        Shape::Box(b) => {
+            let (s, c) = b.yaw.sin_cos();
+            let e = DVec2::new(c.abs() * b.half.x + s.abs() * b.half.y, s.abs() * b.half.x + c.abs() * b.half.y);
+            Some((b.center - e, b.center + e))
+        }
+        Shape::Circle { center, radius } => Some((*center - DVec2::splat(*radius), *center + DVec2::splat(*radius))),
+        Shape::Polygon(p) => {
+            Some(p.vertices().iter().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v))))
+        }
+        Shape::HalfPlane { .. } => None,
+    }
+}
+
+impl ObstacleGrid {
+    fn build(repellers: &[Repeller], radius: f64) -> ObstacleGrid {
+        let mut boxes = Vec::new();
+        let mut always = Vec::new();
+        for (k, r) in repellers.iter().enumerate() {
+            match bounds(&r.shape) {
+                Some((lo, hi)) => boxes.push((k, lo - DVec2::splat(radius), hi + DVec2::splat(radius))),
+                None => always.push(k as u32),
+            }
+        }
+        if boxes.is_empty() {
+            return ObstacleGrid { nx: 1, ny: 1, cell: 1.0, start: vec![0, 0], always, ..Default::default() };
+        }
+        let (lo, hi) = boxes.iter().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(a, b), o| (a.min(o.1), b.max(o.2)));
+        let extent = (hi - lo).max(DVec2::splat(1e-9));
+        // Cells about the size of an inflated obstacle, at most ~4 per obstacle.
+        let typical = boxes.iter().map(|o| (o.2 - o.1).max_element()).sum::<f64>() / boxes.len() as f64;
+        let budget = (4 * boxes.len() + 16) as f64;
+        let cell = typical.max((extent.x * extent.y / budget).sqrt()).max(extent.max_element() / budget);
+        let nx = (extent.x / cell) as usize + 1;
+        let ny = (extent.y / cell) as usize + 1;
+        let mut g = ObstacleGrid { origin: lo, cell, nx, ny, start: vec![0; nx * ny + 1], items: Vec::new(), always };
+        let span = |g: &ObstacleGrid, o: &(usize, DVec2, DVec2)| (g.coords(o.1), g.coords(o.2));
+        for o in &boxes {
+            let ((x0, y0), (x1, y1)) = span(&g, o);
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    g.start[y * nx + x + 1] += 1;
+                }
+            }
+        }
+        for c in 0..nx * ny {
+            g.start[c + 1] += g.start[c];
+        }
+        g.items = vec![0; g.start[nx * ny] as usize];
+        let mut fill: Vec<u32> = g.start[..nx * ny].to_vec();
+        // Obstacles in index order, so each cell's list is sorted.
+        for o in &boxes {
+            let ((x0, y0), (x1, y1)) = span(&g, o);
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let c = y * nx + x;
+                    g.items[fill[c] as usize] = o.0 as u32;
+                    fill[c] += 1;
+                }
+            }
+        }
+        g
+    }
+
+    fn coords(&self, p: DVec2) -> (usize, usize) {
+        let q = (p - self.origin) / self.cell;
+        let clamp = |v: f64, n: usize| if v <= 0.0 { 0 } else { (v as usize).min(n - 1) };
+        (clamp(q.x, self.nx), clamp(q.y, self.ny))
+    }
+
+    /// The smallest `rho_o` from `p` to an obstacle, if below `best`:
+    /// rings of cells as [`Grid::nearest`] (an obstacle not met by the
+    /// first `r` rings is at least `(r - 1)` cells away).
+    fn nearest(&self, p: DVec2, repellers: &[Repeller], mut best: f64) -> f64 {
+        if self.items.is_empty() {
+            return best;
+        }
+        let (cx, cy) = self.coords(p);
+        // From outside the grid, the distance to it first.
+        let outside = (self.origin - p).max(p - (self.origin + DVec2::new(self.nx as f64, self.ny as f64) * self.cell));
+        let offset = outside.max(DVec2::ZERO).length();
+        for r in 0..=self.nx.max(self.ny) {
+            if r > 0 && offset.max((r - 1) as f64 * self.cell) >= best {
+                break;
+            }
+            let (x0, x1) = (cx.saturating_sub(r), (cx + r).min(self.nx - 1));
+            let (y0, y1) = (cy.saturating_sub(r), (cy + r).min(self.ny - 1));
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    if x.abs_diff(cx) != r && y.abs_diff(cy) != r {
+                        continue;
+                    }
+                    let c = y * self.nx + x;
+                    for &k in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
+                        best = best.min(repellers[k as usize].shape.proximity(p).distance);
+                    }
+                }
+            }
+        }
+        best
+    }
+
+    /// The obstacles that may lie within the radius of `p` (those of its
+    /// cell; none when `p` is outside every inflated box), ascending.
+    fn candidates(&self, p: DVec2) -> &[u32] {
+        let q = (p - self.origin) / self.cell;
+        if q.x < 0.0 || q.y < 0.0 || q.x >= self.nx as f64 || q.y >= self.ny as f64 {
+            return &[];
+        }
+        let c = (q.y as usize) * self.nx + q.x as usize;
+        &self.items[self.start[c] as usize..self.start[c + 1] as usize]
+    }
+}
+
+/// One sensor's outcome of the sensor stage.
+#[derive(Debug, Clone)]
+pub struct SensorOutcome {
+    /// Its command.
+    pub command: SensorCommand,
+    /// The repellers it touches (`rho_o < body_radius`), ascending.
+    pub contacts: Vec<usize>,
+    /// Its smallest `rho_o` among the repellers visited (infinite if none).
+    pub nearest_repeller: f64,
+    /// The sensors `m > i` it touches (`rho_s < 2 body_radius`), ascending.
+    pub touching: Vec<usize>,
+    /// Its smallest distance to another sensor among those visited (all
+    /// within the local radius).
+    pub nearest_sensor: f64,
+}
+
+/// The spatial structures of one step, reused across steps.
+#[derive(Debug, Clone, Default)]
+pub struct Swarm {
+    fine: Grid,
+    coarse: Grid,
+    obstacles: ObstacleGrid,
+    obstacles_built: bool,
+    hull: Vec<DVec2>,
+    mean: DVec2,
+    /// The radius the obstacle grid was inflated by.
+    radius: f64,
+    /// The radius of the sensors' local queries.
+    local: f64,
+    /// Per sensor, lower bounds on its nearest repeller and sensor
+    /// distances, and where it was when they were set.
+    bounds: Vec<(f64, f64)>,
+    last: Vec<DVec2>,
+    /// Scratch per sensor.
+    outcomes: Vec<SensorOutcome>,
+}
+
+impl Swarm {
+    /// The sensor stage of one step for every sensor, in parallel: their
+    /// commands as [`crate::sensor::sensor_control`] gives them, their
+    /// contacts with repellers (`rho_o < body`) and other sensors
+    /// (`rho_s < 2 body`), and the nearest ones found.
+    ///
+    /// A raised `cancel` flag makes the remaining sensors skip their work
+    /// (their outcomes are then meaningless: the caller abandons the step).
+    pub fn step(
+        &mut self,
+        sensors: &[MobileSensor],
+        cx: &SensorContext<'_>,
+        body: f64,
+        cancel: Option<&AtomicBool>,
+    ) -> &[SensorOutcome] {
+        let prm = cx.params;
+        let c = cx.coverage_radius / 2.0;
+        let d_col = prm.collision_distance;
+        let local = d_col.max(2.0 * body);
+        self.local = local;
+        if !self.obstacles_built {
+            self.radius = prm.obstacle_distance.max(body);
+            self.obstacles = ObstacleGrid::build(cx.repellers, self.radius);
+            self.obstacles_built = true;
+        }
+        let points = sensors.iter().map(|s| s.position);
+        self.fine.build(points.clone(), sensors.len(), local);
+        self.coarse.build(points.clone(), sensors.len(), c);
+        self.hull = convex_hull(points.clone().collect());
+        let n = sensors.len() as f64;
+        // The mean as a sum in index order, divided once.
+        self.mean = points.fold(DVec2::ZERO, |a, p| a + p) / n;
+        let this = &*self;
+        let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+        let outcomes: Vec<SensorOutcome> = (0..sensors.len())
+            .into_par_iter()
+            .map(|i| {
+                if cancelled() {
+                    let errors = GainErrors { target: 0.0, connectivity: 0.0, obstacle: 0.0 };
+                    let command = command(&sensors[i], cx, errors, [DVec2::ZERO; 3]);
+                    let (contacts, touching) = (Vec::new(), Vec::new());
+                    return SensorOutcome { command, contacts, nearest_repeller: 0.0, touching, nearest_sensor: 0.0 };
+                }
+                this.sensor(i, sensors, cx, body, c, local)
+            })
+            .collect();
+        self.outcomes = outcomes;
+        &self.outcomes
+    }
+
+    fn sensor(
+        &self,
+        i: usize,
+        sensors: &[MobileSensor],
+        cx: &SensorContext<'_>,
+        body: f64,
+        c: f64,
+        local: f64,
+    ) -> SensorOutcome {
+        let prm = cx.params;
+        let (delta_r, d_col) = (cx.coverage_radius, prm.collision_distance);
+        let p = sensors[i].position;
+        let (e_t, g_t) = target_term(p, cx);
+
+        // Neighbours within the local radius, ascending: repulsion, e_c's
+        // near part, contacts.
+        let mut near: Vec<usize> = Vec::new();
+        self.fine.near(p, local, |l| {
+            if l != i {
+                near.push(l);
+            }
+        });
+        near.sort_unstable();
+        let mut e_c = 0.0_f64;
+        let mut repulsion = DVec2::ZERO;
+        let mut touching = Vec::new();
+        let mut nearest_sensor = f64::INFINITY;
+        for &l in &near {
+            let offset = p - sensors[l].position;
+            let rho_s = offset.length();
+            if rho_s <= d_col {
+                e_c = e_c.max(connectivity_error(rho_s, delta_r, d_col));
+                repulsion += pair_gradient(offset, rho_s, delta_r, d_col);
+            }
+            let rho = p.distance(sensors[l].position);
+            nearest_sensor = nearest_sensor.min(rho);
+            if l > i && rho < 2.0 * body {
+                touching.push(l);
+            }
+        }
+        // The farthest sensor: a hull vertex.
+        let farthest = self.hull.iter().map(|h| (p - *h).length()).fold(0.0_f64, f64::max);
+        let mut attraction = DVec2::ZERO;
+        if farthest > c {
+            e_c = e_c.max(connectivity_error(farthest, delta_r, d_col));
+            // All pairs' offsets, minus those within c.
+            let mut inside = DVec2::ZERO;
+            self.coarse.near(p, c, |l| {
+                let offset = p - sensors[l].position;
+                if l != i && offset.length() <= c {
+                    inside += offset;
+                }
+            });
+            attraction = (p - self.mean) * sensors.len() as f64 - inside;
+        }
+        let g_c = attraction + repulsion;
+
+        let (mut e_o, mut g_o) = (0.0_f64, DVec2::ZERO);
+        let mut contacts = Vec::new();
+        let mut nearest_repeller = f64::INFINITY;
+        let mut visit = |k: usize| {
+            let rep = &cx.repellers[k];
+            let prox = rep.shape.proximity(p);
+            nearest_repeller = nearest_repeller.min(prox.distance);
+            if prox.distance < body {
+                contacts.push(k);
+            }
+            if prox.distance <= prm.obstacle_distance {
+                e_o = e_o.max(obstacle_error(prox.distance, prm.obstacle_distance));
+                g_o += obstacle_gradient(p, rep, prox.distance, prox.closest, prm.obstacle_distance);
+            }
+        };
+        // Obstacles come before walls among the repellers: the same order.
+        for &k in self.obstacles.candidates(p) {
+            visit(k as usize);
+        }
+        for &k in &self.obstacles.always {
+            visit(k as usize);
+        }
+        let errors = GainErrors { target: e_t, connectivity: e_c, obstacle: e_o };
+        SensorOutcome {
+            command: command(&sensors[i], cx, errors, [g_t, g_c, g_o]),
+            contacts,
+            nearest_repeller,
+            touching,
+            nearest_sensor,
+        }
+    }
+}
+
+impl Swarm {
+    /// The outcomes of the last [`Swarm::step`], per sensor.
+    pub fn outcomes(&self) -> &[SensorOutcome] {
+        &self.outcomes
+    }
+
+    /// The row's smallest sensor-repeller distance (`rho_o`) and
+    /// sensor-sensor distance, exactly as the direct loops find them.
+    ///
+    /// What [`Swarm::step`] visited is exact within its radii. Beyond them,
+    /// a sensor is searched (rings of the grids) only when a lower bound on
+    /// its nearest distance does not rule it out: the bound is its last
+    /// exact distance less how far it (and, for sensors, the fastest other
+    /// sensor) moved since, and at least the radius when nothing was within
+    /// it. Sensors move little per step, so few are searched.
+    ///
+    /// A raised `cancel` flag ends the searches early (the result is then
+    /// meaningless: the caller abandons the step).
+    pub fn nearest(
+        &mut self,
+        sensors: &[MobileSensor],
+        repellers: &[Repeller],
+        cancel: Option<&AtomicBool>,
+    ) -> (f64, f64) {
+        let cancelled = |i: usize| i.is_multiple_of(POLL) && cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+        let n = sensors.len();
+        if self.bounds.len() != n {
+            self.bounds = vec![(0.0, 0.0); n];
+            self.last = sensors.iter().map(|s| s.position).collect();
+        }
+        let moved: Vec<f64> = sensors.iter().zip(&self.last).map(|(s, q)| s.position.distance(*q)).collect();
+        let fastest = moved.iter().copied().fold(0.0, f64::max);
+        for ((b, o), m) in self.bounds.iter_mut().zip(&self.outcomes).zip(&moved) {
+            b.0 = (b.0 - m).max(o.nearest_repeller.min(self.radius));
+            b.1 = (b.1 - m - fastest).max(o.nearest_sensor.min(self.local));
+        }
+        self.last.clear();
+        self.last.extend(sensors.iter().map(|s| s.position));
+        let visited = |f: fn(&SensorOutcome) -> f64| self.outcomes.iter().map(f).fold(f64::INFINITY, f64::min);
+        let mut rep = visited(|o| o.nearest_repeller);
+        if rep > self.radius {
+            let (mut rep_best, order) = (rep, self.order(|b| b.0));
+            for i in order {
+                if cancelled(i) {
+                    break;
+                }
+                if self.bounds[i].0 >= rep_best {
+                    continue;
+                }
+                let exact = self.obstacles.nearest(sensors[i].position, repellers, self.outcomes[i].nearest_repeller);
+                self.bounds[i].0 = exact;
+                rep_best = rep_best.min(exact);
+            }
+            rep = rep_best;
+        }
+        let mut sep = visited(|o| o.nearest_sensor);
+        if sep > self.local && n > 1 {
+            let order = self.order(|b| b.1);
+            for i in order {
+                if cancelled(i) {
+                    break;
+                }
+                if self.bounds[i].1 >= sep {
+                    continue;
+                }
+                let exact = self.fine.nearest(sensors[i].position, i, sensors, f64::INFINITY);
+                self.bounds[i].1 = exact;
+                sep = sep.min(exact);
+            }
+        }
+        (rep, sep)
+    }
+
+    /// The sensor with the smallest bound first (it sets a tight best),
+    /// then all in index order.
+    fn order(&self, key: fn(&(f64, f64)) -> f64) -> impl Iterator<Item = usize> + use<> {
+        let first = (0..self.bounds.len()).min_by(|a, b| key(&self.bounds[*a]).total_cmp(&key(&self.bounds[*b])));
+        first.into_iter().chain(0..self.bounds.len())
+    }
+}
+
+/// The convex hull of `points` (Andrew's monotone chain), its vertices
+/// without collinear ones; every point for fewer than 3.
+pub fn convex_hull(mut points: Vec<DVec2>) -> Vec<DVec2> {
+    points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    points.dedup();
+    if points.len() < 3 {
+        return points;
+    }
+    let cross = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
+    let mut hull: Vec<DVec2> = Vec::with_capacity(points.len() + 1);
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &DVec2>> =
+            if pass == 0 { Box::new(points.iter()) } else { Box::new(points.iter().rev()) };
+        for &p in iter {
+            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
+}
