@@ -262,6 +262,26 @@ impl ObstacleGrid {
         best
     }
 
+    /// A lower bound on `rho_o` from `p` to every obstacle not among
+    /// [`ObstacleGrid::candidates`]: such an obstacle's inflated box misses
+    /// `p`'s cell, so it is at least the distance to the cell's border plus
+    /// the inflation away (from outside the grid: the distance to the grid
+    /// plus the inflation).
+    fn unlisted_bound(&self, p: DVec2, radius: f64) -> f64 {
+        if self.items.is_empty() {
+            return f64::INFINITY;
+        }
+        let q = (p - self.origin) / self.cell;
+        let size = DVec2::new(self.nx as f64, self.ny as f64);
+        if q.x < 0.0 || q.y < 0.0 || q.x >= size.x || q.y >= size.y {
+            let outside = (-q).max(q - size).max(DVec2::ZERO) * self.cell;
+            return outside.length() + radius;
+        }
+        let f = q - q.floor();
+        let border = f.x.min(1.0 - f.x).min(f.y).min(1.0 - f.y) * self.cell;
+        border + radius
+    }
+
     /// The obstacles that may lie within the radius of `p` (those of its
     /// cell; none when `p` is outside every inflated box), ascending.
     fn candidates(&self, p: DVec2) -> &[u32] {
@@ -307,6 +327,10 @@ pub struct Swarm {
     /// distances, and where it was when they were set.
     bounds: Vec<(f64, f64)>,
     last: Vec<DVec2>,
+    /// The last row's closest pair of sensors (when found by search), and
+    /// the grid that finds it.
+    closest: (usize, usize),
+    pairs: Grid,
     /// Scratch per sensor.
     outcomes: Vec<SensorOutcome>,
 }
@@ -345,18 +369,21 @@ impl Swarm {
         self.mean = points.fold(DVec2::ZERO, |a, p| a + p) / n;
         let this = &*self;
         let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-        let outcomes: Vec<SensorOutcome> = (0..sensors.len())
-            .into_par_iter()
-            .map(|i| {
-                if cancelled() {
-                    let errors = GainErrors { target: 0.0, connectivity: 0.0, obstacle: 0.0 };
-                    let command = command(&sensors[i], cx, errors, [DVec2::ZERO; 3]);
-                    let (contacts, touching) = (Vec::new(), Vec::new());
-                    return SensorOutcome { command, contacts, nearest_repeller: 0.0, touching, nearest_sensor: 0.0 };
-                }
-                this.sensor(i, sensors, cx, body, c, local)
-            })
-            .collect();
+        let one = |i: usize| {
+            if cancelled() {
+                let errors = GainErrors { target: 0.0, connectivity: 0.0, obstacle: 0.0 };
+                let command = command(&sensors[i], cx, errors, [DVec2::ZERO; 3]);
+                let (contacts, touching) = (Vec::new(), Vec::new());
+                return SensorOutcome { command, contacts, nearest_repeller: 0.0, touching, nearest_sensor: 0.0 };
+            }
+            this.sensor(i, sensors, cx, body, c, local)
+        };
+        // One thread: no hand-over to the pool (the same results).
+        let outcomes: Vec<SensorOutcome> = if rayon::current_num_threads() == 1 {
+            (0..sensors.len()).map(one).collect()
+        } else {
+            (0..sensors.len()).into_par_iter().map(one).collect()
+        };
         self.outcomes = outcomes;
         &self.outcomes
     }
@@ -377,26 +404,30 @@ impl Swarm {
 
         // Neighbours within the local radius, ascending: repulsion, e_c's
         // near part, contacts.
-        let mut near: Vec<usize> = Vec::new();
+        // Only sensors within the local radius contribute; few, so they are
+        // kept (unallocated when none) and put in index order.
+        let mut near: Vec<(usize, f64)> = Vec::new();
+        let mut nearest_sensor = f64::INFINITY;
         self.fine.near(p, local, |l| {
             if l != i {
-                near.push(l);
+                let rho = p.distance(sensors[l].position);
+                nearest_sensor = nearest_sensor.min(rho);
+                if rho <= local {
+                    near.push((l, rho));
+                }
             }
         });
-        near.sort_unstable();
+        near.sort_unstable_by_key(|n| n.0);
         let mut e_c = 0.0_f64;
         let mut repulsion = DVec2::ZERO;
         let mut touching = Vec::new();
-        let mut nearest_sensor = f64::INFINITY;
-        for &l in &near {
+        for &(l, rho) in &near {
             let offset = p - sensors[l].position;
             let rho_s = offset.length();
             if rho_s <= d_col {
                 e_c = e_c.max(connectivity_error(rho_s, delta_r, d_col));
                 repulsion += pair_gradient(offset, rho_s, delta_r, d_col);
             }
-            let rho = p.distance(sensors[l].position);
-            nearest_sensor = nearest_sensor.min(rho);
             if l > i && rho < 2.0 * body {
                 touching.push(l);
             }
@@ -500,7 +531,13 @@ impl Swarm {
                 if self.bounds[i].0 >= rep_best {
                     continue;
                 }
-                let exact = self.obstacles.nearest(sensors[i].position, repellers, self.outcomes[i].nearest_repeller);
+                let (p, visited) = (sensors[i].position, self.outcomes[i].nearest_repeller);
+                // What the step visited is exact when nothing unlisted can be nearer.
+                let exact = if visited <= self.obstacles.unlisted_bound(p, self.radius) {
+                    visited
+                } else {
+                    self.obstacles.nearest(p, repellers, visited)
+                };
                 self.bounds[i].0 = exact;
                 rep_best = rep_best.min(exact);
             }
@@ -508,17 +545,38 @@ impl Swarm {
         }
         let mut sep = visited(|o| o.nearest_sensor);
         if sep > self.local && n > 1 {
-            let order = self.order(|b| b.1);
-            for i in order {
-                if cancelled(i) {
-                    break;
+            // The closest pair is no farther apart than the last row's
+            // closest pair is now: every pair within that distance is in
+            // neighbouring cells of a grid of that cell size.
+            let (a, b) = self.closest;
+            let bound = if a < n && b < n && a != b {
+                sensors[a].position.distance(sensors[b].position)
+            } else {
+                f64::INFINITY
+            };
+            let u = bound.min(sep);
+            if u.is_finite() {
+                self.pairs.build(sensors.iter().map(|s| s.position), n, u);
+                let mut best = (u, a, b);
+                for (i, s) in sensors.iter().enumerate() {
+                    if cancelled(i) {
+                        break;
+                    }
+                    self.pairs.near(s.position, u, |m| {
+                        if m != i {
+                            let d = s.position.distance(sensors[m].position);
+                            if d < best.0 || (d == best.0 && best.1 >= n) {
+                                best = (d, i, m);
+                            }
+                        }
+                    });
                 }
-                if self.bounds[i].1 >= sep {
-                    continue;
+                sep = best.0;
+                self.closest = (best.1, best.2);
+            } else {
+                for (i, s) in sensors.iter().enumerate() {
+                    sep = self.fine.nearest(s.position, i, sensors, sep);
                 }
-                let exact = self.fine.nearest(sensors[i].position, i, sensors, f64::INFINITY);
-                self.bounds[i].1 = exact;
-                sep = sep.min(exact);
             }
         }
         (rep, sep)

@@ -76,6 +76,11 @@ fn agree(sensors: &[MobileSensor], obstacles: &[Prism], delta_r: f64, walls: boo
     let (rep, sep) = swarm.nearest(sensors, &reps, None);
     prop_assert_eq!(rep, min_rep);
     prop_assert_eq!(sep, min_sep);
+    // A second row, with the bounds and the closest pair of the first.
+    swarm.step(sensors, &cx, body, None);
+    let (rep, sep) = swarm.nearest(sensors, &reps, None);
+    prop_assert_eq!(rep, min_rep);
+    prop_assert_eq!(sep, min_sep);
     Ok(())
 }
 
@@ -106,6 +111,13 @@ fn ties_at_exactly_delta_r_over_2_and_d_col() {
     points.push((0.2, 0.0, 1.0));
     agree(&team(&points), &obstacles(&[(1.25, 1.25, 0.1, 0), (3.0, 0.3, 0.2, 1)]), 1.0, true).unwrap();
     agree(&team(&points), &[], 1.0, false).unwrap();
+    // A 1 m lattice: no pair within the local radius, nearest sensors and
+    // obstacles found by search.
+    let lattice: Vec<(f64, f64, f64)> = (0..400).map(|k| ((k % 20) as f64, (k / 20) as f64, 0.3)).collect();
+    let obs: Vec<(f64, f64, f64, u8)> =
+        (0..50).map(|k| ((k % 10) as f64 * 2.0 + 0.5, (k / 10) as f64 * 3.0 + 0.5, 0.15, 0)).collect();
+    agree(&team(&lattice), &obstacles(&obs), 1.0, false).unwrap();
+    agree(&team(&lattice), &obstacles(&obs), 1.0, true).unwrap();
 }
 
 #[test]
