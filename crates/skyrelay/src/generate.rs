@@ -118,6 +118,15 @@ pub const MAX_OBSTACLES: usize = 1_000;
 /// The most targets.
 pub const MAX_TARGETS: usize = 100;
 
+/// Teams larger than this get actuator limits ([`LARGE_TEAM_LIMITS`])
+/// unless the knobs set `v_max`: without them the paper's gains fling a
+/// team of 20 sensors to 1e24 m (docs/model.md §10).
+pub const LARGE_TEAM: usize = crate::scenario::LARGE_TEAM;
+
+/// The limits of a large generated team: 0.3 m/s, 0.5 m/s^2, 2 rad/s.
+pub const LARGE_TEAM_LIMITS: crate::sensor::ActuatorLimits =
+    crate::sensor::ActuatorLimits { v_max: Some(0.3), a_max: Some(0.5), omega_max: Some(2.0) };
+
 /// Checks the counts before anything is drawn.
 fn check(count: usize, counts: &Counts) -> Result<(), GenerateError> {
     if count > MAX_COUNT {
@@ -351,6 +360,11 @@ fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) ->
         s.sensors.sensing_distance = d;
     }
     s.sensors.limits.v_max = v_max;
+    if s.sensor_starts.len() > LARGE_TEAM {
+        let l = LARGE_TEAM_LIMITS;
+        s.sensors.limits =
+            crate::sensor::ActuatorLimits { v_max: v_max.or(l.v_max), a_max: l.a_max, omega_max: l.omega_max };
+    }
     s.seed = u64::from(seed);
     s.base_station = DVec3::new(r4(bx), r4(by), 0.0);
     for (o, height) in obstacles.iter().zip(heights) {
@@ -408,6 +422,23 @@ mod tests {
         assert!(
             scenarios(1, 0, &bad, "x").unwrap_err().to_string().contains("--coverage-radius 0.1..1 must lie in [0.4")
         );
+    }
+
+    #[test]
+    fn large_teams_get_actuator_limits() {
+        let big = Counts { sensors: 13..=20, ..Counts::default() };
+        for s in scenarios(3, 4, &big, "g").unwrap() {
+            assert_eq!(s.sensors.limits, LARGE_TEAM_LIMITS);
+            assert!(
+                s.start_warnings()
+                    .iter()
+                    .all(|w| !matches!(w, crate::scenario::StartWarning::LargeTeamWithoutLimits { .. }))
+            );
+        }
+        let knob = Counts { knobs: Knobs { v_max: Some(0.1..=0.1), ..Knobs::default() }, ..big };
+        assert!(scenarios(2, 4, &knob, "g").unwrap().iter().all(|s| s.sensors.limits.v_max == Some(0.1)));
+        let small = Counts { sensors: 12..=12, ..Counts::default() };
+        assert!(scenarios(2, 4, &small, "g").unwrap().iter().all(|s| s.sensors.limits.v_max.is_none()));
     }
 
     #[test]

@@ -268,6 +268,11 @@ impl Scenario {
     }
 }
 
+/// The largest team the paper's gains keep together without actuator
+/// limits, measured: 12 generated sensors stay within the workspace, 20
+/// are flung to 1e24 m.
+pub const LARGE_TEAM: usize = 12;
+
 /// A valid scenario whose start is likely not what its author meant
 /// (`skyrelay check` prints these as warnings; a run goes ahead).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -285,6 +290,16 @@ pub enum StartWarning {
         nearest: f64,
         /// `delta_r` (m).
         radius: f64,
+    },
+    /// A large team without actuator limits: eq. (10)'s attraction grows
+    /// with the team, and the paper's gains then fling the sensors apart
+    /// (20 generated sensors reach 1e24 m).
+    #[error(
+        "{sensors} sensors without actuator limits ([sensors] v_max, a_max, omega_max): eq. (10)'s pull grows with the team, and teams of more than {LARGE_TEAM} are flung apart (sensors at 1e24 m); set limits, e.g. v_max = 0.3, a_max = 0.5, omega_max = 2.0"
+    )]
+    LargeTeamWithoutLimits {
+        /// Team size.
+        sensors: usize,
     },
     /// No router position can cover the whole team at `t = 0`: the
     /// sensors' minimum enclosing circle is wider than the coverage disk.
@@ -311,6 +326,11 @@ impl Scenario {
         if nearest > radius {
             out.push(StartWarning::NoSensorCovered { sensors: points.len(), nearest, radius });
         }
+        let limits = &self.sensors.limits;
+        let unlimited = limits.v_max.is_none() && limits.a_max.is_none();
+        if points.len() > LARGE_TEAM && unlimited {
+            out.push(StartWarning::LargeTeamWithoutLimits { sensors: points.len() });
+        }
         if let Some(c) = crate::enclosing::min_enclosing_circle(&points)
             && c.radius > radius
         {
@@ -336,5 +356,12 @@ mod start_tests {
         narrow.router.coverage_radius = 0.05;
         let w = narrow.start_warnings();
         assert!(w.iter().any(|w| matches!(w, StartWarning::TeamWiderThanCoverage { .. })), "{w:?}");
+        let mut big = paper.clone();
+        let first = big.sensor_starts[0];
+        big.sensor_starts =
+            (0..13).map(|k| SensorStart { position: first.position + DVec2::X * 0.1 * k as f64, ..first }).collect();
+        assert!(big.start_warnings().contains(&StartWarning::LargeTeamWithoutLimits { sensors: 13 }));
+        big.sensors.limits.v_max = Some(0.3);
+        assert!(!big.start_warnings().contains(&StartWarning::LargeTeamWithoutLimits { sensors: 13 }));
     }
 }
