@@ -326,6 +326,7 @@ pub fn sensor_control(
 
 /// Eqs. (7)-(8) for a sensor at `p`: the target error and unscaled
 /// gradient (zero once the mission is complete).
+#[inline]
 pub fn target_term(p: DVec2, cx: &SensorContext<'_>) -> (f64, DVec2) {
     match cx.target {
         Some(points) => {
@@ -340,6 +341,7 @@ pub fn target_term(p: DVec2, cx: &SensorContext<'_>) -> (f64, DVec2) {
 /// Algorithm 1's gains from the `errors`, the field of eq. (9) from the
 /// unscaled gradients `[target, connectivity, obstacle]`, and the controls
 /// of eqs. (13)-(14) with the actuator limits.
+#[inline]
 pub fn command(sensor: &MobileSensor, cx: &SensorContext<'_>, errors: GainErrors, g: [DVec2; 3]) -> SensorCommand {
     let prm = cx.params;
     let gains = adaptive_gains(errors, prm.beta);

@@ -362,8 +362,17 @@ impl Swarm {
         }
         let points = sensors.iter().map(|s| s.position);
         self.fine.build(points.clone(), sensors.len(), local);
-        self.coarse.build(points.clone(), sensors.len(), c);
         self.hull = convex_hull(points.clone().collect());
+        // No sensor has a partner farther than c when the team's diameter
+        // (between hull vertices) is within c: then the coarse grid is not
+        // needed.
+        let diameter =
+            self.hull.iter().flat_map(|a| self.hull.iter().map(move |b| (*a - *b).length())).fold(0.0, f64::max);
+        // (With a margin: a sensor's farthest distance, rounded, could
+        // exceed the rounded diameter by an ulp.)
+        if diameter * (1.0 + 1e-9) > c {
+            self.coarse.build(points.clone(), sensors.len(), c);
+        }
         let n = sensors.len() as f64;
         // The mean as a sum in index order, divided once.
         self.mean = points.fold(DVec2::ZERO, |a, p| a + p) / n;
