@@ -99,14 +99,16 @@ impl Grid {
         y * self.nx + x
     }
 
-    /// The smallest distance from `p` to an item other than `skip`, if
-    /// below `best`: rings of cells around `p`'s, stopping once the next
-    /// ring is at least `best` away.
-    fn nearest(&self, p: DVec2, skip: usize, points: &[MobileSensor], mut best: f64) -> f64 {
+    /// The smallest `distance(item)` below `best`, visiting rings of cells
+    /// around `p`'s and stopping once the next ring is at least `best`
+    /// away. An item not met by the first `r` rings lies at least
+    /// `(r - 1)` cells, and at least `offset`, from `p` (`offset`: how far
+    /// `p` is outside the grid), provided `distance` never undercuts the
+    /// distance to the item's cells.
+    fn ring_search(&self, p: DVec2, offset: f64, mut best: f64, mut distance: impl FnMut(usize) -> f64) -> f64 {
         let (cx, cy) = self.coords(p);
-        let rings = self.nx.max(self.ny);
-        for r in 0..=rings {
-            if r > 0 && (r - 1) as f64 * self.cell >= best {
+        for r in 0..=self.nx.max(self.ny) {
+            if r > 0 && offset.max((r - 1) as f64 * self.cell) >= best {
                 break;
             }
             let (x0, x1) = (cx.saturating_sub(r), (cx + r).min(self.nx - 1));
@@ -119,14 +121,18 @@ impl Grid {
                     }
                     let c = y * self.nx + x;
                     for &m in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
-                        if m as usize != skip {
-                            best = best.min(p.distance(points[m as usize].position));
-                        }
+                        best = best.min(distance(m as usize));
                     }
                 }
             }
         }
         best
+    }
+
+    /// The smallest distance from `p` to a sensor other than `skip`, if
+    /// below `best`.
+    fn nearest(&self, p: DVec2, skip: usize, points: &[MobileSensor], best: f64) -> f64 {
+        self.ring_search(p, 0.0, best, |m| if m == skip { f64::INFINITY } else { p.distance(points[m].position) })
     }
 
     /// Every item whose cell meets the square `p +- radius`, cell by cell.
@@ -148,12 +154,8 @@ impl Grid {
 /// point's cell lists every obstacle within that radius of it.
 #[derive(Debug, Clone, Default)]
 struct ObstacleGrid {
-    origin: DVec2,
-    cell: f64,
-    nx: usize,
-    ny: usize,
-    start: Vec<u32>,
-    items: Vec<u32>,
+    /// Each cell lists the obstacles whose inflated box meets it, ascending.
+    cells: Grid,
     /// The repellers visited from every point (walls).
     always: Vec<u32>,
 }
@@ -185,7 +187,7 @@ impl ObstacleGrid {
             }
         }
         if boxes.is_empty() {
-            return ObstacleGrid { nx: 1, ny: 1, cell: 1.0, start: vec![0, 0], always, ..Default::default() };
+            return ObstacleGrid { cells: Grid::default(), always };
         }
         let (lo, hi) = boxes.iter().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(a, b), o| (a.min(o.1), b.max(o.2)));
         let extent = (hi - lo).max(DVec2::splat(1e-9));
@@ -193,73 +195,50 @@ impl ObstacleGrid {
         let typical = boxes.iter().map(|o| (o.2 - o.1).max_element()).sum::<f64>() / boxes.len() as f64;
         let budget = (4 * boxes.len() + 16) as f64;
         let cell = typical.max((extent.x * extent.y / budget).sqrt()).max(extent.max_element() / budget);
-        let nx = (extent.x / cell) as usize + 1;
-        let ny = (extent.y / cell) as usize + 1;
-        let mut g = ObstacleGrid { origin: lo, cell, nx, ny, start: vec![0; nx * ny + 1], items: Vec::new(), always };
-        let span = |g: &ObstacleGrid, o: &(usize, DVec2, DVec2)| (g.coords(o.1), g.coords(o.2));
-        for o in &boxes {
-            let ((x0, y0), (x1, y1)) = span(&g, o);
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    g.start[y * nx + x + 1] += 1;
+        let (nx, ny) = ((extent.x / cell) as usize + 1, (extent.y / cell) as usize + 1);
+        let mut g = Grid { origin: lo, cell, nx, ny, start: vec![0; nx * ny + 1], items: Vec::new() };
+        // Two passes over each box's cells: count, then fill (obstacles in
+        // index order, so each cell's list is ascending).
+        for fill_pass in [false, true] {
+            let mut fill: Vec<u32> = g.start[..nx * ny].to_vec();
+            for o in &boxes {
+                let ((x0, y0), (x1, y1)) = (g.coords(o.1), g.coords(o.2));
+                for y in y0..=y1 {
+                    for c in y * nx + x0..=y * nx + x1 {
+                        if fill_pass {
+                            g.items[fill[c] as usize] = o.0 as u32;
+                            fill[c] += 1;
+                        } else {
+                            g.start[c + 1] += 1;
+                        }
+                    }
                 }
             }
-        }
-        for c in 0..nx * ny {
-            g.start[c + 1] += g.start[c];
-        }
-        g.items = vec![0; g.start[nx * ny] as usize];
-        let mut fill: Vec<u32> = g.start[..nx * ny].to_vec();
-        // Obstacles in index order, so each cell's list is sorted.
-        for o in &boxes {
-            let ((x0, y0), (x1, y1)) = span(&g, o);
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    let c = y * nx + x;
-                    g.items[fill[c] as usize] = o.0 as u32;
-                    fill[c] += 1;
+            if !fill_pass {
+                for c in 0..nx * ny {
+                    g.start[c + 1] += g.start[c];
                 }
+                g.items = vec![0; g.start[nx * ny] as usize];
             }
         }
-        g
+        ObstacleGrid { cells: g, always }
     }
 
-    fn coords(&self, p: DVec2) -> (usize, usize) {
-        let q = (p - self.origin) / self.cell;
-        let clamp = |v: f64, n: usize| if v <= 0.0 { 0 } else { (v as usize).min(n - 1) };
-        (clamp(q.x, self.nx), clamp(q.y, self.ny))
+    /// How far `p` is outside the grid (0 inside), in cell units scaled to m.
+    fn outside(&self, p: DVec2) -> f64 {
+        let g = &self.cells;
+        let q = (p - g.origin) / g.cell;
+        let size = DVec2::new(g.nx as f64, g.ny as f64);
+        ((-q).max(q - size).max(DVec2::ZERO) * g.cell).length()
     }
 
-    /// The smallest `rho_o` from `p` to an obstacle, if below `best`:
-    /// rings of cells as [`Grid::nearest`] (an obstacle not met by the
-    /// first `r` rings is at least `(r - 1)` cells away).
-    fn nearest(&self, p: DVec2, repellers: &[Repeller], mut best: f64) -> f64 {
-        if self.items.is_empty() {
+    /// The smallest `rho_o` from `p` to an obstacle, if below `best`
+    /// ([`Grid::ring_search`]; an obstacle is never nearer than its cells).
+    fn nearest(&self, p: DVec2, repellers: &[Repeller], best: f64) -> f64 {
+        if self.cells.items.is_empty() {
             return best;
         }
-        let (cx, cy) = self.coords(p);
-        // From outside the grid, the distance to it first.
-        let outside = (self.origin - p).max(p - (self.origin + DVec2::new(self.nx as f64, self.ny as f64) * self.cell));
-        let offset = outside.max(DVec2::ZERO).length();
-        for r in 0..=self.nx.max(self.ny) {
-            if r > 0 && offset.max((r - 1) as f64 * self.cell) >= best {
-                break;
-            }
-            let (x0, x1) = (cx.saturating_sub(r), (cx + r).min(self.nx - 1));
-            let (y0, y1) = (cy.saturating_sub(r), (cy + r).min(self.ny - 1));
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    if x.abs_diff(cx) != r && y.abs_diff(cy) != r {
-                        continue;
-                    }
-                    let c = y * self.nx + x;
-                    for &k in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
-                        best = best.min(repellers[k as usize].shape.proximity(p).distance);
-                    }
-                }
-            }
-        }
-        best
+        self.cells.ring_search(p, self.outside(p), best, |k| repellers[k].shape.proximity(p).distance)
     }
 
     /// A lower bound on `rho_o` from `p` to every obstacle not among
@@ -268,29 +247,28 @@ impl ObstacleGrid {
     /// the inflation away (from outside the grid: the distance to the grid
     /// plus the inflation).
     fn unlisted_bound(&self, p: DVec2, radius: f64) -> f64 {
-        if self.items.is_empty() {
+        let g = &self.cells;
+        if g.items.is_empty() {
             return f64::INFINITY;
         }
-        let q = (p - self.origin) / self.cell;
-        let size = DVec2::new(self.nx as f64, self.ny as f64);
-        if q.x < 0.0 || q.y < 0.0 || q.x >= size.x || q.y >= size.y {
-            let outside = (-q).max(q - size).max(DVec2::ZERO) * self.cell;
-            return outside.length() + radius;
+        let outside = self.outside(p);
+        if outside > 0.0 {
+            return outside + radius;
         }
+        let q = (p - g.origin) / g.cell;
         let f = q - q.floor();
-        let border = f.x.min(1.0 - f.x).min(f.y).min(1.0 - f.y) * self.cell;
-        border + radius
+        f.x.min(1.0 - f.x).min(f.y).min(1.0 - f.y) * g.cell + radius
     }
 
     /// The obstacles that may lie within the radius of `p` (those of its
     /// cell; none when `p` is outside every inflated box), ascending.
     fn candidates(&self, p: DVec2) -> &[u32] {
-        let q = (p - self.origin) / self.cell;
-        if q.x < 0.0 || q.y < 0.0 || q.x >= self.nx as f64 || q.y >= self.ny as f64 {
+        let g = &self.cells;
+        if g.items.is_empty() || self.outside(p) > 0.0 {
             return &[];
         }
-        let c = (q.y as usize) * self.nx + q.x as usize;
-        &self.items[self.start[c] as usize..self.start[c + 1] as usize]
+        let c = g.index(p);
+        &g.items[g.start[c] as usize..g.start[c + 1] as usize]
     }
 }
 
