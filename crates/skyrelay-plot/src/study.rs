@@ -26,6 +26,12 @@ impl XAxis {
     }
 }
 
+/// The label of category position `x` (0, 1, ...), empty between them.
+fn category(labels: &[String], x: f64) -> String {
+    let i = x.round();
+    if (x - i).abs() < 1e-6 && i >= 0.0 { labels.get(i as usize).cloned().unwrap_or_default() } else { String::new() }
+}
+
 /// One line: a mean and its interval at each x.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Band {
@@ -121,14 +127,7 @@ fn sweep_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &SweepFigur
                 .x_desc(f.x_label.as_str())
                 .y_desc(panel.metric.as_str())
                 .x_labels(labels.len().max(2))
-                .x_label_formatter(&|x| {
-                    let i = x.round();
-                    if (x - i).abs() < 1e-6 && i >= 0.0 {
-                        labels.get(i as usize).cloned().unwrap_or_default()
-                    } else {
-                        String::new()
-                    }
-                })
+                .x_label_formatter(&|x| category(&labels, *x))
                 .label_style(text(15, style::INK))
                 .axis_desc_style(text(17, style::INK))
                 .max_light_lines(2)
@@ -211,14 +210,7 @@ impl crate::Painter for DistributionPainter<'_> {
                 .configure_mesh()
                 .y_desc(metric.as_str())
                 .x_labels(n.max(2))
-                .x_label_formatter(&|x| {
-                    let i = x.round();
-                    if (x - i).abs() < 1e-6 && i >= 0.0 {
-                        names.get(i as usize).cloned().unwrap_or_default()
-                    } else {
-                        String::new()
-                    }
-                })
+                .x_label_formatter(&|x| category(&names, *x))
                 .label_style(text(15, style::INK))
                 .axis_desc_style(text(17, style::INK))
                 .disable_x_mesh()

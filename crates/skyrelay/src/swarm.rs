@@ -204,12 +204,15 @@ impl ObstacleGrid {
             for o in &boxes {
                 let ((x0, y0), (x1, y1)) = (g.coords(o.1), g.coords(o.2));
                 for y in y0..=y1 {
-                    for c in y * nx + x0..=y * nx + x1 {
-                        if fill_pass {
-                            g.items[fill[c] as usize] = o.0 as u32;
-                            fill[c] += 1;
-                        } else {
-                            g.start[c + 1] += 1;
+                    let (first, last) = (y * nx + x0, y * nx + x1);
+                    if fill_pass {
+                        for slot in &mut fill[first..=last] {
+                            g.items[*slot as usize] = o.0 as u32;
+                            *slot += 1;
+                        }
+                    } else {
+                        for count in &mut g.start[first + 1..=last + 1] {
+                            *count += 1;
                         }
                     }
                 }
