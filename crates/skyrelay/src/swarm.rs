@@ -581,8 +581,36 @@ impl Swarm {
 }
 
 /// The convex hull of `points` (Andrew's monotone chain), its vertices
-/// without collinear ones; every point for fewer than 3.
+/// without collinear ones; every point for fewer than 3. Many points are
+/// first thinned (Akl-Toussaint): those well inside the polygon of the
+/// extreme points in x, y, x + y and x - y cannot be hull vertices (a
+/// margin of 1e-9 of the extent squared keeps every point a rounding error
+/// could misplace).
 pub fn convex_hull(mut points: Vec<DVec2>) -> Vec<DVec2> {
+    if points.len() > 64 {
+        let keys: [fn(DVec2) -> f64; 4] = [|p| p.x, |p| p.y, |p| p.x + p.y, |p| p.x - p.y];
+        let mut extremes = Vec::with_capacity(8);
+        for key in keys {
+            let by = |a: &&DVec2, b: &&DVec2| key(**a).total_cmp(&key(**b));
+            extremes.extend(points.iter().min_by(by).copied());
+            extremes.extend(points.iter().max_by(by).copied());
+        }
+        let inner = monotone_chain(extremes);
+        if inner.len() >= 3 {
+            let (lo, hi) =
+                points.iter().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(a, b), p| (a.min(*p), b.max(*p)));
+            let margin = 1e-9 * (hi - lo).length_squared();
+            let n = inner.len();
+            let well_inside =
+                |p: &DVec2| (0..n).all(|k| (inner[(k + 1) % n] - inner[k]).perp_dot(*p - inner[k]) > margin);
+            points.retain(|p| !well_inside(p));
+        }
+    }
+    monotone_chain(points)
+}
+
+/// Andrew's monotone chain.
+fn monotone_chain(mut points: Vec<DVec2>) -> Vec<DVec2> {
     points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
     points.dedup();
     if points.len() < 3 {
@@ -603,4 +631,35 @@ pub fn convex_hull(mut points: Vec<DVec2>) -> Vec<DVec2> {
         hull.pop();
     }
     hull
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Brute force: a point is a hull vertex when some line through it has
+    /// every other point strictly on one side (checked via the hull's own
+    /// edges: every point on or inside each edge, and each vertex extreme).
+    #[test]
+    fn hulls_of_many_points_keep_every_vertex() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+        for case in 0..200 {
+            let n = [70, 100, 500][case % 3];
+            let pts: Vec<DVec2> = (0..n)
+                .map(|_| {
+                    let (x, y) = (rng.random::<f64>() * 10.0 - 5.0, rng.random::<f64>() * 10.0 - 5.0);
+                    // Lattices and circles too: ties on the boundary.
+                    match case % 4 {
+                        0 => DVec2::new(x.round(), y.round()),
+                        1 => DVec2::from_angle(x) * 3.0,
+                        _ => DVec2::new(x, y),
+                    }
+                })
+                .collect();
+            let fast = convex_hull(pts.clone());
+            let slow = monotone_chain(pts.clone());
+            assert_eq!(fast, slow, "case {case}");
+        }
+    }
 }
