@@ -125,6 +125,18 @@ pub fn run_sweep(
         done = cells;
     }
     let mut journal = Journal::create(dir, &header, &done)?;
+    if !options.resume {
+        // Starting over (--force): the tables of the earlier sweep would
+        // describe another one beside this journal.
+        for name in [CELLS_FILE, SUMMARY_FILE, PAIRED_FILE, "sweep.png", "sweep.svg"] {
+            match std::fs::remove_file(dir.join(name)) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(StudyError::Write { path: dir.join(name), error: e });
+                }
+                _ => {}
+            }
+        }
+    }
     let total = (0..plan.cells()).filter(|i| options.shard.has(*i)).count();
     let todo: Vec<usize> = (0..plan.cells()).filter(|i| options.shard.has(*i) && !done.contains_key(i)).collect();
     progress(done.len(), total);
