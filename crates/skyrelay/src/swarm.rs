@@ -392,10 +392,9 @@ impl Swarm {
         let p = sensors[i].position;
         let (e_t, g_t) = target_term(p, cx);
 
-        // Neighbours within the local radius, ascending: repulsion, e_c's
-        // near part, contacts.
-        // Only sensors within the local radius contribute; few, so they are
-        // kept (unallocated when none) and put in index order.
+        // The neighbours within the local radius (repulsion, e_c's near
+        // part, contacts): few, kept (no allocation when none) and put in
+        // index order, the direct loop's.
         let mut near: Vec<(usize, f64)> = Vec::new();
         let mut nearest_sensor = f64::INFINITY;
         self.fine.near(p, local, |l| {
