@@ -563,8 +563,16 @@ impl Swarm {
                 sep = best.0;
                 self.closest = (best.1, best.2);
             } else {
+                // No bound yet: search around every sensor, and remember the
+                // closest pair for the next row's grid.
                 for (i, s) in sensors.iter().enumerate() {
-                    sep = self.fine.nearest(s.position, i, sensors, sep);
+                    let d = self.fine.nearest(s.position, i, sensors, sep);
+                    if d < sep {
+                        sep = d;
+                        let partner =
+                            (0..n).filter(|&m| m != i).find(|&m| s.position.distance(sensors[m].position) == d);
+                        self.closest = (i, partner.unwrap_or(i));
+                    }
                 }
             }
         }
