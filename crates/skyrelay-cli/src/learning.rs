@@ -156,9 +156,8 @@ impl RouterChoice {
     /// Runs `scenario` with this router ([`RouterSpec::with_gains_of`] the
     /// scenario's own); the error names the file and router.
     pub fn summarize(&self, scenario: &Scenario, file: &Path) -> Result<Summary, String> {
-        let controller = self.spec.with_gains_of(&scenario.router.controller).build(scenario.seed);
         Simulation::builder(scenario)
-            .router(controller)
+            .router_spec(&self.spec)
             .build()
             .summarize()
             .map(|(summary, _)| summary)
@@ -212,30 +211,41 @@ fn aggregate(label: &str, runs: &[&Summary]) -> Aggregate {
 /// paired difference against the first router it gives.
 const INTERVAL_METRICS: [&str; 3] = ["connected_fraction", "longest_outage", "reward_mean"];
 
-/// The columns of `compare.csv` and `compare.md`: the first 14 as before
-/// the statistics, then per metric of [`INTERVAL_METRICS`] its mean, std
-/// and interval, then its paired difference against the first router.
+/// The first 14 columns of `compare.csv` and `compare.md`, as before the
+/// statistics.
+const AGGREGATE_COLUMNS: [&str; 14] = [
+    "router",
+    "scenarios",
+    "connected_fraction_mean",
+    "connected_fraction_min",
+    "longest_outage_max",
+    "reward_mean",
+    "router_effort_mean",
+    "scenarios_with_outage",
+    "missions_complete",
+    "collisions",
+    "coverage_bound_mean",
+    "gap_to_bound_mean",
+    "wins_reward",
+    "failed_runs",
+];
+
+/// The estimate columns of metric `m`: its mean (unless the aggregate
+/// columns already hold it: `connected_fraction_mean`, and `reward_mean`
+/// for the metric `reward_mean`), std and interval.
+fn estimate_columns(m: &str) -> Vec<&'static str> {
+    let has_mean = AGGREGATE_COLUMNS.iter().any(|c| *c == m || *c == format!("{m}_mean"));
+    let all = ["mean", "std", "ci_low", "ci_high"];
+    all.into_iter().filter(|s| !(has_mean && *s == "mean")).collect()
+}
+
+/// The columns of `compare.csv` and `compare.md`: [`AGGREGATE_COLUMNS`],
+/// then per metric of [`INTERVAL_METRICS`] its [`estimate_columns`], then
+/// its paired difference against the first router.
 fn columns() -> Vec<String> {
-    let mut c: Vec<String> = [
-        "router",
-        "scenarios",
-        "connected_fraction_mean",
-        "connected_fraction_min",
-        "longest_outage_max",
-        "reward_mean",
-        "router_effort_mean",
-        "scenarios_with_outage",
-        "missions_complete",
-        "collisions",
-        "coverage_bound_mean",
-        "gap_to_bound_mean",
-        "wins_reward",
-        "failed_runs",
-    ]
-    .map(String::from)
-    .to_vec();
+    let mut c: Vec<String> = AGGREGATE_COLUMNS.map(String::from).to_vec();
     for m in INTERVAL_METRICS {
-        c.extend(["mean", "std", "ci_low", "ci_high"].map(|s| format!("{m}_{s}")));
+        c.extend(estimate_columns(m).into_iter().map(|s| format!("{m}_{s}")));
     }
     for m in INTERVAL_METRICS {
         c.extend(["diff", "diff_ci_low", "diff_ci_high", "diff_wins"].map(|s| format!("{m}_{s}")));
@@ -251,7 +261,14 @@ fn statistics(r: usize, groups: &[Group], paired: &[Paired]) -> Vec<String> {
     for name in INTERVAL_METRICS {
         let k = METRICS.iter().position(|m| m.name == name).expect("a metric");
         let e = &groups[r].estimates[k];
-        out.extend([f(e.mean), f(e.std), f(e.ci_low), f(e.ci_high)]);
+        for column in estimate_columns(name) {
+            out.push(match column {
+                "mean" => f(e.mean),
+                "std" => f(e.std),
+                "ci_low" => f(e.ci_low),
+                _ => f(e.ci_high),
+            });
+        }
     }
     for name in INTERVAL_METRICS {
         match paired.iter().find(|d| d.router == r && d.metric.name == name) {

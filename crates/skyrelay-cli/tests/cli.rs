@@ -461,6 +461,8 @@ fn generate_train_compare() {
     assert!(std::fs::read_to_string(dir.join("cmp/compare.md")).unwrap().contains("| potential | 3 |"));
     // Statistics: each mean inside its interval; differences against the first router.
     let names: Vec<&str> = header.split(',').collect();
+    let unique: std::collections::BTreeSet<&str> = names.iter().copied().collect();
+    assert_eq!(unique.len(), names.len(), "a column name twice in {header}");
     let at = |row: &[&str], name: &str| row[names.iter().position(|n| *n == name).unwrap()].to_string();
     for line in csv.lines().skip(1) {
         let row: Vec<&str> = line.split(',').collect();
