@@ -30,8 +30,7 @@ fn main() {
     let bare = |n: usize| {
         for i in 0..n {
             let (scenario, router) = plan.cell(i);
-            let controller = router.spec.with_gains_of(&scenario.router.controller).build(scenario.seed);
-            let sim = Simulation::builder(scenario).router(controller).build();
+            let sim = Simulation::builder(scenario).router_spec(&router.spec).build();
             std::hint::black_box(sim.summarize().expect("the paper scenario runs"));
         }
     };

@@ -153,6 +153,15 @@ impl SimulationBuilder<'_> {
         self
     }
 
+    /// Flies the built-in router `spec` instead, with the scenario's own
+    /// gains when the scenario flies that router too
+    /// ([`crate::router::registry::RouterSpec::with_gains_of`]), exploring
+    /// with the scenario's seed.
+    pub fn router_spec(self, spec: &crate::router::registry::RouterSpec) -> Self {
+        let scenario = self.scenario;
+        self.router(spec.with_gains_of(&scenario.router.controller).build(scenario.seed))
+    }
+
     /// Decides coverage and connectivity with `comms` instead of the disk
     /// model of Defs. 3.1-3.3.
     pub fn comms(mut self, comms: Box<dyn CommsModel>) -> Self {

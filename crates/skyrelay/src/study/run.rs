@@ -59,8 +59,7 @@ fn refused(e: OutputError) -> StudyError {
 /// Runs cell `i` of `plan`: `None` when cancelled (not recorded).
 pub fn run_cell(plan: &Plan, i: usize, cancel: Option<&Arc<AtomicBool>>) -> Option<CellResult> {
     let (scenario, router) = plan.cell(i);
-    let controller = router.spec.with_gains_of(&scenario.router.controller).build(scenario.seed);
-    let mut sim = Simulation::builder(scenario).router(controller).build();
+    let mut sim = Simulation::builder(scenario).router_spec(&router.spec).build();
     if let Some(c) = cancel {
         sim.set_cancel(c.clone());
     }
