@@ -130,7 +130,6 @@ impl Summary {
 pub struct SummaryRecorder {
     scenario: String,
     integrator: String,
-    dt: f64,
     rows: usize,
     last_step: usize,
     connected_rows: usize,
@@ -139,7 +138,7 @@ pub struct SummaryRecorder {
     outage_start: Option<usize>,
     /// Longest finished outage, in steps.
     longest_outage: usize,
-    /// Times of the steps.
+    /// Times of the steps (and `dt`).
     clock: crate::clock::Clock,
     min_clearance: Option<f64>,
     min_separation: Option<f64>,
@@ -188,7 +187,6 @@ impl SummaryRecorder {
         Self {
             scenario: scenario.to_string(),
             integrator: integrator.to_string(),
-            dt,
             rows: 0,
             last_step: 0,
             connected_rows: 0,
@@ -225,7 +223,7 @@ impl SummaryRecorder {
         Summary {
             scenario: self.scenario.clone(),
             integrator: self.integrator.clone(),
-            dt: self.dt,
+            dt: self.clock.dt(),
             steps: self.last_step,
             sim_time: self.clock.time(self.last_step),
             mission_complete: self.completion_time.is_some(),
@@ -265,7 +263,7 @@ impl Recorder for SummaryRecorder {
         }
         // Every router's `|u_r|^2`, summed in router order.
         let effort: f64 = f.routers.iter().map(|r| r.input.length_squared()).sum();
-        self.previous_effort = Some(effort * self.dt);
+        self.previous_effort = Some(effort * self.clock.dt());
         if self.covered_rows.len() < f.sensors.len() {
             self.covered_rows.resize(f.sensors.len(), 0);
         }
