@@ -248,31 +248,30 @@ impl Plan {
         let mut hashes = Vec::with_capacity(points * instances.len());
         for p in 0..points {
             let chosen = point_values(&axes, p);
-            let mut overrides: Vec<Override> = set.iter().map(|(o, _)| o.clone()).collect();
-            overrides.extend(extra.iter().cloned());
-            overrides.extend(
-                axes.iter().zip(&chosen).map(|(a, &v)| Override::new(&a.key, &a.values[v].0).expect("checked")),
+            // Every override of this grid point, with where it is written in
+            // the sweep file (none for a command-line --set).
+            let mut placed: Vec<(Override, Option<Range<usize>>)> =
+                set.iter().map(|(o, at)| (o.clone(), Some(at.clone()))).collect();
+            placed.extend(extra.iter().map(|o| (o.clone(), None)));
+            placed.extend(
+                axes.iter()
+                    .zip(&chosen)
+                    .map(|(a, &v)| (Override::new(&a.key, &a.values[v].0).expect("checked"), Some(a.spans[v].clone()))),
             );
+            let overrides: Vec<Override> = placed.iter().map(|(o, _)| o.clone()).collect();
             for (instance, base_scenario, span) in &instances {
                 let scenario = base_scenario.with_overrides(&overrides).map_err(|e| match e {
-                    ScenarioError::Override { setting, message, .. }
-                        if extra.iter().any(|o| o.to_string() == setting) =>
-                    {
-                        StudyError::Refused(format!("--set {setting} on {}: {message}", instance.scenario))
-                    }
                     ScenarioError::Override { setting, message, .. } => {
-                        let at = set
-                            .iter()
-                            .find(|(o, _)| o.to_string() == setting)
-                            .map(|(_, s)| s.clone())
-                            .or_else(|| {
-                                axes.iter()
-                                    .zip(&chosen)
-                                    .find(|(a, v)| format!("{}={}", a.key, a.values[**v].0) == setting)
-                                    .map(|(a, v)| a.spans[*v].clone())
-                            })
-                            .unwrap_or_else(|| span.clone());
-                        cx.err(at, format!("{setting} on {}: {message}", instance.scenario))
+                        let written = placed.iter().find(|(o, _)| o.to_string() == setting).map(|(_, at)| at.clone());
+                        match written {
+                            Some(None) => {
+                                StudyError::Refused(format!("--set {setting} on {}: {message}", instance.scenario))
+                            }
+                            at => cx.err(
+                                at.flatten().unwrap_or_else(|| span.clone()),
+                                format!("{setting} on {}: {message}", instance.scenario),
+                            ),
+                        }
                     }
                     other => StudyError::File(other),
                 })?;
