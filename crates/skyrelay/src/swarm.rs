@@ -304,9 +304,9 @@ pub struct Swarm {
     radius: f64,
     /// The radius of the sensors' local queries.
     local: f64,
-    /// Per sensor, lower bounds on its nearest repeller and sensor
-    /// distances, and where it was when they were set.
-    bounds: Vec<(f64, f64)>,
+    /// Per sensor, a lower bound on its nearest repeller distance, and
+    /// where the sensor was at the last row.
+    bounds: Vec<f64>,
     last: Vec<DVec2>,
     /// The last row's closest pair of sensors (when found by search), and
     /// the grid that finds it.
@@ -480,12 +480,14 @@ impl Swarm {
     /// The row's smallest sensor-repeller distance (`rho_o`) and
     /// sensor-sensor distance, exactly as the direct loops find them.
     ///
-    /// What [`Swarm::step`] visited is exact within its radii. Beyond them,
-    /// a sensor is searched (rings of the grids) only when a lower bound on
-    /// its nearest distance does not rule it out: the bound is its last
-    /// exact distance less how far it (and, for sensors, the fastest other
-    /// sensor) moved since, and at least the radius when nothing was within
-    /// it. Sensors move little per step, so few are searched.
+    /// What [`Swarm::step`] visited is exact within its radii. Beyond them:
+    /// for repellers, a sensor is searched (rings of the obstacle grid) only
+    /// when a lower bound on its nearest distance does not rule it out (its
+    /// last exact distance less how far it moved since, and at least the
+    /// radius when nothing was within it); sensors move little per step,
+    /// so few are searched. For sensors, the closest pair is found in a
+    /// grid whose cell is the current distance of the last row's closest
+    /// pair: no closer pair can lie outside neighbouring cells.
     ///
     /// A raised `cancel` flag ends the searches early (the result is then
     /// meaningless: the caller abandons the step).
@@ -498,26 +500,22 @@ impl Swarm {
         let cancelled = |i: usize| i.is_multiple_of(POLL) && cancel.is_some_and(|c| c.load(Ordering::Relaxed));
         let n = sensors.len();
         if self.bounds.len() != n {
-            self.bounds = vec![(0.0, 0.0); n];
+            self.bounds = vec![0.0; n];
             self.last = sensors.iter().map(|s| s.position).collect();
         }
-        let moved: Vec<f64> = sensors.iter().zip(&self.last).map(|(s, q)| s.position.distance(*q)).collect();
-        let fastest = moved.iter().copied().fold(0.0, f64::max);
-        for ((b, o), m) in self.bounds.iter_mut().zip(&self.outcomes).zip(&moved) {
-            b.0 = (b.0 - m).max(o.nearest_repeller.min(self.radius));
-            b.1 = (b.1 - m - fastest).max(o.nearest_sensor.min(self.local));
+        for (((b, o), last), s) in self.bounds.iter_mut().zip(&self.outcomes).zip(&mut self.last).zip(sensors) {
+            *b = (*b - s.position.distance(*last)).max(o.nearest_repeller.min(self.radius));
+            *last = s.position;
         }
-        self.last.clear();
-        self.last.extend(sensors.iter().map(|s| s.position));
         let visited = |f: fn(&SensorOutcome) -> f64| self.outcomes.iter().map(f).fold(f64::INFINITY, f64::min);
         let mut rep = visited(|o| o.nearest_repeller);
         if rep > self.radius {
-            let (mut rep_best, order) = (rep, self.order(|b| b.0));
+            let (mut rep_best, order) = (rep, self.order());
             for i in order {
                 if cancelled(i) {
                     break;
                 }
-                if self.bounds[i].0 >= rep_best {
+                if self.bounds[i] >= rep_best {
                     continue;
                 }
                 let (p, visited) = (sensors[i].position, self.outcomes[i].nearest_repeller);
@@ -527,7 +525,7 @@ impl Swarm {
                 } else {
                     self.obstacles.nearest(p, repellers, visited)
                 };
-                self.bounds[i].0 = exact;
+                self.bounds[i] = exact;
                 rep_best = rep_best.min(exact);
             }
             rep = rep_best;
@@ -581,8 +579,8 @@ impl Swarm {
 
     /// The sensor with the smallest bound first (it sets a tight best),
     /// then all in index order.
-    fn order(&self, key: fn(&(f64, f64)) -> f64) -> impl Iterator<Item = usize> + use<> {
-        let first = (0..self.bounds.len()).min_by(|a, b| key(&self.bounds[*a]).total_cmp(&key(&self.bounds[*b])));
+    fn order(&self) -> impl Iterator<Item = usize> + use<> {
+        let first = (0..self.bounds.len()).min_by(|a, b| self.bounds[*a].total_cmp(&self.bounds[*b]));
         first.into_iter().chain(0..self.bounds.len())
     }
 }
