@@ -70,7 +70,7 @@ fn report(outcome: &SweepOutcome, out: &Path, quiet: bool, shard: Option<Shard>)
     let info = &outcome.info;
     let failed = outcome.results.values().filter(|r| r.is_err()).count();
     if outcome.complete {
-        let figure = figure(info, &tables::groups(info, &outcome.results));
+        let figure = figure(info, &outcome.groups);
         for format in [Format::Png, Format::Svg] {
             let path = out.join(format!("sweep.{}", format.extension()));
             skyrelay_plot::study::write_sweep(&path, format, &figure).map_err(crate::learning::runtime)?;
@@ -89,7 +89,7 @@ fn report(outcome: &SweepOutcome, out: &Path, quiet: bool, shard: Option<Shard>)
         outcome.results.len() - outcome.ran
     );
     if outcome.complete {
-        print!("{}", overview(info, &tables::groups(info, &outcome.results)));
+        print!("{}", overview(info, &outcome.groups));
         println!("wrote {}/{{cells.csv, summary.csv, paired.csv, sweep.png, sweep.svg, journal.jsonl}}", out.display());
     } else {
         println!(

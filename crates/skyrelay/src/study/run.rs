@@ -47,6 +47,9 @@ pub struct SweepOutcome {
     /// Whether the results cover the whole sweep (so `summary.csv` and
     /// `paired.csv` were written).
     pub complete: bool,
+    /// With `complete`, each router x grid point's estimates
+    /// ([`tables::groups`], what `summary.csv` holds); empty otherwise.
+    pub groups: Vec<tables::Group>,
 }
 
 fn refused(e: OutputError) -> StudyError {
@@ -197,11 +200,13 @@ fn finish(
     Journal::create(dir, &Header::new(info, shard), &results)?;
     let complete = results.len() == info.cells();
     write_atomic(&dir.join(CELLS_FILE), tables::cells_csv(info, &results).as_bytes())?;
+    let mut groups = Vec::new();
     if complete {
-        write_atomic(&dir.join(SUMMARY_FILE), tables::summary_csv(info, &results).as_bytes())?;
+        groups = tables::groups(info, &results);
+        write_atomic(&dir.join(SUMMARY_FILE), tables::summary_csv(info, &results, &groups).as_bytes())?;
         write_atomic(&dir.join(PAIRED_FILE), tables::paired_csv(info, &results).as_bytes())?;
     }
-    Ok(SweepOutcome { info: info.clone(), results, ran, complete })
+    Ok(SweepOutcome { info: info.clone(), results, ran, complete, groups })
 }
 
 /// Joins the journals of shard directories `dirs` into `out`, writing the

@@ -188,16 +188,17 @@ fn integrator_spread(
     Some(spread)
 }
 
-/// `summary.csv`: router, grid values, metric, n, mean, std, ci_low,
-/// ci_high (and `integrator_spread` when integrators are swept).
-pub fn summary_csv(info: &PlanInfo, results: &BTreeMap<usize, CellResult>) -> String {
+/// `summary.csv` of `groups` (as [`groups`] gives them): router, grid
+/// values, metric, n, mean, std, ci_low, ci_high (and `integrator_spread`
+/// when integrators are swept).
+pub fn summary_csv(info: &PlanInfo, results: &BTreeMap<usize, CellResult>, groups: &[Group]) -> String {
     let spread = integrator_spread(info, results);
     let mut out = format!("router,{}metric,n,mean,std,ci_low,ci_high", axis_header(info));
     if spread.is_some() {
         out += ",integrator_spread";
     }
     out.push('\n');
-    for g in groups(info, results) {
+    for g in groups {
         for (k, (m, e)) in METRICS.iter().zip(&g.estimates).enumerate() {
             let _ = write!(
                 out,
