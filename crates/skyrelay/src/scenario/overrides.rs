@@ -10,15 +10,13 @@
 //! values; a value that is wrong is reported with the override that gave
 //! it rather than a line of the file.
 
-use serde::Serialize;
 use std::fmt;
 use std::str::FromStr;
 use toml::Spanned;
 use toml::de::{DeArray, DeString, DeTable, DeValue};
 
 /// One `KEY=VALUE`.
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
-#[serde(into = "String")]
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Override {
     key: Vec<String>,
     /// The value as TOML text (a bare word quoted).
@@ -55,12 +53,6 @@ impl Override {
 impl fmt::Display for Override {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}={}", self.key(), self.value)
-    }
-}
-
-impl From<Override> for String {
-    fn from(o: Override) -> String {
-        o.to_string()
     }
 }
 
