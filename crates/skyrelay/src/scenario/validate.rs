@@ -900,6 +900,7 @@ pub(super) fn parse_lspi_config(text: &str, path: &Path, dt: f64) -> Result<Lspi
     let cx = Ctx { text, path, file_len: text.len(), overrides: &[] };
     let document = DeTable::parse(text).map_err(|e| cx.toml_error(&e))?;
     reject_non_finite(&cx, document.get_ref())?;
-    let raw: file::LspiConfigFile = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
+    let raw =
+        file::LspiConfigFile::deserialize(toml::de::Deserializer::from(document)).map_err(|e| cx.toml_error(&e))?;
     cx.lspi(Some(&raw.lspi), dt, true)
 }
