@@ -111,6 +111,11 @@ Invalid files get one message FILE:LINE:COL: what is wrong, and exit code 2.")]
         targets: RangeInclusive<usize>,
         #[command(flatten)]
         knobs: KnobArgs,
+        /// Obstacle layout: "random" (anywhere), or "traps" (a U pocket, a
+        /// wall with one passage or a cul-de-sac corridor between the team
+        /// and its targets, then --obstacles random ones around; 120 s).
+        #[arg(long, default_value = "random")]
+        layout: skyrelay::generate::Layout,
         /// Write into a non-empty directory.
         #[arg(long)]
         force: bool,
@@ -422,7 +427,7 @@ fn main() -> ExitCode {
             pictures::plot(&run_dir, at, format.into(), force, quiet)
         }
         Command::View { run_dir, out, force, quiet } => pictures::view(&run_dir, out, force, quiet),
-        Command::Generate { count, seed, out, sensors, obstacles, targets, knobs, force, quiet } => {
+        Command::Generate { count, seed, out, sensors, obstacles, targets, knobs, layout, force, quiet } => {
             let knobs = Knobs {
                 coverage_radius: knobs.coverage_radius,
                 duration: knobs.duration,
@@ -430,7 +435,7 @@ fn main() -> ExitCode {
                 sensing_distance: knobs.sensing_distance,
                 v_max: knobs.v_max,
             };
-            learning::generate(count, seed, Counts { sensors, obstacles, targets, knobs }, &out, force, quiet)
+            learning::generate(count, seed, Counts { sensors, obstacles, targets, knobs, layout }, &out, force, quiet)
         }
         Command::Train { scenarios, episodes, out, seed, config, policy, curve, set, force, quiet } => {
             training::train(training::TrainOptions {
@@ -536,11 +541,16 @@ fn load(path: &Path, overrides: &[Override]) -> Result<Scenario, Failure> {
     Scenario::load_with(path, overrides).map_err(|e| Failure::BadInput(e.into()))
 }
 
+/// Validates the file, then checks that the sensors can reach its targets
+/// (an unreachable one is an error unless the file allows it).
 fn check(path: &Path, overrides: &[Override]) -> Result<(), Failure> {
-    let scenario = load(path, overrides)?;
+    let (scenario, reach) = Scenario::load_checked(path, overrides).map_err(|e| Failure::BadInput(e.into()))?;
     print!("{}", describe::describe(path, &scenario));
     for w in scenario.start_warnings() {
         println!("  warning:    {w}");
+    }
+    for r in reach {
+        println!("  warning:    {}", r.message(&scenario));
     }
     Ok(())
 }

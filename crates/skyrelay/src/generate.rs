@@ -43,12 +43,39 @@ pub struct Counts {
     pub targets: RangeInclusive<usize>,
     /// Ranges of sizes and limits.
     pub knobs: Knobs,
+    /// How obstacles are laid out.
+    pub layout: Layout,
 }
 
 impl Default for Counts {
-    /// 2-5 sensors, 0-6 obstacles, 1-3 targets, the default [`Knobs`].
+    /// 2-5 sensors, 0-6 obstacles, 1-3 targets, the default [`Knobs`], random
+    /// obstacles.
     fn default() -> Self {
-        Counts { sensors: 2..=5, obstacles: 0..=6, targets: 1..=3, knobs: Knobs::default() }
+        Counts { sensors: 2..=5, obstacles: 0..=6, targets: 1..=3, knobs: Knobs::default(), layout: Layout::Random }
+    }
+}
+
+/// How a generated scenario's obstacles are laid out (`generate --layout`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Layout {
+    /// Obstacles anywhere, targets anywhere (the generator's original).
+    #[default]
+    Random,
+    /// A trap of the paper's field between the team and its targets: a
+    /// U-shaped pocket facing the team, a wall with one narrow passage off
+    /// the line to the target, or a corridor ending in a cul-de-sac; then
+    /// `obstacles` random obstacles around (see [`draw_trap`]).
+    Traps,
+}
+
+impl std::str::FromStr for Layout {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "random" => Ok(Layout::Random),
+            "traps" => Ok(Layout::Traps),
+            other => Err(format!("unknown layout {other:?}, expected \"random\" or \"traps\"")),
+        }
     }
 }
 
@@ -182,7 +209,13 @@ pub fn each(
         let name = format!("{prefix}-{i:0width$}");
         for _ in 0..TRIES {
             let seed_i = rng.random::<u32>();
-            if let Some(valid) = draw(&mut rng, &counts, &name, seed_i).and_then(|s| s.validate().ok()) {
+            let drawn = match counts.layout {
+                Layout::Random => draw(&mut rng, &counts, &name, seed_i),
+                Layout::Traps => draw_trap(&mut rng, &counts, &name, seed_i),
+            };
+            // Never a target some sensor may be unable to reach.
+            let valid = drawn.and_then(|s| s.validate().ok());
+            if let Some(valid) = valid.filter(|s| crate::guidance::reachability(s).is_empty()) {
                 return Ok(valid);
             }
         }
@@ -374,6 +407,125 @@ fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) ->
         s.targets.push(Target::new(Prism { footprint: t.file.clone()?, height: 0.3 }));
     }
     Some(s)
+}
+
+/// A box obstacle of a trap, at `c` with `size` (m), turned by `turn`
+/// quarter turns about the origin.
+fn trap_box(c: DVec2, size: DVec2, turn: u32) -> Shape {
+    let (mut c, mut size) = (c, size);
+    for _ in 0..turn {
+        c = c.perp();
+        size = DVec2::new(size.y, size.x);
+    }
+    Shape::Box(OrientedBox::new(DVec2::new(r4(c.x), r4(c.y)), DVec2::new(r4(size.x), r4(size.y)), 0.0))
+}
+
+/// One trap layout (docs/guidance.md, "Trap layouts"): a square workspace
+/// of half-side 2-2.5 m, the team near one side and the targets near the
+/// opposite one, a trap between (kind, size and place drawn), the whole
+/// turned by a random multiple of 90 degrees; then `counts.obstacles`
+/// random obstacles placed clear of the trap, the team and the targets.
+/// The caller keeps only draws whose targets are proven reachable.
+pub fn draw_trap(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) -> Option<Scenario> {
+    let h = r4(uniform(rng, 2.0, 2.5));
+    let turn = rng.random_range(0..4u32);
+    let rotate = |p: DVec2| (0..turn).fold(p, |q, _| q.perp());
+    let n_sensors = count(rng, &counts.sensors);
+    let n_obstacles = count(rng, &counts.obstacles);
+    let n_targets = count(rng, &counts.targets).max(1);
+    let team_y = uniform(rng, -0.5 * h, 0.5 * h);
+    let team = DVec2::new(-h + 0.6, team_y);
+    let thick = 0.2;
+    let mut walls: Vec<(DVec2, DVec2)> = Vec::new();
+    match rng.random_range(0..3u32) {
+        0 => {
+            // A U pocket opening toward the team: back wall and two arms.
+            let (depth, half) = (uniform(rng, 0.8, 1.4), uniform(rng, 0.6, 1.0));
+            let (back, y) = (uniform(rng, -0.2, 0.6), team_y.clamp(-h + half + 0.7, h - half - 0.7));
+            walls.push((DVec2::new(back, y), DVec2::new(thick, 2.0 * half + thick)));
+            for side in [-1.0, 1.0] {
+                walls.push((DVec2::new(back - depth / 2.0, y + side * half), DVec2::new(depth, thick)));
+            }
+        }
+        1 => {
+            // A wall across the workspace with one passage off the line.
+            let (x, gap) = (uniform(rng, -0.3, 0.3), uniform(rng, 0.6, 0.8));
+            let centre = if team_y > 0.0 { uniform(rng, -h + 0.6, -0.2) } else { uniform(rng, 0.2, h - 0.6) };
+            let (lo, hi) = (centre - gap / 2.0, centre + gap / 2.0);
+            walls.push((DVec2::new(x, (-h + lo) / 2.0), DVec2::new(thick, lo + h)));
+            walls.push((DVec2::new(x, (hi + h) / 2.0), DVec2::new(thick, h - hi)));
+        }
+        _ => {
+            // A corridor toward the targets closed at its far end; a screen
+            // beyond it so that the way round is longer.
+            let (length, half) = (uniform(rng, 1.6, 2.6), uniform(rng, 0.35, 0.5));
+            let (start, y) = (-h + 1.3, team_y.clamp(-h + half + 0.8, h - half - 0.8));
+            for side in [-1.0, 1.0] {
+                walls.push((DVec2::new(start + length / 2.0, y + side * half), DVec2::new(length, thick)));
+            }
+            walls.push((DVec2::new(start + length, y), DVec2::new(thick, 2.0 * half + thick)));
+        }
+    }
+    let trap: Vec<Shape> = walls.iter().map(|(c, size)| trap_box(*c, *size, turn)).collect();
+    let spread = 0.25 + 0.1 * n_sensors as f64;
+    let sensors = place(rng, n_sensors, |rng, placed: &[(DVec2, f64)]| {
+        let local = team + DVec2::new(uniform(rng, -0.3, 0.3), uniform(rng, -spread, spread));
+        let p = rotate(local);
+        let p = DVec2::new(r4(p.x), r4(p.y));
+        let inside = p.x.abs() < h - 0.2 && p.y.abs() < h - 0.2;
+        let clear = trap.iter().all(|o| o.proximity(p).distance >= 0.3);
+        (inside && clear && placed.iter().all(|(q, _)| q.distance(p) >= 0.25)).then(|| (p, r4(uniform(rng, -PI, PI))))
+    })?;
+    let targets = place(rng, n_targets, |rng, placed: &[Footprint]| {
+        let local = DVec2::new(h - uniform(rng, 0.4, 0.7), uniform(rng, -h + 0.4, h - 0.4));
+        let c = rotate(local);
+        let t = target(rng, DVec2::new(r4(c.x), r4(c.y)));
+        let clear = trap.iter().all(|o| o.proximity(c).distance >= 0.45);
+        (clear && placed.iter().all(|q| !q.shape.overlaps(&t.shape))).then_some(t)
+    })?;
+    let extra = place(rng, n_obstacles, |rng, placed: &[Footprint]| {
+        let at = point(rng, h, h, 0.3);
+        let o = obstacle(rng, at);
+        let clear = sensors.iter().all(|(p, _)| o.shape.proximity(*p).distance >= 0.3)
+            && targets.iter().all(|t| o.shape.proximity(t.shape_centre()).distance >= 0.45)
+            && trap.iter().all(|w| w.proximity(at).distance >= 0.9);
+        (clear && placed.iter().all(|q| !q.shape.overlaps(&o.shape))).then_some(o)
+    })?;
+    let centroid = sensors.iter().map(|(p, _)| *p).sum::<DVec2>() / n_sensors as f64;
+    let workspace = Workspace { min: DVec3::new(-h, -h, 0.0), max: DVec3::new(h, h, 1.5), walls: true };
+    let starts = sensors.iter().map(|(p, heading)| SensorStart { position: *p, heading: *heading, speed: 0.0 });
+    let router = RouterParams {
+        position: DVec3::new(r4(centroid.x), r4(centroid.y), 1.0),
+        velocity: DVec3::ZERO,
+        coverage_radius: 1.0,
+        controller: RouterSpec::Potential(PotentialGains::PAPER),
+    };
+    let mut s = Scenario::new(name, workspace, starts.collect(), router);
+    s.duration = 120.0;
+    if s.sensor_starts.len() > LARGE_TEAM {
+        s.sensors.limits = LARGE_TEAM_LIMITS;
+    }
+    s.seed = u64::from(seed);
+    let corner = rotate(DVec2::new(-h + 0.25, h - 0.25));
+    s.base_station = DVec3::new(r4(corner.x), r4(corner.y), 0.0);
+    for w in trap {
+        s.obstacles.push(Prism { footprint: w, height: 0.6 });
+    }
+    for o in &extra {
+        s.obstacles.push(Prism { footprint: o.file.clone()?, height: r4(uniform(rng, 0.3, 1.0)) });
+    }
+    for t in &targets {
+        s.targets.push(Target::new(Prism { footprint: t.file.clone()?, height: 0.3 }));
+    }
+    Some(s)
+}
+
+impl Footprint {
+    /// A point inside the footprint (its reference points' midpoint).
+    fn shape_centre(&self) -> DVec2 {
+        let [a, b] = Target::default_points(&self.shape);
+        0.5 * (a + b)
+    }
 }
 
 #[cfg(test)]

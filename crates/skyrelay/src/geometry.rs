@@ -272,6 +272,25 @@ impl Shape {
         }
     }
 
+    /// The footprint's axis-aligned bounding box `(min, max)` (m), `None`
+    /// for a wall.
+    pub fn bounds(&self) -> Option<(DVec2, DVec2)> {
+        match self {
+            Shape::Box(b) => {
+                let (s, c) = b.yaw.sin_cos();
+                let e = DVec2::new(c.abs() * b.half.x + s.abs() * b.half.y, s.abs() * b.half.x + c.abs() * b.half.y);
+                Some((b.center - e, b.center + e))
+            }
+            Shape::Circle { center, radius } => {
+                Some((*center - DVec2::splat(*radius), *center + DVec2::splat(*radius)))
+            }
+            Shape::Polygon(p) => Some(
+                p.vertices().iter().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v))),
+            ),
+            Shape::HalfPlane { .. } => None,
+        }
+    }
+
     /// Whether `p` lies in the closed region, within `slack` (m).
     pub fn contains(&self, p: DVec2, slack: f64) -> bool {
         self.proximity(p).distance <= slack

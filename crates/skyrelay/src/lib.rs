@@ -78,6 +78,7 @@ pub mod environment;
 pub mod fsio;
 pub mod generate;
 pub mod geometry;
+pub mod guidance;
 pub mod integrate;
 pub mod lspi;
 pub mod metrics;

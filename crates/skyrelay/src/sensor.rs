@@ -5,6 +5,7 @@
 use crate::agent::{MobileSensor, SensorInput};
 use crate::environment::Repeller;
 use crate::geometry::wrap_angle;
+use crate::guidance::{GuidanceMode, RoadmapParams};
 use glam::DVec2;
 
 /// When the team moves on to the next target (docs/model.md §4).
@@ -73,6 +74,12 @@ pub struct SensorParams {
     /// router's coverage radius (docs/studies.md: a study varying one
     /// without the other sets it).
     pub cohesion_radius: Option<f64>,
+    /// The global guide of the target term (docs/guidance.md); the paper
+    /// has none.
+    pub guidance: GuidanceMode,
+    /// The roadmap guide's parameters (used by the reachability check
+    /// whether guidance is on or not).
+    pub roadmap: RoadmapParams,
 }
 
 impl SensorParams {
@@ -92,6 +99,8 @@ impl SensorParams {
         advance: AdvanceRule::All,
         limits: ActuatorLimits { v_max: None, a_max: None, omega_max: None },
         cohesion_radius: None,
+        guidance: GuidanceMode::None,
+        roadmap: RoadmapParams::DEFAULT,
     };
 
     /// The `delta_r` of eq. (10) for a router of coverage radius
@@ -99,6 +108,12 @@ impl SensorParams {
     /// (exactly: doubling and halving are exact), else `coverage_radius`.
     pub fn eq10_delta_r(&self, coverage_radius: f64) -> f64 {
         self.cohesion_radius.map_or(coverage_radius, |c| 2.0 * c)
+    }
+
+    /// The clearance (m) a planned path keeps from every obstacle and a
+    /// reachable target needs: the body radius plus the roadmap's margin.
+    pub fn guidance_clearance(&self) -> f64 {
+        self.body_radius + self.roadmap.margin
     }
 }
 

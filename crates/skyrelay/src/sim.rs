@@ -205,6 +205,9 @@ pub struct Simulation {
     /// The large-team sensor stage ([`crate::swarm`]), from
     /// [`crate::swarm::SWARM_THRESHOLD`] sensors.
     swarm: Option<crate::swarm::Swarm>,
+    /// The roadmap guide of the target term, when `[sensors] guidance` is
+    /// on ([`crate::guidance`]).
+    guide: Option<crate::guidance::Guide>,
     /// The row's smallest sensor separation, from the swarm stage.
     swarm_separation: f64,
     /// Times of the steps, `t_k = k dt` without decimal noise.
@@ -286,6 +289,8 @@ impl Simulation {
             step: 0,
             swarm: (l >= crate::swarm::SWARM_THRESHOLD).then(crate::swarm::Swarm::default),
             swarm_separation: f64::INFINITY,
+            guide: (scenario.sensors.guidance == crate::guidance::GuidanceMode::Roadmap)
+                .then(|| crate::guidance::Guide::new(scenario)),
             clock: Clock::new(scenario.dt),
             begun: false,
             finished: false,
@@ -370,6 +375,11 @@ impl Simulation {
         &self.layout
     }
 
+    /// The roadmap guide, when `[sensors] guidance` is on.
+    pub fn guide(&self) -> Option<&crate::guidance::Guide> {
+        self.guide.as_ref()
+    }
+
     /// Target progress.
     pub fn mission(&self) -> &Mission {
         &self.mission
@@ -425,7 +435,7 @@ impl Simulation {
             &mut self.events,
         );
         let connected = self.coverage(t);
-        self.sensor_controls();
+        self.sensor_controls(k, t);
         self.router_controls(k, t);
         let (min_clearance, min_separation) = self.contacts(t);
         if self.cancelled() {
@@ -583,15 +593,20 @@ impl Simulation {
     }
 
     /// Stage 2b: every sensor's command (Algorithm 1, eqs. 7-14), held over
-    /// the step; also the row's sensor-repeller contacts and clearance for
-    /// stage 3.
+    /// the step, toward the current target or the guide's carrot; also the
+    /// row's sensor-repeller contacts and clearance for stage 3.
     #[inline(always)]
-    fn sensor_controls(&mut self) {
+    fn sensor_controls(&mut self, k: usize, t: f64) {
         let sc = &self.scenario;
+        let (sensors, targets, current) = (&self.world.sensors, &self.world.targets, self.mission.current);
+        let target = match &mut self.guide {
+            None => current.map(|j| targets[j.0].points),
+            Some(guide) => guide.target(k, t, sensors, targets, current),
+        };
         let cx = SensorContext {
             params: &sc.sensors,
             coverage_radius: sc.sensors.eq10_delta_r(sc.router.coverage_radius),
-            target: self.mission.current.map(|j| self.world.targets[j.0].points),
+            target,
             repellers: &self.world.repellers,
             dt: sc.dt,
         };

@@ -25,7 +25,6 @@
 
 use crate::agent::MobileSensor;
 use crate::environment::Repeller;
-use crate::geometry::Shape;
 use crate::sensor::{
     GainErrors, SensorCommand, SensorContext, command, connectivity_error, obstacle_error, obstacle_gradient,
     pair_gradient, target_term,
@@ -160,28 +159,12 @@ struct ObstacleGrid {
     always: Vec<u32>,
 }
 
-/// A footprint's bounding box, `None` for a wall.
-fn bounds(shape: &Shape) -> Option<(DVec2, DVec2)> {
-    match shape {
-        Shape::Box(b) => {
-            let (s, c) = b.yaw.sin_cos();
-            let e = DVec2::new(c.abs() * b.half.x + s.abs() * b.half.y, s.abs() * b.half.x + c.abs() * b.half.y);
-            Some((b.center - e, b.center + e))
-        }
-        Shape::Circle { center, radius } => Some((*center - DVec2::splat(*radius), *center + DVec2::splat(*radius))),
-        Shape::Polygon(p) => {
-            Some(p.vertices().iter().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v))))
-        }
-        Shape::HalfPlane { .. } => None,
-    }
-}
-
 impl ObstacleGrid {
     fn build(repellers: &[Repeller], radius: f64) -> ObstacleGrid {
         let mut boxes = Vec::new();
         let mut always = Vec::new();
         for (k, r) in repellers.iter().enumerate() {
-            match bounds(&r.shape) {
+            match r.shape.bounds() {
                 Some((lo, hi)) => boxes.push((k, lo - DVec2::splat(radius), hi + DVec2::splat(radius))),
                 None => always.push(k as u32),
             }

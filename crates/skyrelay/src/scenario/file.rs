@@ -43,6 +43,7 @@ pub struct ScenarioTable {
     pub dt: S<f64>,
     pub seed: Option<S<Seed>>,
     pub stop_when_done: Option<bool>,
+    pub allow_unreachable: Option<bool>,
 }
 
 /// `seed`: any TOML integer, wider than the range allowed, so that one just
@@ -128,6 +129,21 @@ pub struct SensorsTable {
     pub a_max: Option<S<f64>>,
     pub omega_max: Option<S<f64>>,
     pub cohesion_radius: Option<S<f64>>,
+    pub guidance: Option<S<crate::guidance::GuidanceMode>>,
+    pub roadmap: Option<S<RoadmapTable>>,
+}
+
+/// `roadmap = { ... }` or `[sensors.roadmap]`: the guide's parameters
+/// (docs/guidance.md).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoadmapTable {
+    pub margin: Option<S<f64>>,
+    pub resolution: Option<S<f64>>,
+    pub update_period: Option<S<f64>>,
+    pub lookahead: Option<S<f64>>,
+    pub stall_time: Option<S<f64>>,
+    pub stall_progress: Option<S<f64>>,
 }
 
 /// `fov = { range, half_angle }`.

@@ -16,6 +16,7 @@ pub use error::ScenarioError;
 pub use overrides::{Override, OverrideError};
 
 use crate::environment::{Prism, Target, Workspace};
+use crate::guidance::TargetReach;
 use crate::integrate::IntegratorParams;
 use crate::lspi::pilot::LspiSettings;
 use crate::reward::RewardParams;
@@ -38,6 +39,9 @@ pub struct Scenario {
     pub seed: u64,
     /// End the run at the first row where the mission is complete.
     pub stop_when_done: bool,
+    /// `skyrelay check` warns of a target the sensors cannot reach instead
+    /// of refusing the file (docs/guidance.md, "Reachability").
+    pub allow_unreachable: bool,
     /// The workspace box `W`.
     pub workspace: Workspace,
     /// Base station position `b` (m).
@@ -183,6 +187,30 @@ impl Scenario {
     /// (`--set KEY=VALUE`) and validates the result, the overridden values
     /// exactly as if the file held them.
     pub fn load_with(path: &Path, overrides: &[Override]) -> Result<Scenario, ScenarioError> {
+        let text = Self::read_text(path)?;
+        validate::parse_with(&text, path, overrides)
+    }
+
+    /// [`Scenario::load_with`], then the reachability check of `skyrelay
+    /// check` ([`crate::guidance::reachability`]): a target that some
+    /// sensor is proven unable to reach (every sensor must measure it
+    /// under `advance = "all"`, one under `"any"`) is an error at the
+    /// target's table, unless `[scenario] allow_unreachable = true`, when
+    /// it is returned like the targets undecided at the map's resolution.
+    pub fn load_checked(path: &Path, overrides: &[Override]) -> Result<(Scenario, Vec<TargetReach>), ScenarioError> {
+        let text = Self::read_text(path)?;
+        let scenario = validate::parse_with(&text, path, overrides)?;
+        let reach = crate::guidance::reachability(&scenario);
+        if !scenario.allow_unreachable
+            && let Some(r) = reach.iter().find(|r| r.blocks_mission(&scenario))
+        {
+            let span = validate::target_span(&text, r.target.0);
+            return Err(ScenarioError::at(path, &text, span, r.message(&scenario)));
+        }
+        Ok((scenario, reach))
+    }
+
+    fn read_text(path: &Path) -> Result<String, ScenarioError> {
         let bytes = crate::fsio::read_input(path, MAX_FILE_BYTES)
             .map_err(|source| ScenarioError::Io { path: path.to_path_buf(), source })?;
         let text = String::from_utf8(bytes).map_err(|e| {
@@ -191,7 +219,7 @@ impl Scenario {
             let prefix = String::from_utf8_lossy(&e.as_bytes()[..valid]).into_owned();
             ScenarioError::at(path, &prefix, valid..valid, "the file is not valid UTF-8 text, expected a TOML file")
         })?;
-        validate::parse_with(&text, path, overrides)
+        Ok(text)
     }
 
     /// Reads a learner configuration for `skyrelay train --config`: a TOML
@@ -233,6 +261,7 @@ impl Scenario {
             dt: 0.01,
             seed: 1,
             stop_when_done: false,
+            allow_unreachable: false,
             base_station: workspace.min,
             workspace,
             obstacles: Vec::new(),

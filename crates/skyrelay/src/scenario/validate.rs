@@ -7,6 +7,7 @@ use super::*;
 use crate::environment::{Prism, Target};
 use crate::geometry::Shape;
 use crate::geometry::{ConvexPolygon, OrientedBox, wrap_angle};
+use crate::guidance::{GuidanceMode, RoadmapParams};
 use crate::integrate::{MIN_ATOL, MIN_RTOL, Method};
 use crate::lspi::features::RbfGrid;
 use crate::lspi::learner::{Epsilon, LspiConfig, Solver};
@@ -46,6 +47,20 @@ pub(super) fn parse_with(text: &str, path: &Path, overrides: &[Override]) -> Res
     let sensor_key = document.get_ref().iter().find(|(k, _)| k.get_ref().as_ref() == "sensor").map(|(k, _)| k.span());
     let raw = ScenarioFile::deserialize(toml::de::Deserializer::from(document)).map_err(|e| cx.toml_error(&e))?;
     cx.scenario(raw, sensor_key)
+}
+
+/// The span of the `index`-th `[[target]]` table of scenario `text`, the
+/// file's start when it has none (e.g. a target added by an override).
+pub(super) fn target_span(text: &str, index: usize) -> Range<usize> {
+    let document = DeTable::parse(text).ok();
+    let found = document.as_ref().and_then(|doc| {
+        let (_, value) = doc.get_ref().iter().find(|(k, _)| k.get_ref().as_ref() == "target")?;
+        match value.get_ref() {
+            DeValue::Array(a) => a.get(index).map(|t| t.span()),
+            _ => None,
+        }
+    });
+    found.unwrap_or(0..0)
 }
 
 /// Where messages point: the file's name and text (followed, after
@@ -228,6 +243,7 @@ impl Ctx<'_> {
             dt,
             seed,
             stop_when_done: sc.stop_when_done.unwrap_or(false),
+            allow_unreachable: sc.allow_unreachable.unwrap_or(false),
             workspace,
             base_station,
             obstacles,
@@ -511,7 +527,11 @@ impl Ctx<'_> {
             a_max: limit(&s.a_max, "a_max (m/s^2)")?,
             omega_max: limit(&s.omega_max, "omega_max (rad/s)")?,
         };
+        let guidance = s.guidance.as_ref().map_or(GuidanceMode::None, |g| *g.get_ref());
+        let roadmap = self.roadmap(s.roadmap.as_ref())?;
         Ok(SensorParams {
+            guidance,
+            roadmap,
             sensing_distance,
             collision_distance,
             obstacle_distance,
@@ -523,6 +543,25 @@ impl Ctx<'_> {
             advance,
             limits,
             cohesion_radius,
+        })
+    }
+
+    /// `[sensors.roadmap]`, every key positive (docs/guidance.md).
+    fn roadmap(&self, table: Option<&S<file::RoadmapTable>>) -> Result<RoadmapParams> {
+        let d = RoadmapParams::DEFAULT;
+        let Some(t) = table.map(|t| t.get_ref()) else { return Ok(d) };
+        let margin = match &t.margin {
+            None => d.margin,
+            Some(m) if *m.get_ref() >= 0.0 => *m.get_ref(),
+            Some(m) => return Err(self.err(m.span(), format!("roadmap margin (m) must be >= 0, got {}", m.get_ref()))),
+        };
+        Ok(RoadmapParams {
+            margin,
+            resolution: self.positive_or(&t.resolution, "roadmap resolution (m)", d.resolution)?,
+            update_period: self.positive_or(&t.update_period, "roadmap update_period (s)", d.update_period)?,
+            lookahead: self.positive_or(&t.lookahead, "roadmap lookahead (m)", d.lookahead)?,
+            stall_time: self.positive_or(&t.stall_time, "roadmap stall_time (s)", d.stall_time)?,
+            stall_progress: self.positive_or(&t.stall_progress, "roadmap stall_progress (m)", d.stall_progress)?,
         })
     }
 

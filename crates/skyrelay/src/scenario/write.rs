@@ -11,6 +11,7 @@
 use super::Scenario;
 use crate::environment::Prism;
 use crate::geometry::Shape;
+use crate::guidance::{GuidanceMode, RoadmapParams};
 use crate::lspi::pilot::{LspiSettings, PolicySource};
 use crate::router::registry::RouterSpec;
 use crate::sensor::AdvanceRule;
@@ -121,7 +122,14 @@ impl Scenario {
         let mut t = String::new();
         let _ = writeln!(t, "[scenario]\nname = {}", string(&self.name));
         let _ = writeln!(t, "duration = {}\ndt = {}\nseed = {}", num(self.duration), num(self.dt), self.seed);
-        let _ = writeln!(t, "stop_when_done = {}\n", self.stop_when_done);
+        let _ = writeln!(t, "stop_when_done = {}", self.stop_when_done);
+        // Keys added after the paper's model are written when they differ
+        // from the paper, so the files (and scenario hashes) of scenarios
+        // that do not use them stay as they were.
+        if self.allow_unreachable {
+            t.push_str("allow_unreachable = true\n");
+        }
+        t.push('\n');
         let w = &self.workspace;
         let _ = writeln!(t, "[workspace]\nmin = {}\nmax = {}\nwalls = {}\n", xyz(w.min), xyz(w.max), w.walls);
         let _ = writeln!(t, "[base_station]\nposition = {}\n", xyz(self.base_station));
@@ -155,6 +163,22 @@ impl Scenario {
             if let Some(v) = value {
                 let _ = writeln!(t, "{key} = {}", num(v));
             }
+        }
+        if s.guidance != GuidanceMode::None {
+            let _ = writeln!(t, "guidance = \"{}\"", s.guidance.name());
+        }
+        let r = &s.roadmap;
+        if s.guidance != GuidanceMode::None || *r != RoadmapParams::DEFAULT {
+            let _ = writeln!(
+                t,
+                "roadmap = {{ margin = {}, resolution = {}, update_period = {}, lookahead = {}, stall_time = {}, stall_progress = {} }}",
+                num(r.margin),
+                num(r.resolution),
+                num(r.update_period),
+                num(r.lookahead),
+                num(r.stall_time),
+                num(r.stall_progress)
+            );
         }
         t.push('\n');
         for start in &self.sensor_starts {

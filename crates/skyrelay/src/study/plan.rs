@@ -428,6 +428,7 @@ impl Cx<'_> {
                 sensing_distance: knob(&t.sensing_distance)?,
                 v_max: knob(&t.v_max)?,
             },
+            layout: generate::Layout::default(),
         };
         Ok((count, counts, seed))
     }
