@@ -295,6 +295,9 @@ pub struct SensorContext<'a> {
     pub coverage_radius: f64,
     /// `o1, o2` of the current target, `None` once the mission is complete.
     pub target: Option<[DVec2; 2]>,
+    /// Each sensor's own stand-in for `o1, o2` (the roadmap guide's,
+    /// [`crate::guidance`]), used instead of `target` while there is one.
+    pub guided: Option<&'a [[DVec2; 2]]>,
     /// Obstacles then walls.
     pub repellers: &'a [Repeller],
     /// Control step (s), for the speed limit.
@@ -313,7 +316,7 @@ pub fn sensor_control(
 ) -> SensorCommand {
     let p = sensors[i].position;
     let prm = cx.params;
-    let (e_t, g_t) = target_term(p, cx);
+    let (e_t, g_t) = target_term(i, p, cx);
 
     let (mut e_c, mut g_c) = (0.0_f64, DVec2::ZERO);
     for (l, other) in sensors.iter().enumerate() {
@@ -339,11 +342,16 @@ pub fn sensor_control(
     command(&sensors[i], cx, GainErrors { target: e_t, connectivity: e_c, obstacle: e_o }, [g_t, g_c, g_o])
 }
 
-/// Eqs. (7)-(8) for a sensor at `p`: the target error and unscaled
-/// gradient (zero once the mission is complete).
+/// Eqs. (7)-(8) for sensor `i` at `p`: the target error and unscaled
+/// gradient (zero once the mission is complete), toward its guided points
+/// when the guide gives some.
 #[inline]
-pub fn target_term(p: DVec2, cx: &SensorContext<'_>) -> (f64, DVec2) {
-    match cx.target {
+pub fn target_term(i: usize, p: DVec2, cx: &SensorContext<'_>) -> (f64, DVec2) {
+    let target = match cx.guided {
+        Some(points) => cx.target.map(|_| points[i]),
+        None => cx.target,
+    };
+    match target {
         Some(points) => {
             let (rho_t, o_far) = target_distance(p, points);
             let d = cx.params.sensing_distance;

@@ -599,14 +599,15 @@ impl Simulation {
     fn sensor_controls(&mut self, k: usize, t: f64) {
         let sc = &self.scenario;
         let (sensors, targets, current) = (&self.world.sensors, &self.world.targets, self.mission.current);
-        let target = match &mut self.guide {
-            None => current.map(|j| targets[j.0].points),
-            Some(guide) => guide.target(k, t, sensors, targets, current),
-        };
+        if let Some(guide) = &mut self.guide {
+            guide.advance(k, t, sensors, targets, current);
+        }
+        let guided = self.guide.as_ref().map(|g| g.points());
         let cx = SensorContext {
             params: &sc.sensors,
             coverage_radius: sc.sensors.eq10_delta_r(sc.router.coverage_radius),
-            target,
+            target: current.map(|j| targets[j.0].points),
+            guided,
             repellers: &self.world.repellers,
             dt: sc.dt,
         };

@@ -373,7 +373,7 @@ impl Swarm {
         let prm = cx.params;
         let (delta_r, d_col) = (cx.coverage_radius, prm.collision_distance);
         let p = sensors[i].position;
-        let (e_t, g_t) = target_term(p, cx);
+        let (e_t, g_t) = target_term(i, p, cx);
 
         // The neighbours within the local radius (repulsion, e_c's near
         // part, contacts): few, kept (no allocation when none) and put in

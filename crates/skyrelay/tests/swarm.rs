@@ -39,6 +39,7 @@ fn agree(sensors: &[MobileSensor], obstacles: &[Prism], delta_r: f64, walls: boo
         params: &params,
         coverage_radius: delta_r,
         target: Some([DVec2::new(5.0, 5.0), DVec2::new(5.2, 5.2)]),
+        guided: None,
         repellers: &reps,
         dt: 0.01,
     };

@@ -15,8 +15,32 @@ use glam::DVec2;
 /// inflation, between sensors on both sides).
 const REFERENCE_SEARCH: f64 = 2.0;
 
+/// How far a stalled team's carrot is pushed out (as a multiple of the
+/// lookahead) before the guide replans.
+pub const MAX_BOOST: f64 = 4.0;
+
 /// The cost multiplier of the cells a replan penalises.
 pub const REPLAN_PENALTY: f64 = 25.0;
+
+/// Where a sensor's eq. (8) points this update.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pursuit {
+    /// The target itself (in view).
+    Target,
+    /// The team's carrot.
+    Team,
+    /// The sensor's own carrot on its own path: the team's is out of its
+    /// view (it is on the far side of an obstacle).
+    Own,
+}
+
+/// A carrot: the farthest path point in view, and the point on the way to
+/// it at least `d_sens + lookahead` from where it is seen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Carrot {
+    aim: DVec2,
+    point: DVec2,
+}
 
 /// The guide's state through a run.
 #[derive(Debug, Clone)]
@@ -24,6 +48,8 @@ pub struct Guide {
     params: RoadmapParams,
     /// Body radius plus margin (m).
     clearance: f64,
+    /// Body radius (m).
+    body: f64,
     /// Clearance the planner prefers, `d_obj` (m).
     prefer: f64,
     /// `d_sens` (m).
@@ -33,17 +59,19 @@ pub struct Guide {
     period: usize,
     target: Option<TargetId>,
     field: Option<NavField>,
-    /// The clearance the current field keeps (m): `prefer` first, the
-    /// least (`clearance`) when the team has no path at `prefer`.
-    planned_clearance: f64,
     /// Per-cell cost multipliers from replans of the current target.
     penalties: Vec<f64>,
-    /// What stands in for the target until the next update.
-    current: Option<[DVec2; 2]>,
+    /// What stands in for the target, per sensor, until the next update.
+    points: Vec<[DVec2; 2]>,
+    /// How each sensor pursues it.
+    pursuits: Vec<Pursuit>,
     last_update: Option<usize>,
     /// Progress toward the target: the lowest cost to go seen (m) and when.
     best: f64,
     since: f64,
+    /// The lookahead's multiplier, doubled at each stall up to
+    /// [`MAX_BOOST`] before a replan.
+    boost: f64,
     log: GuidanceLog,
     /// Whether the field changed since the last path was logged.
     fresh: bool,
@@ -59,9 +87,11 @@ impl Guide {
         let prefer = s.obstacle_distance.max(clearance);
         let map = ClearanceMap::build(&scenario.workspace, &scenario.obstacles, params.resolution, prefer);
         let period = ((params.update_period / scenario.dt).round() as usize).max(1);
+        let n = scenario.sensor_starts.len();
         Guide {
             params,
             clearance,
+            body: s.body_radius,
             prefer,
             sensing: s.sensing_distance,
             penalties: Vec::new(),
@@ -69,10 +99,11 @@ impl Guide {
             period,
             target: None,
             field: None,
-            planned_clearance: prefer,
-            current: None,
+            points: Vec::with_capacity(n),
+            pursuits: Vec::with_capacity(n),
             last_update: None,
             best: f64::INFINITY,
+            boost: 1.0,
             since: 0.0,
             log: GuidanceLog::default(),
             fresh: false,
@@ -89,60 +120,79 @@ impl Guide {
         &self.log
     }
 
-    /// Plans to target `j` keeping `clearance` (m).
-    fn plan(&mut self, targets: &[Target], j: TargetId, clearance: f64) {
+    /// How each sensor pursued the target at the last update.
+    pub fn pursuits(&self) -> &[Pursuit] {
+        &self.pursuits
+    }
+
+    /// Plans to target `j`: the field keeping the clearance, with the
+    /// replans' penalties.
+    fn plan(&mut self, targets: &[Target], j: TargetId) {
         let [o1, o2] = targets[j.0].points;
         let d = self.sensing;
-        self.planned_clearance = clearance;
         self.fresh = true;
-        self.field = Some(NavField::build(&self.map, clearance, self.prefer, &self.penalties, |p| {
+        self.field = Some(NavField::build(&self.map, self.clearance, self.prefer, &self.penalties, |p| {
             p.distance(o1).max(p.distance(o2)) < d
         }));
     }
 
-    /// The reference cell of a team at `centroid`: the reached cell nearest
-    /// it, planning again at the least clearance when the field at `prefer`
-    /// has none near.
-    fn reference(&mut self, targets: &[Target], j: TargetId, centroid: DVec2) -> Option<Cell> {
+    /// The reached cell nearest `p`, within [`REFERENCE_SEARCH`].
+    fn reference(&self, p: DVec2) -> Option<Cell> {
         let rings = (REFERENCE_SEARCH / self.map.step().min_element()).ceil() as usize;
-        let found = self.field.as_ref().and_then(|f| f.nearest_reached(&self.map, centroid, rings));
-        if found.is_some() || self.planned_clearance <= self.clearance {
-            return found;
-        }
-        self.plan(targets, j, self.clearance);
-        self.field.as_ref().and_then(|f| f.nearest_reached(&self.map, centroid, rings))
+        self.field.as_ref().and_then(|f| f.nearest_reached(&self.map, p, rings))
     }
 
-    /// The points that replace `o1, o2` in eq. (8) at step `k` (time `t`,
-    /// s) while the team pursues `current`: the target's own when it is in
-    /// view of the team (or no path is known), else the carrot twice.
-    pub fn target(
+    /// The points that replace `o1, o2` in eq. (8) for each sensor at step
+    /// `k` (time `t`, s) while the team pursues `current` (`None` once the
+    /// mission is complete), updated every `update_period`:
+    /// - the target's own for a sensor that sees it once the end of the
+    ///   team's path is in view of the team (and when no path is known:
+    ///   the paper's field);
+    /// - else the team's carrot, twice, for a sensor that sees its aim;
+    /// - else the sensor's own carrot on its own path.
+    ///
+    /// Read them with [`Guide::points`].
+    pub fn advance(
         &mut self,
         k: usize,
         t: f64,
         sensors: &[MobileSensor],
         targets: &[Target],
         current: Option<TargetId>,
-    ) -> Option<[DVec2; 2]> {
-        let j = current?;
+    ) {
+        let Some(j) = current else { return };
         if self.target != Some(j) {
             self.target = Some(j);
             self.penalties.clear();
-            self.plan(targets, j, self.clearance);
+            self.plan(targets, j);
             self.best = f64::INFINITY;
+            self.boost = 1.0;
             self.since = t;
             self.last_update = None;
         }
-        if self.last_update.is_some_and(|u| k < u + self.period) {
-            return self.current;
+        if self.last_update.is_none_or(|u| k >= u + self.period) {
+            self.last_update = Some(k);
+            self.update(t, sensors, targets, j);
         }
-        self.last_update = Some(k);
+    }
+
+    /// Each sensor's stand-in for the target's `o1, o2` since the last
+    /// [`Guide::advance`].
+    pub fn points(&self) -> &[[DVec2; 2]] {
+        &self.points
+    }
+
+    fn update(&mut self, t: f64, sensors: &[MobileSensor], targets: &[Target], j: TargetId) {
+        let own = targets[j.0].points;
+        self.points.clear();
+        self.pursuits.clear();
         let centroid = sensors.iter().map(|s| s.position).sum::<DVec2>() / sensors.len() as f64;
-        let Some(cell) = self.reference(targets, j, centroid) else {
+        let Some(cell) = self.reference(centroid) else {
             // No path from here at this clearance: the paper's field.
-            self.current = Some(targets[j.0].points);
-            self.log.updates.push(GuideUpdate { t, target: j, carrot: None, replanned: false });
-            return self.current;
+            self.points.resize(sensors.len(), own);
+            self.pursuits.resize(sensors.len(), Pursuit::Target);
+            self.log.updates.push(GuideUpdate { t, target: j, carrot: None, replanned: false, own: 0 });
+            return;
         };
         // Stalled: penalise where the team is and plan again.
         let cost = self.field.as_ref().expect("planned above").cost(cell);
@@ -150,58 +200,76 @@ impl Guide {
         if cost < self.best - self.params.stall_progress {
             self.best = cost;
             self.since = t;
+        } else if t - self.since >= self.params.stall_time && self.boost < MAX_BOOST {
+            // First push harder along the same path (a passage's entrance
+            // repels the team), then, if that fails too, go another way.
+            self.boost *= 2.0;
+            self.since = t;
         } else if t - self.since >= self.params.stall_time {
             self.penalise(centroid, sensors);
-            self.plan(targets, j, self.planned_clearance);
+            self.plan(targets, j);
+            self.boost = 1.0;
             self.best = f64::INFINITY;
             self.since = t;
             replanned = true;
         }
-        let cell = self.reference(targets, j, centroid).unwrap_or(cell);
+        let cell = self.reference(centroid).unwrap_or(cell);
         let field = self.field.as_ref().expect("planned above");
         if std::mem::take(&mut self.fresh) {
             let points = self.smooth(field.path(cell).into_iter().map(|c| self.map.centre(c)).collect());
             self.log.paths.push(PlannedPath { t, target: j, points });
         }
-        let carrot = self.carrot(field, centroid, cell, sensors);
-        self.current = Some(carrot.map_or(targets[j.0].points, |c| [c, c]));
-        self.log.updates.push(GuideUpdate { t, target: j, carrot, replanned });
-        self.current
+        let start = if self.map.lower_bound(centroid) >= self.clearance { centroid } else { self.map.centre(cell) };
+        let team = self.carrot(field, start, cell, self.clearance);
+        let middle = 0.5 * (own[0] + own[1]);
+        let mut detached = 0;
+        for s in sensors {
+            let p = s.position;
+            let (pursuit, points) = match team {
+                None if self.in_view(p, middle) => (Pursuit::Target, own),
+                Some(c) if self.in_view(p, c.aim) => (Pursuit::Team, [c.point; 2]),
+                _ => {
+                    detached += 1;
+                    let mine = self.reference(p).and_then(|c| self.carrot(field, p, c, self.body));
+                    match mine {
+                        None => (Pursuit::Target, own),
+                        Some(c) => (Pursuit::Own, [c.point; 2]),
+                    }
+                }
+            };
+            self.pursuits.push(pursuit);
+            self.points.push(points);
+        }
+        let carrot = team.map(|c| c.point);
+        self.log.updates.push(GuideUpdate { t, target: j, carrot, replanned, own: detached });
     }
 
-    /// The carrot from the team at `p` (reference cell `cell`): `None` when
-    /// the path's end is in view of the team, else the farthest path point
-    /// in view (moved on along the path to at least `lookahead` from the
-    /// team). In view: the segment from the team's reference keeps the
-    /// clearance, no closer to obstacles than the path itself came (up to
-    /// `d_obj`), and the segment from every sensor keeps its body radius.
-    fn carrot(&self, field: &NavField, p: DVec2, cell: Cell, sensors: &[MobileSensor]) -> Option<DVec2> {
+    /// The carrot seen from `start` on the path from `cell`: `None` when the
+    /// path's end is in view, else the farthest path point in view and the
+    /// point on the line to it at least `d_sens + lookahead` away (eq. 8
+    /// pulls nothing within `d_sens` of its point). In view: the segment
+    /// from `start` keeps `least` (m), and no less than the path itself
+    /// keeps (up to `d_obj`).
+    fn carrot(&self, field: &NavField, start: DVec2, cell: Cell, least: f64) -> Option<Carrot> {
         let cells = field.path(cell);
-        let start = if self.map.lower_bound(p) >= self.clearance { p } else { self.map.centre(cell) };
-        let points: Vec<DVec2> = cells.iter().map(|&c| self.map.centre(c)).collect();
         let mut threshold = self.map.lower_bound(start).min(self.prefer);
         let mut seen = 0;
-        for (i, (&c, &q)) in cells.iter().zip(&points).enumerate().skip(1) {
+        for (i, &c) in cells.iter().enumerate().skip(1) {
             threshold = threshold.min(self.map.rho(c) - self.map.half_diagonal());
-            let from_team = self.map.segment_clear(start, q, threshold.max(self.clearance));
-            if !from_team || !sensors.iter().all(|s| self.in_view(s.position, q)) {
+            if !self.map.segment_clear(start, self.map.centre(c), threshold.max(least)) {
                 break;
             }
             seen = i;
         }
-        if seen + 1 >= points.len() {
+        if seen + 1 >= cells.len() {
             return None;
         }
-        // Beyond d_sens plus the lookahead from the team, along the line to
-        // the point in view: eq. (8) pulls nothing within d_sens of its point.
-        let aim = points[seen.max(1)];
-        let reach = self.sensing + self.params.lookahead;
+        let aim = self.map.centre(cells[seen.max(1)]);
+        let reach = self.sensing + self.params.lookahead * self.boost;
         let to_aim = aim - start;
         let length = to_aim.length();
-        if length >= reach || length == 0.0 {
-            return Some(aim);
-        }
-        Some(start + to_aim * (reach / length))
+        let point = if length >= reach || length == 0.0 { aim } else { start + to_aim * (reach / length) };
+        Some(Carrot { aim, point })
     }
 
     /// The path `points` with every corner it can cut at the clearance cut
@@ -221,10 +289,10 @@ impl Guide {
     }
 
     /// Whether the straight line from a sensor at `p` to `q` keeps the body
-    /// radius from every obstacle (not asked of a sensor already closer).
+    /// radius from every obstacle (taken as true for a sensor already
+    /// closer, which no straight line leaves with it).
     fn in_view(&self, p: DVec2, q: DVec2) -> bool {
-        let body = self.clearance - self.params.margin;
-        self.map.lower_bound(p) < body || self.map.segment_clear(p, q, body)
+        self.map.lower_bound(p) < self.body || self.map.segment_clear(p, q, self.body)
     }
 
     /// Multiplies the cost of the cells around the stalled team by

@@ -23,7 +23,7 @@ pub mod guide;
 pub mod map;
 pub mod reach;
 
-pub use guide::Guide;
+pub use guide::{Guide, Pursuit};
 pub use map::ClearanceMap;
 pub use reach::{TargetReach, reachability};
 
@@ -101,6 +101,9 @@ pub struct GuideUpdate {
     pub carrot: Option<DVec2>,
     /// Whether the team had stalled and the guide planned again.
     pub replanned: bool,
+    /// How many sensors did not see the team's carrot (or the target) and
+    /// followed their own paths.
+    pub own: usize,
 }
 
 /// A path planned from the team to a target, corners cut where the
