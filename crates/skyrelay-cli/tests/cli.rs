@@ -1023,3 +1023,38 @@ fn a_sweep_file_without_a_sweep_table_and_paths_from_the_working_directory() {
     assert_eq!(cells.len(), 4);
     assert_eq!(cells.iter().map(|c| c[6].as_str()).collect::<Vec<_>>(), ["3", "3", "3", "3"], "sensors column");
 }
+
+/// `check` refuses a target no sensor can reach (exit 2, at its table),
+/// warns instead when the file allows it, and `generate --layout traps`
+/// writes only files that pass.
+#[test]
+fn check_refuses_an_unreachable_target_and_generated_traps_pass_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = std::fs::read_to_string(scenarios().join("paper.toml")).unwrap();
+    // A fence across the workspace at x = 0.7..1 leaves the first target out of reach.
+    let fence = "[[obstacle]]\nshape = \"box\"\ncenter = [0.85, 0.0]\nsize = [0.3, 4.0]\nheight = 0.5\n\n[[target]]";
+    let fenced = paper.replacen("[[target]]", fence, 1).replace("center = [0.7, 1.0]", "center = [0.4, 1.2]");
+    let path = tmp.path().join("fenced.toml");
+    std::fs::write(&path, &fenced).unwrap();
+    let out = skyrelay(tmp.path(), &["check", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stdout));
+    let stderr = text(&out.stderr);
+    // At the target's `[[target]]` header, two lines above its centre.
+    let centre = fenced.lines().position(|l| l.contains("center = [1.3, -0.2]")).unwrap() + 1;
+    assert!(stderr.contains(&format!("fenced.toml:{}:1: ", centre - 2)), "{stderr}");
+    assert!(stderr.contains("target 1 cannot be reached by sensor(s) 1, 2, 3"), "{stderr}");
+    let allowed = fenced.replace("stop_when_done = false", "stop_when_done = false\nallow_unreachable = true");
+    std::fs::write(&path, allowed).unwrap();
+    let out = skyrelay(tmp.path(), &["check", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("warning:    target 1 cannot be reached"), "{}", text(&out.stdout));
+
+    let out = skyrelay(tmp.path(), &["generate", "--count", "5", "--seed", "3", "--layout", "traps", "--out", "traps"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    for entry in std::fs::read_dir(tmp.path().join("traps")).unwrap() {
+        let path = entry.unwrap().path();
+        let out = skyrelay(tmp.path(), &["check", path.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(0), "{}: {}", path.display(), text(&out.stderr));
+        assert!(!text(&out.stdout).contains("warning:    target"), "{}", text(&out.stdout));
+    }
+}

@@ -1,0 +1,170 @@
+//! Roadmap guidance (docs/guidance.md): traps it escapes, the clearance of
+//! its paths, and the reachability check.
+
+use glam::DVec2;
+use skyrelay::guidance::{GuidanceMode, Guide};
+use skyrelay::record::MemoryRecorder;
+use skyrelay::scenario::ScenarioError;
+use skyrelay::sim::StepStatus;
+use skyrelay::{Scenario, Simulation};
+use std::path::{Path, PathBuf};
+
+fn shipped(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name)
+}
+
+fn guided(mut s: Scenario) -> Scenario {
+    s.sensors.guidance = GuidanceMode::Roadmap;
+    s
+}
+
+fn complete(s: &Scenario) -> (bool, usize) {
+    let (summary, _) = Simulation::new(s).summarize().unwrap();
+    (summary.mission_complete, summary.collisions)
+}
+
+#[test]
+fn a_u_pocket_facing_the_target_stalls_without_guidance_and_completes_with_it() {
+    let pocket = Scenario::load(&shipped("trap-pocket.toml")).unwrap();
+    assert_eq!(pocket.sensors.guidance, GuidanceMode::None, "the file is the paper's field");
+    assert!(!complete(&pocket).0, "the paper's field stalls in the pocket");
+    assert_eq!(complete(&guided(pocket)), (true, 0));
+}
+
+#[test]
+fn every_shipped_trap_completes_with_guidance_only() {
+    for name in ["trap-passage.toml", "trap-culdesac.toml"] {
+        let s = Scenario::load(&shipped(name)).unwrap();
+        assert!(!complete(&s).0, "{name} without guidance");
+        assert_eq!(complete(&guided(s)), (true, 0), "{name} with guidance");
+    }
+}
+
+#[test]
+fn guidance_off_is_the_paper_and_guided_runs_are_deterministic() {
+    let paper = Scenario::load(&shipped("paper.toml")).unwrap();
+    let mut off = paper.clone();
+    off.sensors.roadmap.lookahead = 3.0; // parameters of a guide that is off change nothing
+    let a = Simulation::run_to_memory(&paper).unwrap();
+    let b = Simulation::run_to_memory(&off).unwrap();
+    assert_eq!((a.sensors, a.routers), (b.sensors, b.routers));
+    let trap = guided(Scenario::load(&shipped("trap-passage.toml")).unwrap());
+    let (c, d) = (Simulation::run_to_memory(&trap).unwrap(), Simulation::run_to_memory(&trap).unwrap());
+    assert_eq!((c.sensors, c.routers, c.events), (d.sensors, d.routers, d.events));
+}
+
+/// The exact distance from `p` to the nearest obstacle (or wall) of `s`.
+fn clearance_at(s: &Scenario, p: DVec2) -> f64 {
+    let walls = s.workspace.wall_shapes().map(|(_, w)| w.proximity(p).distance);
+    let obstacles = s.obstacles.iter().map(|o| o.footprint.proximity(p).distance);
+    obstacles.chain(walls).fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn planned_paths_clear_every_inflated_obstacle() {
+    for name in ["trap-pocket.toml", "trap-passage.toml", "trap-culdesac.toml"] {
+        let s = guided(Scenario::load(&shipped(name)).unwrap());
+        let mut sim = Simulation::new(&s);
+        let mut rec = MemoryRecorder::with_capacity(16, s.sensor_starts.len());
+        while sim.step(&mut rec).unwrap() == StepStatus::Running {}
+        let guide: &Guide = sim.guide().unwrap();
+        let paths = &guide.log().paths;
+        assert!(!paths.is_empty(), "{name}: a path per target at least");
+        let needed = s.sensors.guidance_clearance();
+        for path in paths {
+            for pair in path.points.windows(2) {
+                for k in 0..=200 {
+                    let q = pair[0].lerp(pair[1], f64::from(k) / 200.0);
+                    let c = clearance_at(&s, q);
+                    assert!(c >= needed - 1e-12, "{name}: {q} is {c} m from an obstacle, below {needed}");
+                }
+            }
+        }
+    }
+}
+
+const ENCLOSED: &str = r#"
+[[target]]
+shape = "circle"
+center = [1.5, 1.5]
+radius = 0.05
+height = 0.3
+"#;
+
+/// The paper scenario with a third target inside a closed square of walls.
+fn enclosed_paper(extra: &str) -> String {
+    let paper = std::fs::read_to_string(shipped("paper.toml")).unwrap();
+    let ring =
+        [([1.5, 1.95], [0.9, 0.1]), ([1.5, 1.05], [0.9, 0.1]), ([1.05, 1.5], [0.1, 0.9]), ([1.95, 1.5], [0.1, 0.9])];
+    let mut walls = String::new();
+    for (c, size) in ring {
+        walls += &format!(
+            "\n[[obstacle]]\nshape = \"box\"\ncenter = [{}, {}]\nsize = [{}, {}]\nheight = 0.5\n",
+            c[0], c[1], size[0], size[1]
+        );
+    }
+    // The second obstacle of the paper sits at (0.7, 1.0): move it away.
+    let paper = paper.replace("center = [0.7, 1.0]", "center = [0.4, 0.2]");
+    let paper = paper.replace("[sensors]", &format!("{walls}{ENCLOSED}\n[sensors]"));
+    paper.replace("stop_when_done = false", &format!("stop_when_done = false\n{extra}"))
+}
+
+#[test]
+fn an_enclosed_target_is_an_error_at_its_table_unless_allowed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("enclosed.toml");
+    let text = enclosed_paper("");
+    std::fs::write(&path, &text).unwrap();
+    // A valid file: only the reachability check refuses it.
+    assert!(Scenario::load(&path).is_ok());
+    let err = Scenario::load_checked(&path, &[]).unwrap_err();
+    let line = text.lines().position(|l| l.contains("radius = 0.05")).unwrap();
+    match &err {
+        ScenarioError::Invalid { line: at, message, .. } => {
+            assert!(message.contains("target 3 cannot be reached by sensor(s) 1, 2, 3"), "{message}");
+            // The error points into the enclosed target's table.
+            assert!((line - 4..=line + 1).contains(at), "line {at}, table near {}", line + 1);
+        }
+        other => panic!("{other:?}"),
+    }
+    std::fs::write(&path, enclosed_paper("allow_unreachable = true")).unwrap();
+    let (s, reach) = Scenario::load_checked(&path, &[]).unwrap();
+    assert!(s.allow_unreachable);
+    assert_eq!(reach.len(), 1);
+    assert_eq!(reach[0].target.0, 2);
+    assert_eq!(reach[0].unreachable.len(), 3);
+}
+
+#[test]
+fn open_targets_are_proven_reachable() {
+    for name in ["paper.toml", "trap-pocket.toml", "trap-passage.toml", "trap-culdesac.toml", "single-sensor.toml"] {
+        let s = Scenario::load(&shipped(name)).unwrap();
+        assert_eq!(skyrelay::guidance::reachability(&s), vec![], "{name}");
+    }
+}
+
+#[test]
+fn a_gap_narrower_than_the_clearance_is_proven_closed_and_a_wider_one_open() {
+    let base = std::fs::read_to_string(shipped("trap-passage.toml")).unwrap();
+    // The passage between the two wall boxes is 0.8 m (y from 0.8 to 1.6).
+    let s = Scenario::from_toml(&base, Path::new("passage.toml")).unwrap();
+    assert!(skyrelay::guidance::reachability(&s).is_empty());
+    // Widen the walls until the passage is 0.1 m: below twice the 0.11 m clearance.
+    let mut closed = s.clone();
+    let skyrelay::geometry::Shape::Box(upper) = &closed.obstacles[1].footprint else { panic!() };
+    let top = upper.center.y + upper.half.y;
+    let lower_top = {
+        let skyrelay::geometry::Shape::Box(lower) = &closed.obstacles[0].footprint else { panic!() };
+        lower.center.y + lower.half.y
+    };
+    let bottom = lower_top + 0.1;
+    closed.obstacles[1].footprint = skyrelay::geometry::Shape::Box(skyrelay::geometry::OrientedBox::new(
+        DVec2::new(upper.center.x, 0.5 * (top + bottom)),
+        DVec2::new(2.0 * upper.half.x, top - bottom),
+        0.0,
+    ));
+    // Both targets lie beyond the wall.
+    let reach = skyrelay::guidance::reachability(&closed);
+    assert_eq!(reach.len(), 2, "{reach:?}");
+    assert!(reach.iter().all(|r| r.unreachable.len() == 3 && r.undecided.is_empty()), "proven: {reach:?}");
+}
