@@ -21,6 +21,7 @@
     measured: 0x6ebe6e,
     current: 0xfab400,
     pending: 0xa5b9d7,
+    guide: 0x005a5a,
   };
   const sensorColor = (i) => COLORS.sensors[i % COLORS.sensors.length];
 
@@ -209,6 +210,40 @@
     if (line.material.isLineDashedMaterial) line.computeLineDistances();
   }
 
+  // Roadmap guidance: the path planned last and the carrot, when recorded.
+  const guidance = run.guidance || null;
+  let guidePath = null, carrot = null;
+  if (guidance) {
+    const most = Math.max(2, ...guidance.paths.map((p) => p.points.length));
+    const geometry = new T.BufferGeometry();
+    geometry.setAttribute("position", new T.BufferAttribute(new Float32Array(3 * most), 3));
+    guidePath = new T.Line(geometry, new T.LineDashedMaterial({ color: COLORS.guide, dashSize: span * 0.015, gapSize: span * 0.01 }));
+    world.add(guidePath);
+    carrot = new T.Mesh(new T.BoxGeometry(body * 2, body * 2, body * 2), new T.MeshBasicMaterial({ color: COLORS.guide }));
+    world.add(carrot);
+    $("guide-note").hidden = false;
+  }
+  function setGuidance(k, t) {
+    if (!guidance) return;
+    let path = null;
+    for (const p of guidance.paths) {
+      if (p.t <= t) path = p;
+      else break;
+    }
+    guidePath.visible = path !== null;
+    if (path) {
+      const pos = guidePath.geometry.attributes.position;
+      path.points.forEach(([x, y], n) => pos.setXYZ(n, x, y, ground + 2 * lift));
+      pos.needsUpdate = true;
+      guidePath.geometry.setDrawRange(0, path.points.length);
+      guidePath.geometry.computeBoundingSphere();
+      guidePath.computeLineDistances();
+    }
+    const c = guidance.carrots[k];
+    carrot.visible = c !== null;
+    if (c) carrot.position.set(c[0], c[1], ground + body);
+  }
+
   // Three decimals, or four significant digits for huge values.
   const number = (x) => (Math.abs(x) < 1e6 ? x.toFixed(3) : x.toPrecision(4));
 
@@ -236,6 +271,7 @@
       if (!covered) uncovered.push(i + 1);
     }
     for (const g of trails) g.setDrawRange(0, k + 1);
+    setGuidance(k, f.t[k]);
     const target = f.target[k];
     targetMaterials.forEach((m, j) => {
       const n = j + 1;

@@ -137,7 +137,24 @@ fn data_json(run: &RunData) -> String {
     push_array(&mut out, &rows, 4, |k| tr.reward[k]);
     out.push_str(",\"target\":");
     push_array(&mut out, &rows, 0, |k| f64::from(tr.target[k]));
-    out.push_str("},\"events\":");
+    out.push('}');
+    if let Some(log) = &run.guidance {
+        // The guide's planned paths and carrots (null while the target
+        // itself is in view), at most one carrot a frame.
+        let paths: Vec<serde_json::Value> = log
+            .paths
+            .iter()
+            .map(|p| serde_json::json!({ "t": p.t, "points": p.points.iter().map(|q| [q.x, q.y]).collect::<Vec<_>>() }))
+            .collect();
+        let carrots: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|&k| log.at(tr.t[k]).0.map_or(serde_json::Value::Null, |c| serde_json::json!([c.x, c.y])))
+            .collect();
+        let guidance = serde_json::json!({ "paths": paths, "carrots": carrots });
+        out.push_str(",\"guidance\":");
+        out.push_str(&guidance.to_string());
+    }
+    out.push_str(",\"events\":");
     let events: Vec<serde_json::Value> =
         run.events.iter().take(MAX_EVENTS).map(|e| serde_json::json!({ "t": e.t, "text": describe(e) })).collect();
     out.push_str(&serde_json::to_string(&events).expect("events serialise"));

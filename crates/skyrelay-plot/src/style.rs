@@ -90,6 +90,8 @@ pub const BASE: RGBColor = RGBColor(0, 0, 0);
 pub const WHITE_FILL: RGBColor = RGBColor(255, 255, 255);
 /// Text and axes.
 pub const INK: RGBColor = RGBColor(30, 30, 30);
+/// The roadmap guide's planned path and carrot.
+pub const GUIDE: RGBColor = RGBColor(0, 90, 90);
 /// Shading of time spans with a sensor uncovered.
 pub const OUTAGE: RGBColor = RGBColor(255, 200, 200);
 

@@ -72,6 +72,12 @@ fn legend_entries(run: &RunData) -> Vec<(Swatch, String)> {
         (Swatch::Ring(style::ROUTER), format!("router, coverage disk ({} m)", scene.coverage_radius)),
         (Swatch::Line(style::LINK, 2), "router-base link".into()),
     ]);
+    if run.guidance.is_some() {
+        e.extend([
+            (Swatch::Line(style::GUIDE, 2), "planned path (guidance)".to_string()),
+            (Swatch::Square(style::GUIDE), "carrot (guidance)".into()),
+        ]);
+    }
     e
 }
 
@@ -200,6 +206,20 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
         .or_text()?;
     let base = (scene.base_station[0], scene.base_station[1]);
     chart.draw_series([PathElement::new(vec![(router.x, router.y), base], style::LINK.stroke_width(2))]).or_text()?;
+
+    // The guide's path planned last before the instant and its carrot.
+    if let Some(log) = &run.guidance {
+        let (carrot, path) = log.at(tr.t[k]);
+        if let Some(path) = path {
+            let pts: Vec<(f64, f64)> = path.points.iter().map(|p| (p.x, p.y)).collect();
+            chart.draw_series(DashedLineSeries::new(pts, 8, 5, style::GUIDE.stroke_width(2))).or_text()?;
+        }
+        if let Some(c) = carrot {
+            chart
+                .draw_series([EmptyElement::at((c.x, c.y)) + Rectangle::new([(-5, -5), (5, 5)], style::GUIDE.filled())])
+                .or_text()?;
+        }
+    }
 
     // Trajectories up to the instant.
     chart

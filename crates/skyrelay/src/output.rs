@@ -18,6 +18,7 @@
 //! marker instead, leaving the earlier run exactly as it was.
 
 use crate::fsio::{AtomicFile, DirLock, FileError, remove_stale_partials, write_atomic};
+use crate::guidance::{GUIDANCE_FILE, PATHS_FILE};
 use crate::metrics::{Summary, SummaryRecorder};
 use crate::record::{CsvRecorder, EventLog, EveryKth, RecordError};
 use crate::scenario::Scenario;
@@ -139,7 +140,7 @@ pub fn write_simulation(sim: Simulation, dir: &Path, options: &RunOptions) -> Re
     // Held until this function returns: no other run writes here meanwhile,
     // so the temporary files that killed runs left can be cleared.
     let _lock = DirLock::try_acquire(dir)?.ok_or_else(|| OutputError::Busy(dir.to_path_buf()))?;
-    for name in [TRAJECTORY_FILE, EVENTS_FILE, SCENE_FILE, SUMMARY_FILE, INCOMPLETE_FILE] {
+    for name in [TRAJECTORY_FILE, EVENTS_FILE, SCENE_FILE, SUMMARY_FILE, INCOMPLETE_FILE, GUIDANCE_FILE, PATHS_FILE] {
         remove_stale_partials(dir, name)?;
     }
     let marker = dir.join(INCOMPLETE_FILE);
@@ -217,12 +218,40 @@ fn write_files(
         scene_of.router_controller.clone_from(name);
     }
     let scene = json_file(dir, SCENE_FILE, &scene_of)?;
+    let guidance = match sim.guide() {
+        Some(guide) => {
+            let log = guide.log();
+            let texts = [(GUIDANCE_FILE, log.updates_csv()), (PATHS_FILE, log.paths_csv())];
+            let mut files = Vec::with_capacity(2);
+            for (name, text) in texts {
+                let mut file = AtomicFile::create(dir, name)?;
+                let path = file.target().to_path_buf();
+                file.writer().write_all(text.as_bytes()).map_err(io_at(&path))?;
+                files.push(file);
+            }
+            files
+        }
+        None => Vec::new(),
+    };
     let file = json_file(dir, SUMMARY_FILE, &summary)?;
     // Everything is written: now replace the files, the summary last.
     *renamed = true;
     trajectory.commit()?;
     events.commit()?;
     scene.commit()?;
+    if guidance.is_empty() {
+        // An earlier guided run's files would describe another run.
+        for name in [GUIDANCE_FILE, PATHS_FILE] {
+            let path = dir.join(name);
+            match fs::remove_file(&path) {
+                Err(e) if e.kind() != io::ErrorKind::NotFound => return Err(io_at(&path)(e)),
+                _ => {}
+            }
+        }
+    }
+    for g in guidance {
+        g.commit()?;
+    }
     file.commit()?;
     Ok(summary)
 }

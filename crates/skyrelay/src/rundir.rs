@@ -141,6 +141,8 @@ pub struct RunData {
     pub events: Vec<EventLine>,
     /// `summary.json`.
     pub summary: Summary,
+    /// `guidance.csv` and `paths.csv`, for a run with roadmap guidance.
+    pub guidance: Option<crate::guidance::GuidanceLog>,
 }
 
 impl RunData {
@@ -174,7 +176,8 @@ impl RunData {
         let summary: Summary = read_json(&summary_path)?;
         let trajectory = read_trajectory(&dir.join(TRAJECTORY_FILE), &scene)?;
         let events = read_events(&dir.join(EVENTS_FILE))?;
-        let run = RunData { dir: dir.to_path_buf(), scene, trajectory, events, summary };
+        let guidance = read_guidance(dir)?;
+        let run = RunData { dir: dir.to_path_buf(), scene, trajectory, events, summary, guidance };
         if let Some(message) = run.disagreement() {
             return Err(RunDirError::Invalid { path: summary_path, line: 1, column: 1, message });
         }
@@ -359,6 +362,36 @@ fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError
 
 /// Reads `events.jsonl`: one JSON object per line with a number `t` and a
 /// string `kind`.
+/// The guide's files when the run has them (both or neither).
+fn read_guidance(dir: &Path) -> Result<Option<crate::guidance::GuidanceLog>, RunDirError> {
+    use crate::guidance::{GUIDANCE_FILE, GuidanceLog, PATHS_FILE};
+    let (updates, paths) = (dir.join(GUIDANCE_FILE), dir.join(PATHS_FILE));
+    if fs::symlink_metadata(&updates).is_err() {
+        return Ok(None);
+    }
+    let read = |path: &Path| -> Result<String, RunDirError> {
+        let bytes = crate::fsio::read_input(path, MAX_SMALL_FILE).map_err(|e| RunDirError::Invalid {
+            path: path.to_path_buf(),
+            line: 1,
+            column: 1,
+            message: e.to_string(),
+        })?;
+        String::from_utf8(bytes).map_err(|_| RunDirError::Invalid {
+            path: path.to_path_buf(),
+            line: 1,
+            column: 1,
+            message: "not UTF-8 text".into(),
+        })
+    };
+    let (u, p) = (read(&updates)?, read(&paths)?);
+    GuidanceLog::parse(&u, &p).map(Some).map_err(|message| RunDirError::Invalid {
+        path: updates,
+        line: 1,
+        column: 1,
+        message,
+    })
+}
+
 fn read_events(path: &Path) -> Result<Vec<EventLine>, RunDirError> {
     let mut reader = BufReader::new(open(path)?);
     let mut buf = String::new();

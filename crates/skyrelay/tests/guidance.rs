@@ -168,3 +168,23 @@ fn a_gap_narrower_than_the_clearance_is_proven_closed_and_a_wider_one_open() {
     assert_eq!(reach.len(), 2, "{reach:?}");
     assert!(reach.iter().all(|r| r.unreachable.len() == 3 && r.undecided.is_empty()), "proven: {reach:?}");
 }
+
+#[test]
+fn a_guided_run_directory_records_carrots_and_paths_and_an_unguided_rerun_drops_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    let mut s = guided(Scenario::load(&shipped("trap-pocket.toml")).unwrap());
+    s.duration = 20.0;
+    skyrelay::output::write_run(&s, &dir, false).unwrap();
+    let run = skyrelay::rundir::RunData::read(&dir).unwrap();
+    let log = run.guidance.expect("guidance.csv and paths.csv");
+    // Every 0.1 s until the mission completes (14.64 s).
+    assert_eq!(log.updates.len(), 147);
+    assert!(log.updates.windows(2).all(|w| ((w[1].t - w[0].t) - 0.1).abs() < 1e-9));
+    assert!(log.updates[0].carrot.is_some() && log.updates.last().unwrap().carrot.is_none());
+    assert!(!log.paths.is_empty());
+    s.sensors.guidance = GuidanceMode::None;
+    skyrelay::output::write_run(&s, &dir, true).unwrap();
+    assert!(!dir.join("guidance.csv").exists() && !dir.join("paths.csv").exists());
+    assert!(skyrelay::rundir::RunData::read(&dir).unwrap().guidance.is_none());
+}
