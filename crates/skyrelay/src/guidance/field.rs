@@ -58,22 +58,36 @@ impl NavField {
                 heap.push(Reverse((0u64, c)));
             }
         }
-        let weight = |c: Cell| {
-            let rho = map.rho(c);
-            let near = if rho < prefer { (prefer - rho) / (prefer - clearance).max(f64::MIN_POSITIVE) } else { 0.0 };
-            (1.0 + PROXIMITY_WEIGHT * near * near) * extra.get(c).copied().unwrap_or(1.0)
-        };
+        // Each cell's move weight, infinite where not free: computed once.
+        let scale = 1.0 / (prefer - clearance).max(f64::MIN_POSITIVE);
+        let weight: Vec<f64> = (0..n)
+            .map(|c| {
+                if !map.surely_free(c, clearance) {
+                    return f64::INFINITY;
+                }
+                let rho = map.rho(c);
+                let near = if rho < prefer { (prefer - rho) * scale } else { 0.0 };
+                (1.0 + PROXIMITY_WEIGHT * near * near) * extra.get(c).copied().unwrap_or(1.0)
+            })
+            .collect();
+        let (nx, ny) = map.dims();
+        let step = map.step();
+        let lengths = [step.x, step.x, step.y, step.y, step.length(), step.length(), step.length(), step.length()];
+        const MOVES: [(isize, isize); 8] = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, 1), (1, -1), (-1, -1)];
         while let Some(Reverse((bits, c))) = heap.pop() {
             let d = f64::from_bits(bits);
             if d > cost[c] {
                 continue;
             }
-            for (m, length) in map.neighbours(c) {
-                if !map.surely_free(m, clearance) {
+            let (ix, iy) = ((c % nx) as isize, (c / nx) as isize);
+            for (&(dx, dy), &length) in MOVES.iter().zip(&lengths) {
+                let (x, y) = (ix + dx, iy + dy);
+                if x < 0 || y < 0 || x as usize >= nx || y as usize >= ny {
                     continue;
                 }
+                let m = y as usize * nx + x as usize;
                 // The move from m to c, weighted by where it starts.
-                let candidate = d + length * weight(m);
+                let candidate = d + length * weight[m];
                 if candidate < cost[m] {
                     cost[m] = candidate;
                     next[m] = c as u32;

@@ -252,15 +252,36 @@ impl Guide {
     /// keeps (up to `d_obj`).
     fn carrot(&self, field: &NavField, start: DVec2, cell: Cell, least: f64) -> Option<Carrot> {
         let cells = field.path(cell);
+        // The clearance asked of the segment to each path point.
         let mut threshold = self.map.lower_bound(start).min(self.prefer);
-        let mut seen = 0;
-        for (i, &c) in cells.iter().enumerate().skip(1) {
-            threshold = threshold.min(self.map.rho(c) - self.map.half_diagonal());
-            if !self.map.segment_clear(start, self.map.centre(c), threshold.max(least)) {
-                break;
+        let thresholds: Vec<f64> = cells
+            .iter()
+            .map(|&c| {
+                threshold = threshold.min(self.map.rho(c) - self.map.half_diagonal());
+                threshold.max(least)
+            })
+            .collect();
+        let visible = |i: usize| self.map.segment_clear(start, self.map.centre(cells[i]), thresholds[i]);
+        // The last point in view, taking view along the path as a prefix
+        // (what is checked in view always is): doubling, then bisection,
+        // so O(log n) segments rather than n.
+        let last = cells.len() - 1;
+        let seen = if last == 0 || !visible(1) {
+            0
+        } else {
+            let (mut lo, mut hi) = (1, 2);
+            while hi <= last && visible(hi) {
+                lo = hi;
+                hi *= 2;
             }
-            seen = i;
-        }
+            let mut hi = hi.min(last + 1);
+            // lo is in view; hi is not (or is one past the end).
+            while hi - lo > 1 {
+                let mid = lo + (hi - lo) / 2;
+                if visible(mid) { lo = mid } else { hi = mid }
+            }
+            lo
+        };
         if seen + 1 >= cells.len() {
             return None;
         }
