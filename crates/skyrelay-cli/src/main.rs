@@ -544,7 +544,8 @@ fn load(path: &Path, overrides: &[Override]) -> Result<Scenario, Failure> {
 /// Validates the file, then checks that the sensors can reach its targets
 /// (an unreachable one is an error unless the file allows it).
 fn check(path: &Path, overrides: &[Override]) -> Result<(), Failure> {
-    let (scenario, reach) = Scenario::load_checked(path, overrides).map_err(|e| Failure::BadInput(e.into()))?;
+    let (scenario, reach) =
+        skyrelay::guidance::load_checked(path, overrides).map_err(|e| Failure::BadInput(e.into()))?;
     print!("{}", describe::describe(path, &scenario));
     for w in scenario.start_warnings() {
         println!("  warning:    {w}");

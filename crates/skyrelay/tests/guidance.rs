@@ -117,7 +117,7 @@ fn an_enclosed_target_is_an_error_at_its_table_unless_allowed() {
     std::fs::write(&path, &text).unwrap();
     // A valid file: only the reachability check refuses it.
     assert!(Scenario::load(&path).is_ok());
-    let err = Scenario::load_checked(&path, &[]).unwrap_err();
+    let err = skyrelay::guidance::load_checked(&path, &[]).unwrap_err();
     let line = text.lines().position(|l| l.contains("radius = 0.05")).unwrap();
     match &err {
         ScenarioError::Invalid { line: at, message, .. } => {
@@ -128,7 +128,7 @@ fn an_enclosed_target_is_an_error_at_its_table_unless_allowed() {
         other => panic!("{other:?}"),
     }
     std::fs::write(&path, enclosed_paper("allow_unreachable = true")).unwrap();
-    let (s, reach) = Scenario::load_checked(&path, &[]).unwrap();
+    let (s, reach) = skyrelay::guidance::load_checked(&path, &[]).unwrap();
     assert!(s.allow_unreachable);
     assert_eq!(reach.len(), 1);
     assert_eq!(reach[0].target.0, 2);

@@ -23,71 +23,13 @@ pub mod guide;
 pub mod map;
 pub mod reach;
 
+pub use crate::sensor::{GuidanceMode, RoadmapParams};
 pub use guide::{Guide, Pursuit};
 pub use map::ClearanceMap;
-pub use reach::{TargetReach, reachability};
+pub use reach::{TargetReach, load_checked, reachability};
 
 use crate::environment::TargetId;
 use glam::DVec2;
-
-/// Which global guide steers the sensors' target term.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum GuidanceMode {
-    /// The paper: eq. (8) attracts to the target itself.
-    None,
-    /// A carrot on a planned path (docs/guidance.md).
-    Roadmap,
-}
-
-impl GuidanceMode {
-    /// The name in scenario files.
-    pub fn name(self) -> &'static str {
-        match self {
-            GuidanceMode::None => "none",
-            GuidanceMode::Roadmap => "roadmap",
-        }
-    }
-}
-
-/// The roadmap guide's parameters (`[sensors.roadmap]`; also the
-/// clearance the reachability check uses, guidance on or off).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RoadmapParams {
-    /// Clearance beyond the body radius the planned path keeps from every
-    /// obstacle (m); default 0.05.
-    pub margin: f64,
-    /// Side of the planning grid's cells (m); default 0.05 (coarser over a
-    /// workspace of more than [`map::MAX_CELLS`] cells).
-    pub resolution: f64,
-    /// Time between carrot updates (s); default 0.1.
-    pub update_period: f64,
-    /// The carrot's least distance from the team (m); default 1.0.
-    pub lookahead: f64,
-    /// A team whose cost to go has not fallen by `stall_progress` for this
-    /// long (s) replans; default 5.
-    pub stall_time: f64,
-    /// Progress that counts (m); default 0.1.
-    pub stall_progress: f64,
-}
-
-impl RoadmapParams {
-    /// The defaults above.
-    pub const DEFAULT: RoadmapParams = RoadmapParams {
-        margin: 0.05,
-        resolution: 0.05,
-        update_period: 0.1,
-        lookahead: 1.0,
-        stall_time: 5.0,
-        stall_progress: 0.1,
-    };
-}
-
-impl Default for RoadmapParams {
-    fn default() -> Self {
-        Self::DEFAULT
-    }
-}
 
 /// One carrot update.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -8,7 +8,7 @@
 use super::map::{Cell, ClearanceMap};
 use crate::agent::SensorId;
 use crate::environment::TargetId;
-use crate::scenario::Scenario;
+use crate::scenario::{Override, Scenario, ScenarioError};
 use crate::sensor::AdvanceRule;
 use glam::DVec2;
 
@@ -155,4 +155,24 @@ pub fn reachability(scenario: &Scenario) -> Vec<TargetReach> {
         }
     }
     out
+}
+
+/// Reads a scenario file as [`Scenario::load_with`] does, then checks it as
+/// `skyrelay check` does ([`reachability`]): a target that some sensor is
+/// proven unable to reach (every sensor must measure it under `advance =
+/// "all"`, one under `"any"`) is an error at the target's table, unless
+/// `[scenario] allow_unreachable = true`, when it is handed back like the
+/// targets undecided at the map's resolution.
+pub fn load_checked(
+    path: &std::path::Path,
+    overrides: &[Override],
+) -> Result<(Scenario, Vec<TargetReach>), ScenarioError> {
+    let (scenario, text) = Scenario::load_text(path, overrides)?;
+    let reach = reachability(&scenario);
+    if !scenario.allow_unreachable
+        && let Some(r) = reach.iter().find(|r| r.blocks_mission(&scenario))
+    {
+        return Err(ScenarioError::at_target(path, &text, r.target.0, r.message(&scenario)));
+    }
+    Ok((scenario, reach))
 }

@@ -54,6 +54,14 @@ impl ScenarioError {
     }
 }
 
+impl ScenarioError {
+    /// An error at the `index`-th `[[target]]` table of scenario `text`
+    /// (0-based; the file's start when it has none there).
+    pub fn at_target(path: &std::path::Path, text: &str, index: usize, message: impl Into<String>) -> Self {
+        Self::at(path, text, super::validate::target_span(text, index), message)
+    }
+}
+
 fn floor_char_boundary(text: &str, mut i: usize) -> usize {
     while !text.is_char_boundary(i) {
         i -= 1;

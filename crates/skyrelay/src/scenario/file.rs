@@ -129,7 +129,7 @@ pub struct SensorsTable {
     pub a_max: Option<S<f64>>,
     pub omega_max: Option<S<f64>>,
     pub cohesion_radius: Option<S<f64>>,
-    pub guidance: Option<S<crate::guidance::GuidanceMode>>,
+    pub guidance: Option<S<crate::sensor::GuidanceMode>>,
     pub roadmap: Option<S<RoadmapTable>>,
 }
 

@@ -16,7 +16,6 @@ pub use error::ScenarioError;
 pub use overrides::{Override, OverrideError};
 
 use crate::environment::{Prism, Target, Workspace};
-use crate::guidance::TargetReach;
 use crate::integrate::IntegratorParams;
 use crate::lspi::pilot::LspiSettings;
 use crate::reward::RewardParams;
@@ -191,23 +190,13 @@ impl Scenario {
         validate::parse_with(&text, path, overrides)
     }
 
-    /// [`Scenario::load_with`], then the reachability check of `skyrelay
-    /// check` ([`crate::guidance::reachability`]): a target that some
-    /// sensor is proven unable to reach (every sensor must measure it
-    /// under `advance = "all"`, one under `"any"`) is an error at the
-    /// target's table, unless `[scenario] allow_unreachable = true`, when
-    /// it is returned like the targets undecided at the map's resolution.
-    pub fn load_checked(path: &Path, overrides: &[Override]) -> Result<(Scenario, Vec<TargetReach>), ScenarioError> {
+    /// Reads and validates a scenario file like [`Scenario::load_with`],
+    /// handing back its text too (for messages that point into it, e.g.
+    /// [`ScenarioError::at_target`]).
+    pub fn load_text(path: &Path, overrides: &[Override]) -> Result<(Scenario, String), ScenarioError> {
         let text = Self::read_text(path)?;
         let scenario = validate::parse_with(&text, path, overrides)?;
-        let reach = crate::guidance::reachability(&scenario);
-        if !scenario.allow_unreachable
-            && let Some(r) = reach.iter().find(|r| r.blocks_mission(&scenario))
-        {
-            let span = validate::target_span(&text, r.target.0);
-            return Err(ScenarioError::at(path, &text, span, r.message(&scenario)));
-        }
-        Ok((scenario, reach))
+        Ok((scenario, text))
     }
 
     fn read_text(path: &Path) -> Result<String, ScenarioError> {

@@ -11,10 +11,10 @@
 use super::Scenario;
 use crate::environment::Prism;
 use crate::geometry::Shape;
-use crate::guidance::{GuidanceMode, RoadmapParams};
 use crate::lspi::pilot::{LspiSettings, PolicySource};
 use crate::router::registry::RouterSpec;
 use crate::sensor::AdvanceRule;
+use crate::sensor::{GuidanceMode, RoadmapParams};
 use glam::{DVec2, DVec3};
 use std::fmt::Write;
 
