@@ -54,6 +54,7 @@ struct GenerateTable {
     workspace: Option<S<toml::Value>>,
     sensing_distance: Option<S<toml::Value>>,
     v_max: Option<S<toml::Value>>,
+    layout: Option<S<String>>,
 }
 
 /// The whole file; `[set]` and `[grid]` are read from the document with
@@ -428,7 +429,10 @@ impl Cx<'_> {
                 sensing_distance: knob(&t.sensing_distance)?,
                 v_max: knob(&t.v_max)?,
             },
-            layout: generate::Layout::default(),
+            layout: match &t.layout {
+                None => generate::Layout::default(),
+                Some(l) => l.get_ref().parse().map_err(|m: String| self.err(l.span(), m))?,
+            },
         };
         Ok((count, counts, seed))
     }
