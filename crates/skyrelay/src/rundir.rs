@@ -384,9 +384,9 @@ fn read_guidance(dir: &Path) -> Result<Option<crate::guidance::GuidanceLog>, Run
         })
     };
     let (u, p) = (read(&updates)?, read(&paths)?);
-    GuidanceLog::parse(&u, &p).map(Some).map_err(|message| RunDirError::Invalid {
-        path: updates,
-        line: 1,
+    GuidanceLog::parse(&u, &p).map(Some).map_err(|(file, line, message)| RunDirError::Invalid {
+        path: dir.join(file),
+        line,
         column: 1,
         message,
     })

@@ -194,7 +194,8 @@ impl Guide {
             self.log.updates.push(GuideUpdate { t, target: j, carrot: None, replanned: false, own: 0 });
             return;
         };
-        // Stalled: penalise where the team is and plan again.
+        // Progress is a falling cost to go; a stalled team's carrot is
+        // pushed out, then, stalled again at the most, it plans anew.
         let cost = self.field.as_ref().expect("planned above").cost(cell);
         let mut replanned = false;
         if cost < self.best - self.params.stall_progress {
@@ -262,9 +263,9 @@ impl Guide {
             })
             .collect();
         let visible = |i: usize| self.map.segment_clear(start, self.map.centre(cells[i]), thresholds[i]);
-        // The last point in view, taking view along the path as a prefix
-        // (what is checked in view always is): doubling, then bisection,
-        // so O(log n) segments rather than n.
+        // The last point in view, assuming the points in view form a prefix
+        // of the path (the point returned is always one checked in view):
+        // doubling, then bisection, so O(log n) segments rather than n.
         let last = cells.len() - 1;
         let seen = if last == 0 || !visible(1) {
             0
@@ -293,8 +294,8 @@ impl Guide {
         Some(Carrot { aim, point })
     }
 
-    /// The path `points` with every corner it can cut at the clearance cut
-    /// (greedy string pulling), for figures.
+    /// The path `points` with its corners cut wherever the straight line
+    /// keeps the clearance (greedy string pulling), for figures.
     fn smooth(&self, points: Vec<DVec2>) -> Vec<DVec2> {
         let mut out = vec![points[0]];
         let mut i = 0;
@@ -310,8 +311,9 @@ impl Guide {
     }
 
     /// Whether the straight line from a sensor at `p` to `q` keeps the body
-    /// radius from every obstacle (taken as true for a sensor already
-    /// closer, which no straight line leaves with it).
+    /// radius from every obstacle. A sensor already closer than that (a
+    /// discrete step can end there) is taken to see `q`: no line from it
+    /// would pass, and eq. (12) pushes it out first.
     fn in_view(&self, p: DVec2, q: DVec2) -> bool {
         self.map.lower_bound(p) < self.body || self.map.segment_clear(p, q, self.body)
     }

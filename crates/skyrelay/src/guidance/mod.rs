@@ -12,8 +12,10 @@
 //!    measure it;
 //! 3. [`guide`]: every `update_period`, the point that replaces the target
 //!    in eq. (8): the target itself when the path's end is in view of the
-//!    team, else a carrot along the farthest path point in view; a stalled
-//!    team replans around where it stalled.
+//!    team, else a carrot along the farthest path point in view (a sensor
+//!    that cannot see it follows its own path); a stalled team's carrot is
+//!    pushed out, and if it stalls again the guide replans around where it
+//!    stalled.
 //!
 //! Algorithm 1, eqs. (9)-(14) and the router are untouched. [`reach`]
 //! decides which targets the sensors can reach at all (`skyrelay check`).
@@ -103,46 +105,69 @@ impl GuidanceLog {
     }
 
     /// Reads the two files back (see [`GuidanceLog::updates_csv`] and
-    /// [`GuidanceLog::paths_csv`]); the message names the line.
-    pub fn parse(updates: &str, paths: &str) -> Result<GuidanceLog, String> {
-        fn fields<'a>(text: &'a str, header: &str) -> Result<Vec<(usize, Vec<&'a str>)>, String> {
+    /// [`GuidanceLog::paths_csv`]); an error names the file
+    /// ([`GUIDANCE_FILE`] or [`PATHS_FILE`]), the 1-based line and what is
+    /// wrong.
+    pub fn parse(updates: &str, paths: &str) -> Result<GuidanceLog, (&'static str, usize, String)> {
+        type Rows<'a> = Vec<(usize, Vec<&'a str>)>;
+        fn rows<'a>(
+            file: &'static str,
+            text: &'a str,
+            header: &str,
+        ) -> Result<Rows<'a>, (&'static str, usize, String)> {
             let mut lines = text.lines().enumerate();
             match lines.next() {
                 Some((_, h)) if h == header => {}
-                _ => return Err(format!("line 1: expected the header {header:?}")),
+                _ => return Err((file, 1, format!("expected the header {header:?}"))),
             }
             let n = header.split(',').count();
             lines
                 .map(|(i, l)| {
                     let f: Vec<&str> = l.split(',').collect();
-                    if f.len() == n { Ok((i + 1, f)) } else { Err(format!("line {}: expected {n} fields", i + 1)) }
+                    if f.len() == n { Ok((i + 1, f)) } else { Err((file, i + 1, format!("expected {n} fields"))) }
                 })
                 .collect()
         }
-        let num = |line: usize, s: &str| s.parse::<f64>().map_err(|_| format!("line {line}: {s:?} is not a number"));
-        let target = |line: usize, s: &str| match s.parse::<usize>() {
-            Ok(j) if j >= 1 => Ok(TargetId(j - 1)),
-            _ => Err(format!("line {line}: {s:?} is not a target number")),
+        fn num(file: &'static str, line: usize, s: &str) -> Result<f64, (&'static str, usize, String)> {
+            match s.parse::<f64>() {
+                Ok(x) if x.is_finite() => Ok(x),
+                _ => Err((file, line, format!("{s:?} is not a finite number"))),
+            }
+        }
+        fn count(file: &'static str, line: usize, s: &str, what: &str) -> Result<usize, (&'static str, usize, String)> {
+            s.parse::<usize>().map_err(|_| (file, line, format!("{s:?} is not {what}")))
+        }
+        let target = |file, line, s: &str| match count(file, line, s, "a target number")? {
+            0 => Err((file, line, "target numbers start at 1".to_string())),
+            j => Ok(TargetId(j - 1)),
         };
         let mut log = GuidanceLog::default();
-        for (line, f) in fields(updates, "t,target,carrot_x,carrot_y,replanned,own")? {
+        let u = GUIDANCE_FILE;
+        for (line, f) in rows(u, updates, "t,target,carrot_x,carrot_y,replanned,own")? {
             let carrot = match (f[2], f[3]) {
                 ("", "") => None,
-                (x, y) => Some(DVec2::new(num(line, x)?, num(line, y)?)),
+                (x, y) => Some(DVec2::new(num(u, line, x)?, num(u, line, y)?)),
             };
-            let replanned = f[4].parse::<bool>().map_err(|_| format!("line {line}: expected true or false"))?;
-            let own = f[5].parse::<usize>().map_err(|_| format!("line {line}: expected a count"))?;
-            log.updates.push(GuideUpdate { t: num(line, f[0])?, target: target(line, f[1])?, carrot, replanned, own });
+            let replanned = f[4].parse::<bool>().map_err(|_| (u, line, "expected true or false".to_string()))?;
+            let own = count(u, line, f[5], "a count")?;
+            let (t, target) = (num(u, line, f[0])?, target(u, line, f[1])?);
+            log.updates.push(GuideUpdate { t, target, carrot, replanned, own });
         }
-        for (line, f) in fields(paths, "path,t,target,x,y")? {
-            let n = f[0].parse::<usize>().map_err(|_| format!("line {line}: expected a path number"))?;
+        let p = PATHS_FILE;
+        for (line, f) in rows(p, paths, "path,t,target,x,y")? {
+            let n = count(p, line, f[0], "a path number")?;
             if n == log.paths.len() + 1 {
-                log.paths.push(PlannedPath { t: num(line, f[1])?, target: target(line, f[2])?, points: Vec::new() });
-            } else if n != log.paths.len() {
-                return Err(format!("line {line}: path {n} out of order"));
+                let (t, target) = (num(p, line, f[1])?, target(p, line, f[2])?);
+                log.paths.push(PlannedPath { t, target, points: Vec::new() });
+            } else if n == 0 || n != log.paths.len() {
+                return Err((
+                    p,
+                    line,
+                    format!("path {n} out of order, expected {} or {}", log.paths.len(), log.paths.len() + 1),
+                ));
             }
-            let p = log.paths.last_mut().expect("pushed above");
-            p.points.push(DVec2::new(num(line, f[3])?, num(line, f[4])?));
+            let point = DVec2::new(num(p, line, f[3])?, num(p, line, f[4])?);
+            log.paths.last_mut().expect("a path was pushed or continued").points.push(point);
         }
         Ok(log)
     }
@@ -183,6 +208,15 @@ mod tests {
         assert_eq!(back, log);
         assert_eq!(log.at(0.05), (Some(DVec2::new(0.1, -2.5)), Some(&log.paths[0])));
         assert_eq!(log.at(0.2).0, None);
-        assert!(GuidanceLog::parse("t,x\n", "").unwrap_err().contains("line 1"));
+        assert_eq!(GuidanceLog::parse("t,x\n", "").unwrap_err().1, 1);
+        // A path numbered 0, or out of order, is an error, not a panic.
+        let header = "t,target,carrot_x,carrot_y,replanned,own\n";
+        for bad in ["path,t,target,x,y\n0,0.0,1,0.0,0.0\n", "path,t,target,x,y\n2,0.0,1,0.0,0.0\n"] {
+            assert_eq!(GuidanceLog::parse(header, bad).unwrap_err().0, PATHS_FILE);
+        }
+        assert!(
+            GuidanceLog::parse("t,target,carrot_x,carrot_y,replanned,own\nNaN,1,,,false,0\n", "path,t,target,x,y\n")
+                .is_err()
+        );
     }
 }
