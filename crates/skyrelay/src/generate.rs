@@ -176,6 +176,11 @@ fn check(count: usize, counts: &Counts) -> Result<(), GenerateError> {
             )));
         }
     }
+    if counts.layout == Layout::Traps && counts.knobs.workspace.is_some() {
+        return Err(GenerateError::BadCounts(
+            "--workspace does not apply to --layout traps, which draws its own (4-5 m square)".into(),
+        ));
+    }
     if *counts.sensors.start() == 0 {
         return Err(GenerateError::BadCounts("--sensors must start at 1 or more".into()));
     }
@@ -372,20 +377,38 @@ fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) ->
     );
     // Drawn last, after everything else, as the files have always had it.
     let heights: Vec<f64> = obstacles.iter().map(|_| r4(uniform(rng, 0.3, 1.0))).collect();
-    let k = &counts.knobs;
-    let mut knob = |r: &Option<RangeInclusive<f64>>| r.as_ref().map(|r| r4(uniform(rng, *r.start(), *r.end())));
-    let (coverage_radius, duration, sensing_distance, v_max) =
-        (knob(&k.coverage_radius), knob(&k.duration), knob(&k.sensing_distance), knob(&k.v_max));
-
     let workspace = Workspace { min: DVec3::new(-hx, -hy, 0.0), max: DVec3::new(hx, hy, 1.5), walls: true };
     let starts = sensors.iter().map(|(p, heading)| SensorStart { position: *p, heading: *heading, speed: 0.0 });
     let router = RouterParams {
         position: router.extend(altitude),
         velocity: DVec3::new(vx, vy, 0.0),
-        coverage_radius: coverage_radius.unwrap_or(1.0),
+        coverage_radius: 1.0,
         controller: RouterSpec::Potential(PotentialGains::PAPER),
     };
     let mut s = Scenario::new(name, workspace, starts.collect(), router);
+    apply_knobs(rng, &counts.knobs, &mut s);
+    s.seed = u64::from(seed);
+    s.base_station = DVec3::new(r4(bx), r4(by), 0.0);
+    for (o, height) in obstacles.iter().zip(heights) {
+        s.obstacles.push(Prism { footprint: o.file.clone()?, height });
+    }
+    for t in &targets {
+        s.targets.push(Target::new(Prism { footprint: t.file.clone()?, height: 0.3 }));
+    }
+    Some(s)
+}
+
+/// Draws the knobs other than `workspace` (in the order of [`Knobs`]'s
+/// fields, after everything else, as the files have always had it) and
+/// sets them on `s`; a team larger than [`LARGE_TEAM`] gets
+/// [`LARGE_TEAM_LIMITS`] (with the `v_max` knob's limit when drawn).
+fn apply_knobs(rng: &mut Xoshiro256PlusPlus, k: &Knobs, s: &mut Scenario) {
+    let mut knob = |r: &Option<RangeInclusive<f64>>| r.as_ref().map(|r| r4(uniform(rng, *r.start(), *r.end())));
+    let (coverage_radius, duration, sensing_distance, v_max) =
+        (knob(&k.coverage_radius), knob(&k.duration), knob(&k.sensing_distance), knob(&k.v_max));
+    if let Some(r) = coverage_radius {
+        s.router.coverage_radius = r;
+    }
     if let Some(d) = duration {
         s.duration = d.max(s.dt);
     }
@@ -398,15 +421,6 @@ fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) ->
         s.sensors.limits =
             crate::sensor::ActuatorLimits { v_max: v_max.or(l.v_max), a_max: l.a_max, omega_max: l.omega_max };
     }
-    s.seed = u64::from(seed);
-    s.base_station = DVec3::new(r4(bx), r4(by), 0.0);
-    for (o, height) in obstacles.iter().zip(heights) {
-        s.obstacles.push(Prism { footprint: o.file.clone()?, height });
-    }
-    for t in &targets {
-        s.targets.push(Target::new(Prism { footprint: t.file.clone()?, height: 0.3 }));
-    }
-    Some(s)
 }
 
 /// A box obstacle of a trap, at `c` with `size` (m), turned by `turn`
@@ -424,7 +438,8 @@ fn trap_box(c: DVec2, size: DVec2, turn: u32) -> Shape {
 /// of half-side 2-2.5 m, the team near one side and the targets near the
 /// opposite one, a trap between (kind, size and place drawn), the whole
 /// turned by a random multiple of 90 degrees; then `counts.obstacles`
-/// random obstacles placed clear of the trap, the team and the targets.
+/// random obstacles placed clear of the trap, the team and the targets;
+/// 120 s, and the knobs but `workspace` as in [`each`].
 /// The caller keeps only draws whose targets are proven reachable.
 pub fn draw_trap(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) -> Option<Scenario> {
     let h = r4(uniform(rng, 2.0, 2.5));
@@ -502,17 +517,16 @@ pub fn draw_trap(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed
     };
     let mut s = Scenario::new(name, workspace, starts.collect(), router);
     s.duration = 120.0;
-    if s.sensor_starts.len() > LARGE_TEAM {
-        s.sensors.limits = LARGE_TEAM_LIMITS;
-    }
+    let heights: Vec<f64> = extra.iter().map(|_| r4(uniform(rng, 0.3, 1.0))).collect();
+    apply_knobs(rng, &counts.knobs, &mut s);
     s.seed = u64::from(seed);
     let corner = rotate(DVec2::new(-h + 0.25, h - 0.25));
     s.base_station = DVec3::new(r4(corner.x), r4(corner.y), 0.0);
     for w in trap {
         s.obstacles.push(Prism { footprint: w, height: 0.6 });
     }
-    for o in &extra {
-        s.obstacles.push(Prism { footprint: o.file.clone()?, height: r4(uniform(rng, 0.3, 1.0)) });
+    for (o, height) in extra.iter().zip(heights) {
+        s.obstacles.push(Prism { footprint: o.file.clone()?, height });
     }
     for t in &targets {
         s.targets.push(Target::new(Prism { footprint: t.file.clone()?, height: 0.3 }));
@@ -591,6 +605,24 @@ mod tests {
         assert!(scenarios(2, 4, &knob, "g").unwrap().iter().all(|s| s.sensors.limits.v_max == Some(0.1)));
         let small = Counts { sensors: 12..=12, ..Counts::default() };
         assert!(scenarios(2, 4, &small, "g").unwrap().iter().all(|s| s.sensors.limits.v_max.is_none()));
+    }
+
+    #[test]
+    fn trap_layouts_are_valid_reachable_and_take_the_knobs() {
+        let knobs = Knobs { coverage_radius: Some(1.5..=1.5), ..Knobs::default() };
+        let counts = Counts { layout: Layout::Traps, obstacles: 0..=3, knobs, ..Counts::default() };
+        let traps = scenarios(12, 3, &counts, "t").unwrap();
+        assert_eq!(traps, scenarios(12, 3, &counts, "t").unwrap());
+        for s in &traps {
+            assert!(crate::guidance::reachability(s).is_empty(), "{}", s.name);
+            assert_eq!((s.duration, s.router.coverage_radius), (120.0, 1.5));
+            // Two or three walls of the trap, up to three obstacles around.
+            assert!((2..=3 + 3).contains(&s.obstacles.len()) && !s.targets.is_empty());
+            let back = Scenario::from_toml(&file_text(s), std::path::Path::new("t.toml")).unwrap();
+            assert_eq!(&back, s);
+        }
+        let wide = Counts { knobs: Knobs { workspace: Some(6.0..=6.0), ..Knobs::default() }, ..counts };
+        assert!(scenarios(1, 0, &wide, "x").unwrap_err().to_string().contains("--workspace does not apply"));
     }
 
     #[test]
