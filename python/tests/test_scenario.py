@@ -53,3 +53,13 @@ def test_generate_is_seeded():
     assert all(s.sensors == 1 for s in skyrelay.generate(2, seed=1, sensors=(1, 1)))
     with pytest.raises(ValueError):
         skyrelay.generate(1, seed=1, sensors=(0, 0))
+
+
+def test_trap_layouts_complete_with_roadmap_guidance():
+    traps = skyrelay.generate(2, seed=4, layout="traps", obstacles=(0, 1))
+    assert all("[[obstacle]]" in s.to_toml() for s in traps)
+    guided = [s.with_overrides({"sensors.guidance": "roadmap"}) for s in traps]
+    assert all('guidance = "roadmap"' in s.to_toml() for s in guided)
+    assert all(skyrelay.run(s).summary["mission_complete"] for s in guided)
+    with pytest.raises(ValueError, match="unknown layout"):
+        skyrelay.generate(1, layout="maze")

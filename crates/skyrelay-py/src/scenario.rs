@@ -170,9 +170,10 @@ impl PyScenario {
 }
 
 /// `count` random valid scenarios from `seed`, as `skyrelay generate`
-/// writes them (the same seed gives the same scenarios).
+/// writes them (the same seed gives the same scenarios); `layout` is
+/// `"random"` or `"traps"` (docs/guidance.md).
 #[pyfunction]
-#[pyo3(signature = (count, seed = 0, sensors = (2, 5), obstacles = (0, 6), targets = (1, 3), prefix = None))]
+#[pyo3(signature = (count, seed = 0, sensors = (2, 5), obstacles = (0, 6), targets = (1, 3), prefix = None, layout = "random"))]
 pub fn generate(
     count: usize,
     seed: u64,
@@ -180,11 +181,13 @@ pub fn generate(
     obstacles: (usize, usize),
     targets: (usize, usize),
     prefix: Option<String>,
+    layout: &str,
 ) -> PyResult<Vec<PyScenario>> {
     let counts = Counts {
         sensors: sensors.0..=sensors.1,
         obstacles: obstacles.0..=obstacles.1,
         targets: targets.0..=targets.1,
+        layout: layout.parse().map_err(value_error)?,
         ..Counts::default()
     };
     let prefix = prefix.unwrap_or_else(|| format!("gen-s{seed}"));
