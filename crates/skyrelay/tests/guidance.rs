@@ -188,3 +188,57 @@ fn a_guided_run_directory_records_carrots_and_paths_and_an_unguided_rerun_drops_
     assert!(!dir.join("guidance.csv").exists() && !dir.join("paths.csv").exists());
     assert!(skyrelay::rundir::RunData::read(&dir).unwrap().guidance.is_none());
 }
+
+mod properties {
+    use glam::{DVec2, DVec3};
+    use proptest::prelude::*;
+    use skyrelay::environment::{Prism, Workspace};
+    use skyrelay::geometry::{OrientedBox, Shape};
+    use skyrelay::guidance::ClearanceMap;
+
+    fn obstacle() -> impl Strategy<Value = Prism> {
+        let at = (-1.8f64..1.8, -1.8f64..1.8).prop_map(|(x, y)| DVec2::new(x, y));
+        prop_oneof![
+            (at.clone(), 0.05f64..0.6, 0.05f64..0.6, -1.6f64..1.6)
+                .prop_map(|(c, w, h, yaw)| Shape::Box(OrientedBox::new(c, DVec2::new(w, h), yaw))),
+            (at, 0.05f64..0.4).prop_map(|(center, radius)| Shape::Circle { center, radius }),
+        ]
+        .prop_map(|footprint| Prism { footprint, height: 0.5 })
+    }
+
+    proptest! {
+        /// What the map calls clear is clear: every point of a segment it
+        /// passes at clearance `c`, and every point of a surely-free cell,
+        /// is at least `c` from every obstacle and wall (exact distances).
+        #[test]
+        fn the_map_never_calls_a_blocked_segment_clear(
+            obstacles in prop::collection::vec(obstacle(), 0..8),
+            a in (-2.0f64..2.0, -2.0f64..2.0),
+            b in (-2.0f64..2.0, -2.0f64..2.0),
+            clearance in 0.01f64..0.3,
+            resolution in 0.02f64..0.2,
+        ) {
+            let w = Workspace { min: DVec3::new(-2.0, -2.0, 0.0), max: DVec3::new(2.0, 2.0, 1.0), walls: true };
+            let map = ClearanceMap::build(&w, &obstacles, resolution, clearance);
+            let exact = |p: DVec2| {
+                let walls = w.wall_shapes().map(|(_, s)| s.proximity(p).distance);
+                obstacles.iter().map(|o| o.footprint.proximity(p).distance).chain(walls).fold(f64::INFINITY, f64::min)
+            };
+            let (a, b) = (DVec2::new(a.0, a.1), DVec2::new(b.0, b.1));
+            if map.segment_clear(a, b, clearance) {
+                for k in 0..=400 {
+                    let q = a.lerp(b, f64::from(k) / 400.0);
+                    prop_assert!(exact(q) >= clearance - 1e-12, "{q}: {} < {clearance}", exact(q));
+                }
+            }
+            let step = map.step();
+            for c in (0..map.len()).step_by(7).filter(|&c| map.surely_free(c, clearance)) {
+                let centre = map.centre(c);
+                for corner in [DVec2::new(-0.5, -0.5), DVec2::new(0.5, -0.5), DVec2::new(-0.5, 0.5), DVec2::new(0.5, 0.5)] {
+                    let q = centre + corner * step;
+                    prop_assert!(exact(q) >= clearance - 1e-12, "cell {c} corner {q}");
+                }
+            }
+        }
+    }
+}
