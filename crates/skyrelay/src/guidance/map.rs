@@ -12,6 +12,10 @@ use glam::DVec2;
 /// large workspace is coarsened to fit (about 32 MB of distances).
 pub const MAX_CELLS: usize = 1 << 22;
 
+/// The most obstacle-cell distance evaluations a map costs (about a
+/// second): beyond, its cells are coarsened until they fit.
+pub const MAX_WORK: f64 = 5e7;
+
 /// A cell's index, `iy * nx + ix`.
 pub type Cell = usize;
 
@@ -34,7 +38,7 @@ pub struct ClearanceMap {
 impl ClearanceMap {
     /// The map of `obstacles` (and the walls when `workspace.walls`) over the
     /// footprint of `workspace`, with cells of side about `resolution` (m)
-    /// (coarser when [`MAX_CELLS`] requires) and distances exact up to `cap`
+    /// (coarser when [`MAX_CELLS`] or [`MAX_WORK`] requires) and distances exact up to `cap`
     /// (m) plus a cell's diagonal (so that a cell at `cap` is known to be
     /// free at `cap`). Each obstacle touches only the cells within `cap` of its
     /// bounding box, so the cost is the cells near obstacles, not cells x
@@ -43,7 +47,23 @@ impl ClearanceMap {
         let origin = workspace.min.truncate();
         let size = workspace.max.truncate() - origin;
         let coarsest = (size.x * size.y / MAX_CELLS as f64).sqrt() * 1.001;
-        let h = resolution.max(coarsest);
+        let mut h = resolution.max(coarsest);
+        // Coarser still while the obstacles' cells would cost more than
+        // MAX_WORK distance evaluations (many large obstacles).
+        for _ in 0..8 {
+            let work: f64 = obstacles
+                .iter()
+                .filter_map(|o| o.footprint.bounds())
+                .map(|(lo, hi)| {
+                    let e = (hi - lo + DVec2::splat(2.0 * cap)).min(size) / h + 2.0;
+                    e.x * e.y
+                })
+                .sum();
+            if work <= MAX_WORK {
+                break;
+            }
+            h *= (work / MAX_WORK).sqrt() * 1.01;
+        }
         let nx = ((size.x / h).ceil() as usize).clamp(1, MAX_CELLS);
         let ny = ((size.y / h).ceil() as usize).clamp(1, MAX_CELLS / nx);
         let step = DVec2::new(size.x / nx as f64, size.y / ny as f64);
@@ -217,6 +237,18 @@ mod tests {
         assert!(!map.segment_clear(DVec2::new(-0.7, 0.4), DVec2::new(0.7, 0.4), 0.25));
         // Outside the workspace nothing is clear.
         assert!(!map.segment_clear(DVec2::new(-0.5, 0.5), DVec2::new(-1.5, 0.5), 0.0));
+    }
+
+    #[test]
+    fn many_large_obstacles_are_coarsened_to_the_work_budget() {
+        let w = Workspace { min: DVec3::ZERO, max: DVec3::new(1e3, 1e3, 1.0), walls: true };
+        let big = Prism { footprint: Shape::Circle { center: DVec2::splat(500.0), radius: 800.0 }, height: 1.0 };
+        let started = std::time::Instant::now();
+        let map = ClearanceMap::build(&w, &vec![big; 10_000], 0.05, 0.3);
+        // 10,000 obstacles over the whole map: each visits every cell, so
+        // the cells number at most MAX_WORK / 10,000.
+        assert!(map.len() as f64 * 10_000.0 <= 1.1 * MAX_WORK, "{} cells", map.len());
+        assert!(started.elapsed().as_secs_f64() < 30.0);
     }
 
     #[test]

@@ -63,7 +63,8 @@ impl TargetReach {
     }
 }
 
-/// Labels of the 8-connected components of the cells `free` admits.
+/// Labels of the 8-connected components of the cells `free` admits
+/// (`u32::MAX` for the others).
 fn components(map: &ClearanceMap, free: impl Fn(Cell) -> bool) -> Vec<u32> {
     const NONE: u32 = u32::MAX;
     let mut label = vec![NONE; map.len()];
@@ -125,30 +126,41 @@ pub fn reachability(scenario: &Scenario) -> Vec<TargetReach> {
     let sure = components(&map, |c| map.surely_free(c, clearance));
     let maybe = components(&map, |c| map.possibly_free(c, clearance));
     let entry = 2.0 * clearance;
-    let starts: Vec<Vec<Cell>> = scenario.sensor_starts.iter().map(|st| cells_near(&map, st.position, entry)).collect();
+    // The components each start and each target's goal cells touch, once
+    // each (a few labels, compared per sensor and target).
+    let labels = |cells: &mut dyn Iterator<Item = Cell>, label: &[u32]| -> Vec<u32> {
+        let mut out: Vec<u32> = cells.map(|c| label[c]).filter(|&l| l != u32::MAX).collect();
+        out.sort_unstable();
+        out.dedup();
+        out
+    };
+    let starts: Vec<(Vec<u32>, Vec<u32>)> = scenario
+        .sensor_starts
+        .iter()
+        .map(|st| {
+            let near = cells_near(&map, st.position, entry);
+            (labels(&mut near.iter().copied(), &sure), labels(&mut near.iter().copied(), &maybe))
+        })
+        .collect();
+    let meets = |a: &[u32], b: &[u32]| a.iter().any(|l| b.binary_search(l).is_ok());
     let mut out = Vec::new();
     for (j, target) in scenario.targets.iter().enumerate() {
         let [o1, o2] = target.points;
         let reach = |p: DVec2| p.distance(o1).max(p.distance(o2));
         let near_goal = cells_near(&map, 0.5 * (o1 + o2), s.sensing_distance + hd);
-        let sure_goal: Vec<u32> = near_goal
-            .iter()
-            .filter(|&&c| map.surely_free(c, clearance) && reach(map.centre(c)) < s.sensing_distance)
-            .map(|&c| sure[c])
-            .collect();
-        let maybe_goal: Vec<u32> = near_goal
-            .iter()
-            .filter(|&&c| map.possibly_free(c, clearance) && reach(map.centre(c)) < s.sensing_distance + hd)
-            .map(|&c| maybe[c])
-            .collect();
+        let d = s.sensing_distance;
+        let sure_goal = labels(&mut near_goal.iter().copied().filter(|&c| reach(map.centre(c)) < d), &sure);
+        let maybe_goal = labels(&mut near_goal.iter().copied().filter(|&c| reach(map.centre(c)) < d + hd), &maybe);
         let mut report = TargetReach { target: TargetId(j), unreachable: Vec::new(), undecided: Vec::new() };
-        for (i, cells) in starts.iter().enumerate() {
-            let proven = cells.iter().any(|&c| map.surely_free(c, clearance) && sure_goal.contains(&sure[c]));
-            if proven {
+        for (i, (sure_start, maybe_start)) in starts.iter().enumerate() {
+            if meets(sure_start, &sure_goal) {
                 continue;
             }
-            let possible = cells.iter().any(|&c| map.possibly_free(c, clearance) && maybe_goal.contains(&maybe[c]));
-            if possible { report.undecided.push(SensorId(i)) } else { report.unreachable.push(SensorId(i)) }
+            if meets(maybe_start, &maybe_goal) {
+                report.undecided.push(SensorId(i));
+            } else {
+                report.unreachable.push(SensorId(i));
+            }
         }
         if !report.unreachable.is_empty() || !report.undecided.is_empty() {
             out.push(report);
