@@ -151,7 +151,8 @@ pub struct RoadmapParams {
     /// The carrot's least distance from the team (m); default 1.0.
     pub lookahead: f64,
     /// A team whose cost to go has not fallen by `stall_progress` for this
-    /// long (s) replans; default 5.
+    /// long (s) is stalled: its carrot is pushed out (twice, up to 4x the
+    /// lookahead), then the guide replans; default 5.
     pub stall_time: f64,
     /// Progress that counts (m); default 0.1.
     pub stall_progress: f64,
