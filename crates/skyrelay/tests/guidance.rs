@@ -242,3 +242,17 @@ mod properties {
         }
     }
 }
+
+#[test]
+fn guidance_keys_are_written_back_only_when_used_and_read_back_exactly() {
+    let paper = Scenario::load(&shipped("paper.toml")).unwrap();
+    let text = paper.to_toml();
+    assert!(!text.contains("guidance") && !text.contains("roadmap") && !text.contains("allow_unreachable"));
+    let mut s = guided(paper);
+    s.sensors.roadmap.lookahead = 0.7;
+    s.sensors.roadmap.margin = 0.0;
+    s.allow_unreachable = true;
+    let text = s.to_toml();
+    assert!(text.contains("guidance = \"roadmap\"") && text.contains("lookahead = 0.7"), "{text}");
+    assert_eq!(Scenario::from_toml(&text, Path::new("g.toml")).unwrap(), s);
+}

@@ -179,6 +179,14 @@ fn sensor_parameters() {
     case("advance = \"all\"", "advance = \"all\"\nv_max = 0.0 #<", "v_max (m/s) must be > 0");
     case("advance = \"all\"", "advance = \"all\"\ncohesion_radius = 0.0 #<", "cohesion_radius (m) must be > 0");
     case("advance = \"all\"", "advance = \"all\"\ncohesion_radius = 0.2 #<", "must be above d_col = 0.2 m");
+    case("advance = \"all\"", "advance = \"all\"\nguidance = \"maze\" #<", "unknown variant `maze`");
+    case("advance = \"all\"", "advance = \"all\"\nroadmap = { margin = -0.1 } #<", "roadmap margin (m) must be >= 0");
+    case(
+        "advance = \"all\"",
+        "advance = \"all\"\nroadmap = { resolution = 0.0 } #<",
+        "roadmap resolution (m) must be > 0",
+    );
+    case("advance = \"all\"", "advance = \"all\"\nroadmap = { speed = 1.0 } #<", "unknown field `speed`");
     // With a cohesion radius, d_col is checked against it, not delta_r / 2.
     let (text, _) = mutate("advance = \"all\"", "advance = \"all\"\ncohesion_radius = 0.5");
     let text = text.replacen("coverage_radius = 1.0", "coverage_radius = 0.3", 1);
