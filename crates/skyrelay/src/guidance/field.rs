@@ -35,8 +35,8 @@ pub struct NavField {
 impl NavField {
     /// The field over the cells of `map` surely free at `clearance` (m), the
     /// goal being the free cells whose centre satisfies `goal`, each move's
-    /// length weighted by `1 + PROXIMITY_WEIGHT ((prefer - rho) / prefer)^2`
-    /// below `prefer` (m), and by `extra` (a per-cell multiplier, e.g. the
+    /// length weighted by `1 + PROXIMITY_WEIGHT ((prefer - rho) / (prefer -
+    /// clearance))^2` below `prefer` (m), and by `extra` (a per-cell multiplier, e.g. the
     /// penalties of a replan; empty for none).
     pub fn build(
         map: &ClearanceMap,
@@ -70,22 +70,12 @@ impl NavField {
                 (1.0 + PROXIMITY_WEIGHT * near * near) * extra.get(c).copied().unwrap_or(1.0)
             })
             .collect();
-        let (nx, ny) = map.dims();
-        let step = map.step();
-        let lengths = [step.x, step.x, step.y, step.y, step.length(), step.length(), step.length(), step.length()];
-        const MOVES: [(isize, isize); 8] = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, 1), (1, -1), (-1, -1)];
         while let Some(Reverse((bits, c))) = heap.pop() {
             let d = f64::from_bits(bits);
             if d > cost[c] {
                 continue;
             }
-            let (ix, iy) = ((c % nx) as isize, (c / nx) as isize);
-            for (&(dx, dy), &length) in MOVES.iter().zip(&lengths) {
-                let (x, y) = (ix + dx, iy + dy);
-                if x < 0 || y < 0 || x as usize >= nx || y as usize >= ny {
-                    continue;
-                }
-                let m = y as usize * nx + x as usize;
+            map.for_each_neighbour(c, |m, length| {
                 // The move from m to c, weighted by where it starts.
                 let candidate = d + length * weight[m];
                 if candidate < cost[m] {
@@ -94,7 +84,7 @@ impl NavField {
                     // Non-negative doubles order as their bits.
                     heap.push(Reverse((candidate.to_bits(), m)));
                 }
-            }
+            });
         }
         NavField { cost, next, has_goal }
     }

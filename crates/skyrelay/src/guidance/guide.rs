@@ -214,7 +214,8 @@ impl Guide {
             self.since = t;
             replanned = true;
         }
-        let cell = self.reference(centroid).unwrap_or(cell);
+        // A replan's field may reach another cell nearest the centroid.
+        let cell = if replanned { self.reference(centroid).unwrap_or(cell) } else { cell };
         let field = self.field.as_ref().expect("planned above");
         if std::mem::take(&mut self.fresh) {
             let points = self.smooth(field.path(cell).into_iter().map(|c| self.map.centre(c)).collect());

@@ -77,12 +77,12 @@ fn components(map: &ClearanceMap, free: impl Fn(Cell) -> bool) -> Vec<u32> {
         label[seed] = next;
         stack.push(seed);
         while let Some(c) = stack.pop() {
-            for (m, _) in map.neighbours(c) {
+            map.for_each_neighbour(c, |m, _| {
                 if label[m] == NONE && free(m) {
                     label[m] = next;
                     stack.push(m);
                 }
-            }
+            });
         }
         next += 1;
     }
