@@ -157,11 +157,7 @@ pub fn write_simulation(sim: Simulation, dir: &Path, options: &RunOptions) -> Re
     match &result {
         Ok(_) => {
             for name in &options.stale {
-                let path = dir.join(name);
-                match fs::remove_file(&path) {
-                    Err(e) if e.kind() != io::ErrorKind::NotFound => return Err(io_at(&path)(e)),
-                    _ => {}
-                }
+                remove_if_present(&dir.join(name))?;
             }
             fs::remove_file(&marker).map_err(io_at(&marker))?
         }
@@ -173,6 +169,14 @@ pub fn write_simulation(sim: Simulation, dir: &Path, options: &RunOptions) -> Re
         }
     }
     result
+}
+
+/// Removes `path`; nothing to remove is no error.
+fn remove_if_present(path: &Path) -> Result<(), OutputError> {
+    match fs::remove_file(path) {
+        Err(e) if e.kind() != io::ErrorKind::NotFound => Err(io_at(path)(e)),
+        _ => Ok(()),
+    }
 }
 
 /// `value` as pretty JSON and a newline in `dir/name`, not yet committed.
@@ -242,11 +246,7 @@ fn write_files(
     if guidance.is_empty() {
         // An earlier guided run's files would describe another run.
         for name in [GUIDANCE_FILE, PATHS_FILE] {
-            let path = dir.join(name);
-            match fs::remove_file(&path) {
-                Err(e) if e.kind() != io::ErrorKind::NotFound => return Err(io_at(&path)(e)),
-                _ => {}
-            }
+            remove_if_present(&dir.join(name))?;
         }
     }
     for g in guidance {

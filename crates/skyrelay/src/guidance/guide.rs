@@ -136,6 +136,14 @@ impl Guide {
         }));
     }
 
+    /// Progress measured afresh from time `t` (s), on a new field: no
+    /// cost seen yet, the lookahead unboosted.
+    fn restart(&mut self, t: f64) {
+        self.best = f64::INFINITY;
+        self.boost = 1.0;
+        self.since = t;
+    }
+
     /// The reached cell nearest `p`, within [`REFERENCE_SEARCH`].
     fn reference(&self, p: DVec2) -> Option<Cell> {
         let rings = (REFERENCE_SEARCH / self.map.step().min_element()).ceil() as usize;
@@ -165,9 +173,7 @@ impl Guide {
             self.target = Some(j);
             self.penalties.clear();
             self.plan(targets, j);
-            self.best = f64::INFINITY;
-            self.boost = 1.0;
-            self.since = t;
+            self.restart(t);
             self.last_update = None;
         }
         if self.last_update.is_none_or(|u| k >= u + self.period) {
@@ -209,9 +215,7 @@ impl Guide {
         } else if t - self.since >= self.params.stall_time {
             self.penalise(centroid, sensors);
             self.plan(targets, j);
-            self.boost = 1.0;
-            self.best = f64::INFINITY;
-            self.since = t;
+            self.restart(t);
             replanned = true;
         }
         // A replan's field may reach another cell nearest the centroid.
