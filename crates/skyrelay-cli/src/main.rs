@@ -42,14 +42,26 @@ enum Command {
     #[command(after_help = "Example:  skyrelay run scenarios/paper.toml --out runs/paper-rk4 --integrator rk4")]
     Run(RunArgs),
     /// Draw a run's figures into its directory: top.png (top view),
-    /// view3d.png (3-D view), reward.png and distances.png.
-    #[command(after_help = "Example:  skyrelay plot runs/paper --at 18.5,40
+    /// view3d.png (3-D view), reward.png and distances.png; or several runs
+    /// of one scenario on one figure set (--out DIR).
+    #[command(after_help = "Examples:  skyrelay plot runs/paper --at 18.5,40
+           skyrelay plot runs/paper-potential runs/paper-lspi --out figures/compare
 The top and 3-D views get one panel per instant; by default the time the team
-advanced past its first target and the end of the run.")]
+advanced past its first target and the end of the run. With several runs:
+top.png shows them side by side at one instant (--at, by default the end of
+the shortest run), reward.png and distances.png draw every run's series on
+the same axes, the legend naming each run's router.")]
     Plot {
-        /// The run directory (written by `skyrelay run`).
-        run_dir: PathBuf,
-        /// Instants (s) of the top and 3-D views, comma-separated (at most 6).
+        /// The run directories (written by `skyrelay run`): one, or up to 6
+        /// runs of one scenario with --out.
+        #[arg(required = true, value_name = "RUN_DIR")]
+        run_dirs: Vec<PathBuf>,
+        /// Where to write the figures [default: the run directory; required
+        /// with several runs]. Created if missing.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Instants (s) of the top and 3-D views, comma-separated (at most 6;
+        /// one with several runs).
         #[arg(long, value_name = "T1,T2,...", value_parser = pictures::parse_instants, allow_hyphen_values = true)]
         at: Option<pictures::Instants>,
         /// Image format.
@@ -423,8 +435,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => run(args),
         Command::Check { scenario, set } => check(&scenario, &set.set),
-        Command::Plot { run_dir, at, format, force, quiet } => {
-            pictures::plot(&run_dir, at, format.into(), force, quiet)
+        Command::Plot { run_dirs, out, at, format, force, quiet } => {
+            pictures::plot(&run_dirs, out.as_deref(), at, format.into(), force, quiet)
         }
         Command::View { run_dir, out, force, quiet } => pictures::view(&run_dir, out, force, quiet),
         Command::Generate { count, seed, out, sensors, obstacles, targets, knobs, layout, force, quiet } => {
@@ -650,7 +662,7 @@ fn run(args: RunArgs) -> Result<(), Failure> {
         println!("  removed:     the earlier run's {}", stale.join(", "));
     }
     if args.plot {
-        pictures::plot(&out, None, skyrelay_plot::Format::Png, false, args.quiet)?;
+        pictures::plot(std::slice::from_ref(&out), None, None, skyrelay_plot::Format::Png, false, args.quiet)?;
     }
     Ok(())
 }

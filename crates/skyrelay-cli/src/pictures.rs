@@ -3,7 +3,7 @@
 
 use crate::Failure;
 use skyrelay::rundir::RunData;
-use skyrelay_plot::{Format, MAX_INSTANTS, PLOTS, PlotError};
+use skyrelay_plot::{Format, MAX_INSTANTS, OVERLAYS, PLOTS, PlotError};
 use std::path::{Path, PathBuf};
 
 /// Instants (s) given to `--at`.
@@ -31,7 +31,10 @@ fn read(dir: &Path) -> Result<RunData, Failure> {
 
 fn plot_failure(e: PlotError) -> Failure {
     match e {
-        PlotError::TimeOutside { .. } | PlotError::InstantCount(_) => Failure::BadInput(e.into()),
+        PlotError::TimeOutside { .. }
+        | PlotError::InstantCount(_)
+        | PlotError::RunCount(_)
+        | PlotError::DifferentScenes { .. } => Failure::BadInput(e.into()),
         // The output path is taken by something that is not a file.
         PlotError::Io { ref error, .. } if error.kind() == std::io::ErrorKind::AlreadyExists => {
             Failure::BadInput(e.into())
@@ -51,32 +54,83 @@ fn check_free(paths: &[PathBuf], force: bool) -> Result<(), Failure> {
         return Ok(());
     }
     Err(Failure::BadInput(anyhow::anyhow!(
-        "{} already exist{} in the run directory; pass --force to replace {}",
+        "{} already exist{} in the figures' directory; pass --force to replace {}",
         taken.join(", "),
         if taken.len() == 1 { "s" } else { "" },
         if taken.len() == 1 { "it" } else { "them" }
     )))
 }
 
-/// `skyrelay plot`: the four figures into the run directory.
-pub fn plot(dir: &Path, at: Option<Instants>, format: Format, force: bool, quiet: bool) -> Result<(), Failure> {
-    let run = read(dir)?;
-    let at = match at {
-        Some(Instants(at)) if !at.is_empty() => at,
-        _ => skyrelay_plot::default_instants(&run),
+/// `skyrelay plot`: one run's four figures into its directory (or `out`),
+/// or the overlay figures of several runs into `out`.
+pub fn plot(
+    dirs: &[PathBuf],
+    out: Option<&Path>,
+    at: Option<Instants>,
+    format: Format,
+    force: bool,
+    quiet: bool,
+) -> Result<(), Failure> {
+    let at = at.map(|Instants(at)| at).filter(|at| !at.is_empty());
+    let written = match dirs {
+        [dir] => {
+            let run = read(dir)?;
+            let at = at.unwrap_or_else(|| skyrelay_plot::default_instants(&run));
+            skyrelay_plot::check_instants(&run, &at).map_err(plot_failure)?;
+            let out = prepare_out(out.unwrap_or(dir))?;
+            let paths: Vec<PathBuf> = PLOTS.iter().map(|n| out.join(format!("{n}.{}", format.extension()))).collect();
+            check_free(&paths, force)?;
+            let written = skyrelay_plot::plot_run_to(&run, &at, format, &out).map_err(plot_failure)?;
+            (written, at)
+        }
+        _ => {
+            let Some(out) = out else {
+                return Err(Failure::BadInput(anyhow::anyhow!(
+                    "{} runs are drawn on one figure set: pass --out DIR for it",
+                    dirs.len()
+                )));
+            };
+            let runs = dirs.iter().map(|d| read(d)).collect::<Result<Vec<_>, _>>()?;
+            skyrelay_plot::check_same_scene(&runs).map_err(plot_failure)?;
+            let t = match at.as_deref() {
+                None => skyrelay_plot::default_overlay_instant(&runs),
+                Some(&[t]) => t,
+                Some(many) => {
+                    return Err(Failure::BadInput(anyhow::anyhow!(
+                        "--at: {} instants given; several runs are drawn at one instant",
+                        many.len()
+                    )));
+                }
+            };
+            let out = prepare_out(out)?;
+            let paths: Vec<PathBuf> =
+                OVERLAYS.iter().map(|n| out.join(format!("{n}.{}", format.extension()))).collect();
+            check_free(&paths, force)?;
+            let written = skyrelay_plot::plot_runs(&runs, &out, t, format).map_err(plot_failure)?;
+            (written, vec![t])
+        }
     };
-    skyrelay_plot::check_instants(&run, &at).map_err(plot_failure)?;
-    let paths: Vec<PathBuf> = PLOTS.iter().map(|n| dir.join(format!("{n}.{}", format.extension()))).collect();
-    check_free(&paths, force)?;
-    let written = skyrelay_plot::plot_run(&run, &at, format).map_err(plot_failure)?;
     if !quiet {
+        let (written, at) = written;
         let names: Vec<String> =
             written.iter().map(|p| p.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
         let at: Vec<String> = at.iter().map(|t| format!("{t} s")).collect();
-        let shown: PathBuf = dir.components().collect();
-        println!("plots at {}: {}/{{{}}}", at.join(", "), shown.display(), names.join(", "));
+        let dir: PathBuf = written[0].parent().unwrap_or(Path::new(".")).components().collect();
+        println!("plots at {}: {}/{{{}}}", at.join(", "), dir.display(), names.join(", "));
     }
     Ok(())
+}
+
+/// The figures' directory, created if missing (a path taken by something
+/// that is not a directory is bad input).
+fn prepare_out(out: &Path) -> Result<PathBuf, Failure> {
+    match std::fs::metadata(out) {
+        Ok(m) if m.is_dir() => Ok(out.to_path_buf()),
+        Ok(_) => Err(Failure::BadInput(anyhow::anyhow!("{}: not a directory", out.display()))),
+        Err(_) => std::fs::create_dir_all(out)
+            .map(|()| out.to_path_buf())
+            .map_err(|e| Failure::Runtime(anyhow::anyhow!("{}: cannot create the directory: {e}", out.display()))),
+    }
 }
 
 /// `skyrelay view`: `replay.html` (or `out`).

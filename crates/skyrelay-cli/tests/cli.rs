@@ -595,6 +595,44 @@ fn plot_and_view_write_figures_and_the_replay() {
     assert_eq!(names(&dir), ["events.jsonl", "scene.json", "summary.json", "trajectory.csv"]);
 }
 
+/// `plot RUN_A RUN_B --out DIR`: the runs of one scenario on one figure
+/// set; without --out, with several instants, or with runs of another
+/// scene it is bad input.
+#[test]
+fn plot_overlays_several_runs_into_one_directory() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 4.0);
+    let s = scenario.to_str().unwrap();
+    for (router, dir) in [("potential", "a"), ("mec", "b")] {
+        let out = skyrelay(tmp.path(), &["run", s, "--router", router, "--out", dir, "-q"]);
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    }
+    let out = skyrelay(tmp.path(), &["plot", "a", "b", "--out", "figs/ab"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("figs/ab/{top.png, reward.png, distances.png}"), "{}", text(&out.stdout));
+    assert_eq!(names(&tmp.path().join("figs/ab")), ["distances.png", "reward.png", "top.png"]);
+    let again = skyrelay(tmp.path(), &["plot", "a", "b", "--out", "figs/ab"]);
+    assert_eq!(again.status.code(), Some(2), "no silent overwrite");
+    let one = skyrelay(tmp.path(), &["plot", "a", "--out", "figs/a", "--at", "2"]);
+    assert_eq!(one.status.code(), Some(0), "{}", text(&one.stderr));
+    assert_eq!(names(&tmp.path().join("figs/a")).len(), 4);
+    assert!(!tmp.path().join("a/top.png").exists(), "--out keeps the run directory as it was");
+
+    let expect_bad = |args: &[&str], needle: &str| {
+        let out = skyrelay(tmp.path(), args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(text(&out.stderr).contains(needle), "{args:?}: {}", text(&out.stderr));
+    };
+    expect_bad(&["plot", "a", "b"], "pass --out DIR");
+    expect_bad(&["plot", "a", "b", "--out", "x", "--at", "1,2"], "one instant");
+    expect_bad(&["plot", "a", "b", "--out", "x", "--at", "9"], "outside the run");
+    let single = scenarios().join("single-sensor.toml");
+    let out =
+        skyrelay(tmp.path(), &["run", single.to_str().unwrap(), "--out", "c", "-q", "--set", "scenario.duration=2"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    expect_bad(&["plot", "a", "c", "--out", "x"], "not a run of the same scene");
+}
+
 /// Plotting a missing, incomplete or damaged run directory is bad input:
 /// exit 2 and a message naming the file (and line and column).
 #[test]

@@ -82,7 +82,7 @@ fn draw<DB: DrawingBackend>(
     let win = window(points.len());
     let reward: Vec<f64> = points.iter().map(|p| p.reward).collect();
     let connected: Vec<f64> = points.iter().map(|p| p.connected).collect();
-    panel(&top, points, &reward, base.map(|b| b.reward), "mean reward (eq. 18)", win)?;
+    panel(&top, points, &reward, base.map(|b| b.reward), "mean reward \u{3d2} (eq. 18)", win)?;
     panel(&bottom, points, &connected, base.map(|b| b.connected), "connected fraction", win)?;
     let mut entries = vec![
         (Swatch::Square(style::sensor(0)), "one episode (dot)".to_string()),

@@ -14,7 +14,8 @@
 //!   timeline and playback (three.js, vendored and inlined).
 //!
 //! Text is drawn with an embedded font (DejaVu Sans), so plots render on a
-//! machine without system fonts. Each file is written under a temporary
+//! machine without system fonts; raster text is set by [`typeset`] from the
+//! font's advance widths, side bearings and kerning. Each file is written under a temporary
 //! name and renamed into place when complete.
 //!
 //! ```no_run
@@ -28,17 +29,20 @@
 //! ```
 
 pub mod curve;
+mod place;
 pub mod replay;
 pub mod series;
 pub mod study;
 mod style;
 pub mod top;
+pub mod typeset;
 pub mod view3d;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use skyrelay::rundir::RunData;
 use std::path::{Path, PathBuf};
+use typeset::Typeset;
 
 /// Image file format of [`plot_run`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -83,6 +87,19 @@ pub enum PlotError {
         path: PathBuf,
         /// What the backend said.
         message: String,
+    },
+    /// More runs than an overlay draws, or none.
+    #[error("{0} runs given, expected 1 to {MAX_INSTANTS}")]
+    RunCount(usize),
+    /// Runs of different scenes cannot share a figure.
+    #[error("{} is not a run of the same scene as {} (its {what} differ); an overlay draws runs of one scenario", .other.display(), .first.display())]
+    DifferentScenes {
+        /// The first run's directory.
+        first: PathBuf,
+        /// The run that differs.
+        other: PathBuf,
+        /// What differs ("obstacles", "targets", ...).
+        what: &'static str,
     },
     /// Writing a file failed.
     #[error("{}: {error}", .path.display())]
@@ -139,14 +156,107 @@ pub fn check_instants(run: &RunData, at: &[f64]) -> Result<(), PlotError> {
 /// `view3d` at the instants `at` (s; 1 to [`MAX_INSTANTS`] of them, inside
 /// the run). Returns the paths written.
 pub fn plot_run(run: &RunData, at: &[f64], format: Format) -> Result<Vec<PathBuf>, PlotError> {
+    plot_run_to(run, at, format, &run.dir)
+}
+
+/// [`plot_run`] into the directory `out` instead of the run's.
+pub fn plot_run_to(run: &RunData, at: &[f64], format: Format, out: &Path) -> Result<Vec<PathBuf>, PlotError> {
     check_instants(run, at)?;
     let mut written = Vec::new();
     for name in PLOTS {
-        let path = run.dir.join(format!("{name}.{}", format.extension()));
+        let path = out.join(format!("{name}.{}", format.extension()));
         render(&path, format, name, run, at)?;
         written.push(path);
     }
     Ok(written)
+}
+
+/// The file names [`plot_runs`] writes, without extension.
+pub const OVERLAYS: [&str; 3] = ["top", "reward", "distances"];
+
+/// Checks that `runs` (1 to [`MAX_INSTANTS`]) are runs of one scene: the
+/// same workspace, base station, obstacles and targets.
+pub fn check_same_scene(runs: &[RunData]) -> Result<(), PlotError> {
+    if runs.is_empty() || runs.len() > MAX_INSTANTS {
+        return Err(PlotError::RunCount(runs.len()));
+    }
+    let a = &runs[0].scene;
+    for run in &runs[1..] {
+        let b = &run.scene;
+        let what = if a.workspace_min != b.workspace_min || a.workspace_max != b.workspace_max {
+            "workspaces"
+        } else if a.base_station != b.base_station {
+            "base stations"
+        } else if a.obstacles != b.obstacles {
+            "obstacles"
+        } else if a.targets != b.targets {
+            "targets"
+        } else if a.sensors != b.sensors {
+            "team sizes"
+        } else {
+            continue;
+        };
+        return Err(PlotError::DifferentScenes { first: runs[0].dir.clone(), other: run.dir.clone(), what });
+    }
+    Ok(())
+}
+
+/// How each of `runs` is named in an overlay's legend and panels: its
+/// router, and its directory's name where two runs share a router.
+pub fn run_labels(runs: &[RunData]) -> Vec<String> {
+    let router = |r: &RunData| r.scene.router_controller.clone();
+    runs.iter()
+        .map(|r| {
+            let shared = runs.iter().filter(|o| router(o) == router(r)).count() > 1;
+            let dir = r.dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            if shared { format!("{} ({dir})", router(r)) } else { router(r) }
+        })
+        .collect()
+}
+
+/// The instant an overlay's top view shows by default: the end of the
+/// shortest run.
+pub fn default_overlay_instant(runs: &[RunData]) -> f64 {
+    runs.iter().map(|r| r.trajectory.t[r.trajectory.len() - 1]).fold(f64::INFINITY, f64::min)
+}
+
+/// Draws the overlay figures of `runs` (runs of one scene, see
+/// [`check_same_scene`]) into `out` ([`OVERLAYS`], with the extension of
+/// `format`): `top`, the runs side by side at `t` (s, inside every run);
+/// `reward` and `distances`, every run's series on one set of axes.
+/// Returns the paths written.
+pub fn plot_runs(runs: &[RunData], out: &Path, t: f64, format: Format) -> Result<Vec<PathBuf>, PlotError> {
+    check_same_scene(runs)?;
+    for run in runs {
+        check_instants(run, &[t])?;
+    }
+    let labels = run_labels(runs);
+    let mut written = Vec::new();
+    for name in OVERLAYS {
+        let path = out.join(format!("{name}.{}", format.extension()));
+        let size = if name == "top" { top::size(&runs[0], runs.len()) } else { series::SIZE };
+        write_with(&path, format, size, &OverlayPlot { name, runs, labels: &labels, t })?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+/// Overlay figure `name` of several runs.
+struct OverlayPlot<'a> {
+    name: &'a str,
+    runs: &'a [RunData],
+    labels: &'a [String],
+    t: f64,
+}
+
+impl Painter for OverlayPlot<'_> {
+    fn paint<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Drawn {
+        match self.name {
+            "top" => top::draw_runs(area, self.runs, self.labels, self.t),
+            "reward" => series::draw_reward_runs(area, self.runs, self.labels),
+            _ => series::draw_distances_runs(area, self.runs, self.labels),
+        }
+    }
 }
 
 /// The pixel size of plot `name`.
@@ -194,7 +304,7 @@ impl<T, E: std::fmt::Display> OrText<T> for Result<T, E> {
 pub(crate) fn write_png(
     path: &Path,
     size: (u32, u32),
-    paint: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Drawn,
+    paint: impl FnOnce(&DrawingArea<Typeset<BitMapBackend<'_>>, Shift>) -> Drawn,
 ) -> Result<(), PlotError> {
     style::register_font();
     // A new temporary file of our own (never a planted link), which the
@@ -204,7 +314,7 @@ pub(crate) fn write_png(
     let (file, partial) = skyrelay::fsio::create_partial(dir, file_name, Some("png")).map_err(written)?;
     drop(file);
     let drawn = {
-        let root = BitMapBackend::new(&partial, size).into_drawing_area();
+        let root = Typeset::new(BitMapBackend::new(&partial, size)).into_drawing_area();
         paint(&root).and_then(|()| root.present().or_text())
     };
     match drawn {

@@ -76,26 +76,36 @@ pub(crate) fn uncovered_spans(tr: &Trajectory) -> Vec<(f64, f64)> {
 
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
+/// A time-series chart of `y_range` over `t0..t1` (s) in `area`.
+fn time_axes<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    (t0, t1): (f64, f64),
+    (title, y_desc): (&str, &str),
+    y_range: std::ops::Range<f64>,
+) -> Result<Chart<'a, DB>, String> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, text(24, style::INK))
+        .margin(20)
+        .x_label_area_size(55)
+        .y_label_area_size(80)
+        .build_cartesian_2d(t0..t1.max(t0 + 1e-9), y_range)
+        .or_text()?;
+    style::line_plot_mesh(&mut chart, "time t (s)", y_desc)?;
+    Ok(chart)
+}
+
 /// A time-series chart of `y_range` in `area`, with the run's outage
 /// shading and target-advance markers drawn under the data; their legend
 /// entries are added to `legend`.
 fn time_chart<'a, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>,
     run: &RunData,
-    (title, y_desc): (&str, &str),
+    titles: (&str, &str),
     y_range: std::ops::Range<f64>,
     legend: &mut Vec<(Swatch, String)>,
 ) -> Result<Chart<'a, DB>, String> {
     let tr = &run.trajectory;
-    let (t0, t1) = (tr.t[0], tr.t[tr.len() - 1].max(tr.t[0] + 1e-9));
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, text(24, style::INK))
-        .margin(20)
-        .x_label_area_size(55)
-        .y_label_area_size(80)
-        .build_cartesian_2d(t0..t1, y_range.clone())
-        .or_text()?;
-    style::line_plot_mesh(&mut chart, "time t (s)", y_desc)?;
+    let mut chart = time_axes(area, (tr.t[0], tr.t[tr.len() - 1]), titles, y_range.clone())?;
     let spans = uncovered_spans(tr);
     let shade = style::OUTAGE.filled();
     chart
@@ -103,8 +113,18 @@ fn time_chart<'a, DB: DrawingBackend>(
         .or_text()?;
     let plural = if spans.len() == 1 { "" } else { "s" };
     legend.push((Swatch::Fill(style::OUTAGE), format!("a sensor not covered ({} span{plural})", spans.len())));
-    let times: Vec<_> =
-        run.summary.target_times.iter().enumerate().filter_map(|(j, t)| t.map(|t| (j + 1, t))).collect();
+    target_markers(&mut chart, &run.summary.target_times, y_range, legend)?;
+    Ok(chart)
+}
+
+/// A vertical line and label at each time the team advanced past a target.
+fn target_markers<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    target_times: &[Option<f64>],
+    y_range: std::ops::Range<f64>,
+    legend: &mut Vec<(Swatch, String)>,
+) -> Drawn {
+    let times: Vec<_> = target_times.iter().enumerate().filter_map(|(j, t)| t.map(|t| (j + 1, t))).collect();
     let marker = style::TARGET_CURRENT.stroke_width(2);
     chart
         .draw_series(times.iter().map(|&(_, t)| PathElement::new(vec![(t, y_range.start), (t, y_range.end)], marker)))
@@ -117,7 +137,99 @@ fn time_chart<'a, DB: DrawingBackend>(
     if !times.is_empty() {
         legend.push((Swatch::Line(style::TARGET_CURRENT, 2), "team advanced past target Tj".into()));
     }
-    Ok(chart)
+    Ok(())
+}
+
+/// The time span covered by all of `runs` (s).
+fn span_of(runs: &[RunData]) -> (f64, f64) {
+    let first = runs.iter().map(|r| r.trajectory.t[0]).fold(f64::INFINITY, f64::min);
+    let last = runs.iter().map(|r| r.trajectory.t[r.trajectory.len() - 1]).fold(f64::NEG_INFINITY, f64::max);
+    (first, last)
+}
+
+/// The target-advance times the runs share (all of them, when they agree:
+/// the sensors' paths do not depend on the router), else none.
+fn shared_target_times(runs: &[RunData]) -> Vec<Option<f64>> {
+    let first = &runs[0].summary.target_times;
+    if runs.iter().all(|r| &r.summary.target_times == first) { first.clone() } else { Vec::new() }
+}
+
+/// Draws the reward (eq. 18) of each of `runs` on one set of axes, each
+/// in its colour and named by `labels`.
+pub fn draw_reward_runs<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    runs: &[RunData],
+    labels: &[String],
+) -> Drawn {
+    let lo = runs.iter().flat_map(|r| r.trajectory.reward.iter().copied()).fold(f64::INFINITY, f64::min);
+    let hi = runs.iter().flat_map(|r| r.trajectory.reward.iter().copied()).fold(f64::NEG_INFINITY, f64::max);
+    let title = format!(
+        "Router reward \u{3d2}(q\u{1d63}, u\u{1d63}), eq. (18) \u{2014} {} runs of \"{}\"",
+        runs.len(),
+        runs[0].scene.scenario
+    );
+    let (plot, legend_area) = layout(root)?;
+    let y = padded(lo.min(0.0), hi);
+    let mut chart = time_axes(&plot, span_of(runs), (&title, "reward \u{3d2}"), y.clone())?;
+    let mut legend = Vec::new();
+    for (n, (run, label)) in runs.iter().zip(labels).enumerate() {
+        let tr = &run.trajectory;
+        let line = style::run_color(n).stroke_width(2);
+        chart.draw_series(LineSeries::new(envelope(&tr.t, |k| tr.reward[k]), line)).or_text()?;
+        legend.push((Swatch::Line(style::run_color(n), 2), format!("{label}: mean {:.3}", run.summary.reward_mean)));
+    }
+    target_markers(&mut chart, &shared_target_times(runs), y, &mut legend)?;
+    style::legend(&legend_area, "Legend", &legend)
+}
+
+/// Draws, for each of `runs`, the distance from its router to the farthest
+/// sensor (the one that decides coverage, Def. 3.1) on one set of axes,
+/// with each run's coverage radius dashed.
+pub fn draw_distances_runs<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    runs: &[RunData],
+    labels: &[String],
+) -> Drawn {
+    let farthest =
+        |tr: &Trajectory, k: usize| (0..tr.sensors.len()).map(|i| tr.router_distance(i, k)).fold(0.0, f64::max);
+    let hi = runs
+        .iter()
+        .flat_map(|r| (0..r.trajectory.len()).map(move |k| farthest(&r.trajectory, k)))
+        .chain(runs.iter().map(|r| r.scene.coverage_radius))
+        .fold(0.0, f64::max);
+    let title = format!(
+        "Distance from each router to its farthest sensor \u{2014} {} runs of \"{}\"",
+        runs.len(),
+        runs[0].scene.scenario
+    );
+    let (plot, legend_area) = layout(root)?;
+    let y = 0.0..1.08 * hi;
+    let (t0, t1) = span_of(runs);
+    let mut chart = time_axes(&plot, (t0, t1), (&title, "farthest sensor max\u{1d62} \u{3c1}\u{1d63} (m)"), y.clone())?;
+    let mut legend = Vec::new();
+    for (n, (run, label)) in runs.iter().zip(labels).enumerate() {
+        let tr = &run.trajectory;
+        let color = style::run_color(n);
+        chart.draw_series(LineSeries::new(envelope(&tr.t, |k| farthest(tr, k)), color.stroke_width(2))).or_text()?;
+        legend.push((Swatch::Line(color, 2), format!("{label}: connected {:.4}", run.summary.connected_fraction)));
+    }
+    let mut radii: Vec<f64> = runs.iter().map(|r| r.scene.coverage_radius).collect();
+    radii.sort_by(f64::total_cmp);
+    radii.dedup();
+    for &radius in &radii {
+        chart.draw_series(dashes((t0, t1), radius)).or_text()?;
+        legend.push((Swatch::Line(style::INK, 2), format!("coverage radius \u{3b4}\u{1d63} = {radius} m (dashed)")));
+    }
+    target_markers(&mut chart, &shared_target_times(runs), y, &mut legend)?;
+    style::legend(&legend_area, "Legend", &legend)
+}
+
+/// A dashed horizontal line at `y` over `t0..t1`.
+fn dashes((t0, t1): (f64, f64), y: f64) -> impl Iterator<Item = PathElement<(f64, f64)>> {
+    (0..80).map(move |n| {
+        let (a, b) = (t0 + (t1 - t0) * n as f64 / 80.0, t0 + (t1 - t0) * (n as f64 + 0.55) / 80.0);
+        PathElement::new(vec![(a, y), (b, y)], style::INK.stroke_width(2))
+    })
 }
 
 /// Splits a figure into its plot and its legend column.
@@ -139,7 +251,8 @@ pub fn draw_reward<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunD
     let tr = &run.trajectory;
     let lo = tr.reward.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = tr.reward.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let title = format!("Router reward \u{3d2}(q_r, u_r), eq. (18) \u{2014} run \"{}\"", run.scene.scenario);
+    let title =
+        format!("Router reward \u{3d2}(q\u{1d63}, u\u{1d63}), eq. (18) \u{2014} run \"{}\"", run.scene.scenario);
     let (plot, legend_area) = layout(root)?;
     let mut legend = Vec::new();
     let mut chart = time_chart(&plot, run, (&title, "reward \u{3d2}"), padded(lo.min(0.0), hi), &mut legend)?;
@@ -164,19 +277,14 @@ pub fn draw_distances<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &R
     let title = format!("Distance from the router to each sensor \u{2014} run \"{}\"", run.scene.scenario);
     let (plot, legend_area) = layout(root)?;
     let mut legend = style::sensor_entries(tr.sensors.len(), 12, "");
-    let axes = (title.as_str(), "router-sensor distance \u{3c1}_r (m)");
+    let axes = (title.as_str(), "router-sensor distance \u{3c1}\u{1d63} (m)");
     let mut chart = time_chart(&plot, run, axes, 0.0..1.08 * hi, &mut legend)?;
     for i in 0..tr.sensors.len() {
         let line = sensor(i).stroke_width(2);
         chart.draw_series(LineSeries::new(envelope(&tr.t, |k| tr.router_distance(i, k)), line)).or_text()?;
     }
-    let (t0, t1) = (tr.t[0], tr.t[tr.len() - 1]);
-    let dashes = (0..80).map(|n| {
-        let (a, b) = (t0 + (t1 - t0) * n as f64 / 80.0, t0 + (t1 - t0) * (n as f64 + 0.55) / 80.0);
-        PathElement::new(vec![(a, radius), (b, radius)], style::INK.stroke_width(2))
-    });
-    chart.draw_series(dashes).or_text()?;
-    legend.push((Swatch::Line(style::INK, 2), format!("coverage radius \u{3b4}_r = {radius} m")));
+    chart.draw_series(dashes((tr.t[0], tr.t[tr.len() - 1]), radius)).or_text()?;
+    legend.push((Swatch::Line(style::INK, 2), format!("coverage radius \u{3b4}\u{1d63} = {radius} m")));
     style::legend(&legend_area, "Legend", &legend)
 }
 

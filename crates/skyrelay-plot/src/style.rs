@@ -10,7 +10,7 @@ use std::sync::Once;
 
 /// DejaVu Sans (Bitstream Vera licence, `assets/DejaVuSans-LICENSE.txt`),
 /// so text renders without system fonts.
-static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+pub(crate) static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 
 /// The font family every figure uses.
 pub const FAMILY: &str = "sans-serif";
@@ -24,17 +24,48 @@ pub fn register_font() {
     });
 }
 
+/// Labelled ticks per axis (plotters' default, written out so the labels'
+/// decimals can be computed from the same ticks).
+pub const TICKS: usize = 10;
+
+/// The decimals that print every labelled tick of `range` exactly: 0 when
+/// all are whole ("10", not "10.0"), else as many as the finest needs, the
+/// same for every tick of the axis ("0.5, 1.0, 1.5").
+pub fn tick_decimals(range: std::ops::Range<f64>) -> usize {
+    let ticks = RangedCoordf64::from(range).key_points(TICKS);
+    (0..=6)
+        .find(|&d| {
+            let s = 10f64.powi(d as i32);
+            ticks.iter().all(|v| ((v * s).round() - v * s).abs() <= 1e-6 * (v * s).abs().max(1.0))
+        })
+        .unwrap_or(6)
+}
+
+/// A tick label with `decimals` decimals, never "-0".
+pub fn tick_label(v: f64, decimals: usize) -> String {
+    let text = format!("{v:.decimals$}");
+    match text.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => text,
+    }
+}
+
 /// The axes, grid and axis labels of the line plots (the time series and
-/// the learning curve).
+/// the learning curve), ticks labelled by [`tick_label`].
 pub fn line_plot_mesh<DB: DrawingBackend>(
     chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     x_desc: &str,
     y_desc: &str,
 ) -> Drawn {
+    let (dx, dy) = (tick_decimals(chart.x_range()), tick_decimals(chart.y_range()));
     chart
         .configure_mesh()
         .x_desc(x_desc)
         .y_desc(y_desc)
+        .x_labels(TICKS)
+        .y_labels(TICKS)
+        .x_label_formatter(&|v| tick_label(*v, dx))
+        .y_label_formatter(&|v| tick_label(*v, dy))
         .label_style(text(15, INK))
         .axis_desc_style(text(17, INK))
         .max_light_lines(2)
@@ -68,6 +99,22 @@ const SENSORS: [RGBColor; 10] = [
 /// The colour of sensor `i` (0-based).
 pub fn sensor(i: usize) -> RGBColor {
     SENSORS[i % SENSORS.len()]
+}
+
+/// The runs of an overlay figure, by run: black, then colours apart from
+/// each other (a run's series carries its router's name in the legend).
+const RUNS: [RGBColor; 6] = [
+    RGBColor(20, 20, 20),
+    RGBColor(230, 120, 0),
+    RGBColor(0, 114, 178),
+    RGBColor(204, 50, 120),
+    RGBColor(0, 158, 115),
+    RGBColor(120, 90, 200),
+];
+
+/// The colour of run `n` (0-based) in an overlay.
+pub fn run_color(n: usize) -> RGBColor {
+    RUNS[n % RUNS.len()]
 }
 
 /// The router, its trajectory and its coverage disk.
@@ -138,9 +185,25 @@ pub fn legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str, en
             Swatch::Ring(c) => area.draw(&Circle::new((27, y), 8, c.stroke_width(3))).or_text()?,
             Swatch::Square(c) => area.draw(&Rectangle::new([(21, y - 6), (33, y + 6)], c.filled())).or_text()?,
         }
-        area.draw(&Text::new(label.clone(), (52, y - 9), text(15, INK))).or_text()?;
+        area.draw(&Text::new(label.clone(), (52, y - 9), fitted(area, label, 15, area.dim_in_pixel().0 - 56)?))
+            .or_text()?;
     }
     Ok(())
+}
+
+/// Text of `size` px, or smaller (down to 11 px) as far as `label` needs
+/// to fit in `width` px.
+fn fitted<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    label: &str,
+    size: u32,
+    width: u32,
+) -> Result<TextStyle<'static>, String> {
+    let mut size = size;
+    while size > 11 && area.estimate_text_size(label, &text(size, INK)).or_text()?.0 > width {
+        size -= 1;
+    }
+    Ok(text(size, INK))
 }
 
 /// Legend entries for each sensor, at most `max` named and the rest
@@ -163,21 +226,43 @@ pub const LEGEND_W: u32 = 300;
 /// Height of a panel figure's title band (px).
 pub const HEADER_H: u32 = 50;
 
-/// The layout of `top` and `view3d`: a white figure titled "`what` of run
-/// ..." over its panels, with a legend column on the right. Returns the
-/// panels' area and the legend's.
+/// The title of a figure of one run: "`what` of run "NAME" (ROUTER router,
+/// N sensors)".
+pub fn run_title(what: &str, run: &RunData) -> String {
+    let scene = &run.scene;
+    format!("{what} of run \"{}\" ({} router, {} sensors)", scene.scenario, scene.router_controller, scene.sensors)
+}
+
+/// The layout of `top` and `view3d`: a white figure with `title` over its
+/// panels and a legend column on the right. Returns the panels' area and
+/// the legend's.
 pub fn panel_figure<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-    what: &str,
-    run: &RunData,
+    title: &str,
 ) -> Result<(Area<DB>, Area<DB>), String> {
     root.fill(&WHITE).or_text()?;
     let (w, _) = root.dim_in_pixel();
     let (body, legend) = root.split_horizontally(w - LEGEND_W);
     let (header, panels) = body.split_vertically(HEADER_H);
-    let scene = &run.scene;
-    let title =
-        format!("{what} of run \"{}\" ({} router, {} sensors)", scene.scenario, scene.router_controller, scene.sensors);
-    header.draw(&Text::new(title, (20, 14), text(24, INK))).or_text()?;
+    header.draw(&Text::new(title.to_string(), (20, 14), text(24, INK))).or_text()?;
     Ok((panels, legend.margin(HEADER_H, 0, 0, 0)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_labels_carry_only_the_decimals_they_need() {
+        // 0..60 s: ticks every 10 s, whole.
+        assert_eq!(tick_decimals(0.0..60.0), 0);
+        assert_eq!(tick_label(60.0, 0), "60");
+        // -2.06..2.06 m: ticks every 0.5 m, one decimal on all.
+        assert_eq!(tick_decimals(-2.06..2.06), 1);
+        assert_eq!(tick_label(1.0, 1), "1.0");
+        // 0.98..1.0: ticks every 0.002 or so.
+        assert!(tick_decimals(0.98..1.0) >= 3);
+        assert_eq!(tick_label(-0.0001, 2), "0.00");
+        assert_eq!(tick_label(-0.5, 1), "-0.5");
+    }
 }

@@ -5,11 +5,14 @@
 //! router's trajectory, its coverage disk of radius `delta_r` and its link
 //! to the base. Axes in metres, equal aspect.
 
+use crate::place;
 use crate::style::{self, HEADER_H, LEGEND_W, Swatch, sensor, text};
 use crate::{Drawn, OrText};
 use glam::DVec2;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::{CoordTranslate, Shift};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, VPos};
 use skyrelay::rundir::RunData;
 use skyrelay::scene::{Footprint, Scene};
 
@@ -69,7 +72,7 @@ fn legend_entries(run: &RunData) -> Vec<(Swatch, String)> {
     e.extend([
         (Swatch::Ring(style::UNCOVERED), "sensor not covered".to_string()),
         (Swatch::Line(style::ROUTER, 1), "router trajectory".into()),
-        (Swatch::Ring(style::ROUTER), format!("router, coverage disk ({} m)", scene.coverage_radius)),
+        (Swatch::Ring(style::ROUTER), format!("router, coverage disk (\u{3b4}\u{1d63} = {} m)", scene.coverage_radius)),
         (Swatch::Line(style::LINK, 2), "router-base link".into()),
     ]);
     if run.guidance.is_some() {
@@ -81,7 +84,7 @@ fn legend_entries(run: &RunData) -> Vec<(Swatch, String)> {
     e
 }
 
-/// The pixel size of `top` with `instants` panels.
+/// The pixel size of `top` with `instants` panels (or runs side by side).
 pub fn size(run: &RunData, instants: usize) -> (u32, u32) {
     let (pw, ph) = panel_size(&run.scene);
     let (rows, cols) = grid(instants);
@@ -117,15 +120,37 @@ pub(crate) fn state_line(run: &RunData, k: usize) -> String {
 
 /// Draws `top` with one panel per instant of `at` (s).
 pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, at: &[f64]) -> Drawn {
-    let (panels, legend) = style::panel_figure(root, "Top view", run)?;
+    let (panels, legend) = style::panel_figure(root, &style::run_title("Top view", run))?;
     let (pw, ph) = panel_size(&run.scene);
     let (_, cols) = grid(at.len());
     for (n, &t) in at.iter().enumerate() {
         let (r, c) = ((n / cols) as u32, (n % cols) as u32);
         let area = panels.clone().shrink((c * pw, r * ph), (pw, ph));
-        panel(&area, run, run.trajectory.row_at(t))?;
+        let k = run.trajectory.row_at(t);
+        panel(&area, run, k, &state_line(run, k))?;
     }
     style::legend(&legend, "Legend", &legend_entries(run))
+}
+
+/// Draws the top view of several runs of one scene side by side, each at
+/// time `t` (s), its panel titled by `labels`.
+pub fn draw_runs<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    runs: &[RunData],
+    labels: &[String],
+    t: f64,
+) -> Drawn {
+    let what = format!("Top view of {} runs of \"{}\" at t = {t} s", runs.len(), runs[0].scene.scenario);
+    let (panels, legend) = style::panel_figure(root, &what)?;
+    let (pw, ph) = panel_size(&runs[0].scene);
+    let (_, cols) = grid(runs.len());
+    for (n, (run, label)) in runs.iter().zip(labels).enumerate() {
+        let (r, c) = ((n / cols) as u32, (n % cols) as u32);
+        let area = panels.clone().shrink((c * pw, r * ph), (pw, ph));
+        let k = run.trajectory.row_at(t);
+        panel(&area, run, k, &format!("{label}  \u{b7}  {}", state_line(run, k)))?;
+    }
+    style::legend(&legend, "Legend", &legend_entries(&runs[0]))
 }
 
 /// A closed polygon's points, for plotters.
@@ -149,13 +174,15 @@ pub(crate) fn fov_sector(p: DVec2, theta: f64, range: f64, half: f64) -> Vec<DVe
     pts
 }
 
-fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: usize) -> Drawn {
+/// One panel: the scene and the run at row `k`, under `title`.
+fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: usize, title: &str) -> Drawn {
     let scene = &run.scene;
     let tr = &run.trajectory;
-    let (title, plot) = area.split_vertically(PANEL_TITLE_H);
-    title.draw(&Text::new(state_line(run, k), (Y_LABELS_W as i32, 12), text(18, style::INK))).or_text()?;
+    let (title_area, plot) = area.split_vertically(PANEL_TITLE_H);
+    title_area.draw(&Text::new(title.to_string(), (Y_LABELS_W as i32, 12), text(18, style::INK))).or_text()?;
     let (xr, yr) = ranges(scene);
     let scale = f64::from(plot_area(scene).0) / (xr.end - xr.start); // px per m
+    let (dx, dy) = (style::tick_decimals(xr.clone()), style::tick_decimals(yr.clone()));
     let mut chart = ChartBuilder::on(&plot)
         .margin(MARGIN)
         .x_label_area_size(X_LABELS_H)
@@ -166,6 +193,10 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
         .configure_mesh()
         .x_desc("x (m)")
         .y_desc("y (m)")
+        .x_labels(style::TICKS)
+        .y_labels(style::TICKS)
+        .x_label_formatter(&|v| style::tick_label(*v, dx))
+        .y_label_formatter(&|v| style::tick_label(*v, dy))
         .label_style(text(14, style::INK))
         .axis_desc_style(text(16, style::INK))
         .max_light_lines(1)
@@ -193,17 +224,14 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
             .or_text()?;
     }
 
-    // The router's coverage disk and link at the instant, under the team.
+    // The router's coverage disk and link at the instant, under the team;
+    // the disk and the fields of view are clipped to the workspace.
+    let (wlo, whi) = (DVec2::new(lo[0], lo[1]), DVec2::new(hi[0], hi[1]));
+    let clipped = |shape: Vec<DVec2>| points(&place::clip_to_rect(&shape, wlo, whi));
     let router = DVec2::new(tr.router[0][k], tr.router[1][k]);
-    chart
-        .draw_series([Polygon::new(points(&disc(router, scene.coverage_radius)), style::ROUTER.mix(0.06).filled())])
-        .or_text()?;
-    chart
-        .draw_series([PathElement::new(
-            closed(points(&disc(router, scene.coverage_radius))),
-            style::ROUTER.mix(0.6).stroke_width(1),
-        )])
-        .or_text()?;
+    let disk = clipped(disc(router, scene.coverage_radius));
+    chart.draw_series([Polygon::new(disk.clone(), style::ROUTER.mix(0.06).filled())]).or_text()?;
+    chart.draw_series([PathElement::new(closed(disk), style::ROUTER.mix(0.6).stroke_width(1))]).or_text()?;
     let base = (scene.base_station[0], scene.base_station[1]);
     chart.draw_series([PathElement::new(vec![(router.x, router.y), base], style::LINK.stroke_width(2))]).or_text()?;
 
@@ -233,14 +261,26 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
         chart.draw_series([PathElement::new(path, sensor(i).stroke_width(2))]).or_text()?;
     }
 
-    // Poses and fields of view at the instant.
+    // Fields of view at the instant.
     let body_px = (scene.body_radius * scale).max(4.0);
     for (i, s) in tr.sensors.iter().enumerate() {
         let p = DVec2::new(s.x[k], s.y[k]);
-        let sector = points(&fov_sector(p, s.theta[k], scene.fov_range, scene.fov_half_angle));
+        let sector = clipped(fov_sector(p, s.theta[k], scene.fov_range, scene.fov_half_angle));
         chart.draw_series([Polygon::new(sector.clone(), sensor(i).mix(0.15).filled())]).or_text()?;
         chart.draw_series([PathElement::new(closed(sector), sensor(i).mix(0.6).stroke_width(1))]).or_text()?;
     }
+
+    // The base station, and the router (a cross with four rotors, as the
+    // paper draws it) see-through and under the sensors, so a sensor below
+    // it stays in sight.
+    chart
+        .draw_series([EmptyElement::at(base)
+            + Rectangle::new([(-7, -7), (7, 7)], style::BASE.filled())
+            + Text::new("base", (10, -20), text(14, style::INK))])
+        .or_text()?;
+    router_marker(chart.plotting_area(), (router.x, router.y), 0.55)?;
+
+    // Poses: body, heading and the not-covered ring.
     for (i, s) in tr.sensors.iter().enumerate() {
         let p = DVec2::new(s.x[k], s.y[k]);
         let nose = p + (2.2 * body_px / scale) * DVec2::new(s.theta[k].cos(), s.theta[k].sin());
@@ -254,36 +294,85 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
                 .draw_series([Circle::new((p.x, p.y), body_px as i32 + 6, style::UNCOVERED.stroke_width(3))])
                 .or_text()?;
         }
-        let label = (p.x + 1.4 * body_px / scale, p.y + 1.4 * body_px / scale);
-        chart.draw_series([Text::new((i + 1).to_string(), label, text(14, style::INK))]).or_text()?;
     }
+    sensor_labels(&chart, run, k, body_px, router)
+}
 
-    // The base station and the router (a cross with four rotors, as the
-    // paper draws it), in pixels about their points.
-    chart
-        .draw_series([EmptyElement::at(base)
-            + Rectangle::new([(-7, -7), (7, 7)], style::BASE.filled())
-            + Text::new("base", (10, -20), text(14, style::INK))])
-        .or_text()?;
-    router_marker(chart.plotting_area(), (router.x, router.y))?;
+/// Each sensor's number, placed by [`place::place_labels`] clear of the
+/// other labels, the sensors, the router and the base; with a leader line
+/// where a cluster pushes it out.
+fn sensor_labels<DB: DrawingBackend>(
+    chart: &ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    run: &RunData,
+    k: usize,
+    body_px: f64,
+    router: DVec2,
+) -> Drawn {
+    let tr = &run.trajectory;
+    let px = |x: f64, y: f64| {
+        let (u, v) = chart.backend_coord(&(x, y));
+        DVec2::new(f64::from(u), f64::from(v))
+    };
+    let area = chart.plotting_area();
+    let style = text(14, style::INK);
+    let labels: Vec<String> = (1..=tr.sensors.len()).map(|i| i.to_string()).collect();
+    let widest = labels.last().map_or(Ok((8, 14)), |l| area.estimate_text_size(l, &style)).or_text()?;
+    let size = DVec2::new(f64::from(widest.0) + 2.0, f64::from(widest.1));
+    let at: Vec<DVec2> = tr.sensors.iter().map(|s| px(s.x[k], s.y[k])).collect();
+    let mut keep_clear: Vec<place::PxBox> =
+        at.iter().map(|&p| place::PxBox::centred(p, DVec2::splat(2.0 * body_px + 4.0))).collect();
+    for t in &run.scene.targets {
+        let outline = t.footprint.outline(16);
+        let c = outline.iter().copied().sum::<DVec2>() / outline.len() as f64;
+        keep_clear.push(place::PxBox::centred(px(c.x, c.y), DVec2::new(22.0, 16.0)));
+    }
+    keep_clear.push(place::PxBox::centred(px(router.x, router.y), DVec2::splat(34.0)));
+    let base = px(run.scene.base_station[0], run.scene.base_station[1]);
+    keep_clear.push(place::PxBox { min: base - DVec2::new(8.0, 22.0), max: base + DVec2::new(44.0, 8.0) });
+    let (xs, ys) = area.get_pixel_range();
+    let frame = place::PxBox {
+        min: DVec2::new(f64::from(xs.start), f64::from(ys.start)),
+        max: DVec2::new(f64::from(xs.end), f64::from(ys.end)),
+    };
+    let placed = place::place_labels(&at, size, body_px + 4.0, &keep_clear, frame);
+    // Drawn in pixels from the plotting area's corner.
+    let pixels = area.strip_coord_spec();
+    let to = |v: DVec2| ((v.x - frame.min.x).round() as i32, (v.y - frame.min.y).round() as i32);
+    let centre = plotters::style::text_anchor::Pos::new(HPos::Center, VPos::Center);
+    for ((label, &p), spot) in labels.into_iter().zip(&at).zip(&placed) {
+        if spot.leader {
+            // From the body's edge to the label box's edge.
+            let dir = spot.offset.normalize_or_zero();
+            let into_box = 0.5 * (size.x * dir.x.abs() + size.y * dir.y.abs());
+            let ends = vec![to(p + dir * (body_px + 1.0)), to(p + spot.offset - dir * into_box)];
+            pixels.draw(&PathElement::new(ends, style::INK.mix(0.7).stroke_width(1))).or_text()?;
+        }
+        pixels.draw(&Text::new(label, to(p + spot.offset), style.pos(centre))).or_text()?;
+    }
     Ok(())
 }
 
 /// The router as the paper draws it: a cross with a rotor circle at the end
-/// of each arm, centred on `at`, drawn in pixels about it.
-pub(crate) fn router_marker<DB: DrawingBackend, CT: CoordTranslate>(area: &DrawingArea<DB, CT>, at: CT::From) -> Drawn
+/// of each arm, centred on `at`, drawn in pixels about it, at `opacity`
+/// (1 opaque; below 1 what lies under it shows through).
+pub(crate) fn router_marker<DB: DrawingBackend, CT: CoordTranslate>(
+    area: &DrawingArea<DB, CT>,
+    at: CT::From,
+    opacity: f64,
+) -> Drawn
 where
     CT::From: Clone,
 {
     let arm = 11;
+    let (ink, fill) = (style::ROUTER.mix(opacity), style::WHITE_FILL.mix(0.5 * opacity));
     for (dx, dy) in [(arm, arm), (-arm, arm), (arm, -arm), (-arm, -arm)] {
         let rotor = EmptyElement::at(at.clone())
-            + PathElement::new(vec![(0, 0), (dx, dy)], style::ROUTER.stroke_width(3))
-            + Circle::new((dx, dy), 5, style::WHITE_FILL.filled())
-            + Circle::new((dx, dy), 5, style::ROUTER.stroke_width(2));
+            + PathElement::new(vec![(0, 0), (dx, dy)], ink.stroke_width(3))
+            + Circle::new((dx, dy), 5, fill.filled())
+            + Circle::new((dx, dy), 5, ink.stroke_width(2));
         area.draw(&rotor).or_text()?;
     }
-    area.draw(&(EmptyElement::at(at) + Circle::new((0, 0), 4, style::ROUTER.filled()))).or_text()
+    area.draw(&(EmptyElement::at(at) + Circle::new((0, 0), 4, ink.filled()))).or_text()
 }
 
 fn closed(mut pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
@@ -294,8 +383,7 @@ fn closed(mut pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
 }
 
 fn centered() -> plotters::style::text_anchor::Pos {
-    use plotters::style::text_anchor::{HPos, Pos, VPos};
-    Pos::new(HPos::Center, VPos::Center)
+    plotters::style::text_anchor::Pos::new(HPos::Center, VPos::Center)
 }
 
 #[cfg(test)]
@@ -308,6 +396,43 @@ mod tests {
         let rows: Vec<_> = track_rows(100_000).collect();
         assert!(rows.len() <= MAX_TRACK_POINTS + 1);
         assert_eq!((rows[0], *rows.last().unwrap()), (0, 100_000));
+    }
+
+    #[test]
+    fn a_sensor_under_the_router_stays_in_sight() {
+        // A short paper run with the router moved onto sensor 1 at the end.
+        let tmp = tempfile::tempdir().unwrap();
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper.toml");
+        let mut scenario = skyrelay::Scenario::load(&path).unwrap();
+        scenario.set_duration(2.0).unwrap();
+        skyrelay::output::write_run(&scenario, tmp.path(), false).unwrap();
+        let mut run = RunData::read(tmp.path()).unwrap();
+        let k = run.trajectory.len() - 1;
+        let (x, y) = (run.trajectory.sensors[0].x[k], run.trajectory.sensors[0].y[k]);
+        run.trajectory.router[0][k] = x;
+        run.trajectory.router[1][k] = y;
+        let (w, h) = size(&run, 1);
+        let mut buf = vec![0u8; (w * h * 3) as usize];
+        {
+            let root = crate::typeset::Typeset::new(BitMapBackend::with_buffer(&mut buf, (w, h))).into_drawing_area();
+            crate::style::register_font();
+            draw(&root, &run, &[run.trajectory.t[k]]).unwrap();
+            root.present().unwrap();
+        }
+        // The sensor's pixel: the panel's plotting area starts after the
+        // header, the panel title, the margin and the y labels.
+        let (xr, yr) = ranges(&run.scene);
+        let (pw, ph) = plot_area(&run.scene);
+        let left = f64::from(MARGIN + Y_LABELS_W);
+        let top = f64::from(HEADER_H + PANEL_TITLE_H + MARGIN);
+        let px = left + (x - xr.start) / (xr.end - xr.start) * f64::from(pw);
+        let py = top + (yr.end - y) / (yr.end - yr.start) * f64::from(ph);
+        let colour = sensor(0);
+        for (dx, dy) in [(0, 0), (2, 0), (-2, 0), (0, 2), (0, -2)] {
+            let (u, v) = ((px.round() as i64 + dx) as u32, (py.round() as i64 + dy) as u32);
+            let at = ((v * w + u) * 3) as usize;
+            assert_eq!(&buf[at..at + 3], &[colour.0, colour.1, colour.2], "pixel ({u}, {v}) of the sensor's body");
+        }
     }
 
     #[test]

@@ -107,7 +107,10 @@ fn legend_entries(run: &RunData) -> Vec<(Swatch, String)> {
     e.extend([
         (Swatch::Ring(style::UNCOVERED), "sensor not covered".to_string()),
         (Swatch::Line(style::ROUTER, 1), "router trajectory (at altitude)".into()),
-        (Swatch::Ring(style::ROUTER), format!("router; coverage disk ({} m) below", run.scene.coverage_radius)),
+        (
+            Swatch::Ring(style::ROUTER),
+            format!("router; coverage disk (\u{3b4}\u{1d63} = {} m) below", run.scene.coverage_radius),
+        ),
         (Swatch::Line(style::LINK, 3), "router-base link".into()),
     ]);
     e
@@ -115,7 +118,7 @@ fn legend_entries(run: &RunData) -> Vec<(Swatch, String)> {
 
 /// Draws `view3d` with one panel per instant of `at` (s).
 pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, at: &[f64]) -> Drawn {
-    let (panels, legend) = style::panel_figure(root, "3-D view", run)?;
+    let (panels, legend) = style::panel_figure(root, &style::run_title("3-D view", run))?;
     let cols = at.len().clamp(1, COLUMNS);
     let ph = PANEL.1 + PANEL_TITLE_H;
     for (n, &t) in at.iter().enumerate() {
@@ -146,7 +149,7 @@ fn ticks(lo: f64, hi: f64, step: f64) -> impl Iterator<Item = f64> {
 /// A tick label: the value with as many decimals as the step needs.
 fn tick_label(v: f64, step: f64) -> String {
     let decimals = if step >= 1.0 { 0 } else { (-step.log10().floor()) as usize };
-    format!("{:.*}", decimals, if v == 0.0 { 0.0 } else { v })
+    style::tick_label(v, decimals)
 }
 
 fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: usize) -> Drawn {
@@ -197,18 +200,15 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
     let top =
         [at(lo.x, lo.y, hi.z), at(hi.x, lo.y, hi.z), at(hi.x, hi.y, hi.z), at(lo.x, hi.y, hi.z), at(lo.x, lo.y, hi.z)];
     area.draw(&PathElement::new(top.to_vec(), wire)).or_text()?;
-    let zstep = grid_step(3.0 * (hi.z - lo.z));
+    // About four z ticks from the floor to the top, every one labelled.
+    let zstep = grid_step(1.5 * (hi.z - lo.z));
     area.draw(&PathElement::new(vec![at(far_x, near_y, ground), at(far_x, near_y, hi.z)], style::INK.stroke_width(1)))
         .or_text()?;
     for z in ticks(lo.z, hi.z, zstep) {
         let (px, py) = at(far_x, near_y, z);
         area.draw(&PathElement::new(vec![(px - 5, py), (px, py)], style::INK.stroke_width(1))).or_text()?;
-        // The floor's height goes unlabelled: its label would sit on the
-        // x tick label of that corner.
-        if z > ground {
-            let pos = label.pos(Pos::new(HPos::Right, VPos::Center));
-            area.draw(&Text::new(tick_label(z, zstep), (px - 8, py), pos)).or_text()?;
-        }
+        let pos = label.pos(Pos::new(HPos::Right, VPos::Center));
+        area.draw(&Text::new(tick_label(z, zstep), (px - 8, py), pos)).or_text()?;
     }
     let (zx, zy) = at(far_x, near_y, hi.z);
     area.draw(&Text::new("z (m)", (zx, zy - 16), desc.clone())).or_text()?;
@@ -298,7 +298,7 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
         area.draw(&PathElement::new(vec![lerp(a), lerp(b)], RGBColor(110, 110, 110).stroke_width(1))).or_text()?;
     }
     area.draw(&PathElement::new(vec![r_px, cam.px(base)], style::LINK.stroke_width(3))).or_text()?;
-    router_marker(area, r_px)?;
+    router_marker(area, r_px, 0.75)?;
     Ok(())
 }
 

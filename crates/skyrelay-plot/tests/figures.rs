@@ -88,6 +88,61 @@ fn png_figures_have_their_size_content_and_differ_between_runs() {
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
 
+/// A run of a shipped scenario with overrides (`KEY=VALUE`).
+fn run_with(name: &str, seconds: f64, set: &[&str], dir: &Path) -> RunData {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name);
+    let overrides: Vec<skyrelay::Override> = set.iter().map(|s| s.parse().unwrap()).collect();
+    let mut scenario = Scenario::load(&path).unwrap().with_overrides(&overrides).unwrap();
+    scenario.set_duration(seconds).unwrap();
+    write_run(&scenario, dir, false).unwrap();
+    RunData::read(dir).unwrap()
+}
+
+#[test]
+fn overlays_draw_several_runs_of_one_scene_on_one_figure_set() {
+    let tmp = tempfile::tempdir().unwrap();
+    let potential = run("paper.toml", 20.0, &tmp.path().join("potential"));
+    let mec = run_with("paper.toml", 20.0, &["router.controller=mec"], &tmp.path().join("mec"));
+    let runs = [potential, mec];
+    assert_eq!(skyrelay_plot::run_labels(&runs), ["potential", "mec"]);
+    let out = tmp.path().join("overlay");
+    std::fs::create_dir(&out).unwrap();
+    let written = skyrelay_plot::plot_runs(&runs, &out, 20.0, Format::Png).unwrap();
+    assert_eq!(written.len(), skyrelay_plot::OVERLAYS.len());
+    let top = decode(&out.join("top.png"));
+    assert_eq!((top.width, top.height), skyrelay_plot::top::size(&runs[0], 2));
+    for name in ["reward", "distances"] {
+        let overlay = decode(&out.join(format!("{name}.png")));
+        assert_eq!((overlay.width, overlay.height), skyrelay_plot::series::SIZE);
+        // Each run's series in its colour: black for the first, orange for
+        // the second.
+        let has = |c: [u8; 3]| overlay.rgb.chunks(3).filter(|p| *p == c).count();
+        assert!(has([20, 20, 20]) > 500 && has([230, 120, 0]) > 500, "{name}: both runs' lines");
+        plot_run(&runs[0], &[20.0], Format::Png).unwrap();
+        let single = decode(&runs[0].dir.join(format!("{name}.png")));
+        assert!(pixel_difference(&overlay, &single) > 0.01, "{name}");
+    }
+    // Byte-identical when drawn again; SVG too.
+    let again = tmp.path().join("again");
+    std::fs::create_dir(&again).unwrap();
+    skyrelay_plot::plot_runs(&runs, &again, 20.0, Format::Png).unwrap();
+    for name in skyrelay_plot::OVERLAYS {
+        let file = format!("{name}.png");
+        assert_eq!(std::fs::read(out.join(&file)).unwrap(), std::fs::read(again.join(&file)).unwrap(), "{file}");
+    }
+    skyrelay_plot::plot_runs(&runs, &out, 20.0, Format::Svg).unwrap();
+    let svg = std::fs::read_to_string(out.join("reward.svg")).unwrap();
+    assert!(svg.contains("potential: mean") && svg.contains("mec: mean"), "the legend names each run's router");
+
+    // Runs of another scene, or an instant outside a run, are refused.
+    let other = run("single-sensor.toml", 5.0, &tmp.path().join("single"));
+    let mixed = [runs[0].clone(), other];
+    let e = skyrelay_plot::plot_runs(&mixed, &out, 5.0, Format::Png).unwrap_err().to_string();
+    assert!(e.contains("not a run of the same scene"), "{e}");
+    let e = skyrelay_plot::plot_runs(&runs, &out, 25.0, Format::Png).unwrap_err().to_string();
+    assert!(e.contains("outside the run"), "{e}");
+}
+
 #[test]
 fn the_instants_change_the_views() {
     let tmp = tempfile::tempdir().unwrap();
