@@ -3,7 +3,9 @@
 //  - the page logs no console error and throws no uncaught exception,
 //  - it asks for nothing over the network (the file is self-contained),
 //  - the 3-D view is drawn with WebGL and a screenshot of it is not blank,
-//  - moving the timeline slider changes the picture and the state text.
+//  - moving the timeline slider changes the picture and the state text,
+//  - the camera frames the whole workspace box at wide, common and tall
+//    window sizes.
 // Usage: node replay.test.mjs RUN_DIR/replay.html [SCREENSHOT_DIR]
 import { chromium } from "playwright-core";
 import { writeFileSync } from "node:fs";
@@ -95,6 +97,13 @@ try {
   check(stats.colours >= 50 && stats.drawn > 0.05, "the screenshot is not blank");
   check(stats.changed > 0.002, "moving the timeline changes the picture");
   check(frame > 0 && timeBefore !== timeAfter, `the state text follows the timeline (${timeBefore} -> ${timeAfter})`);
+  for (const [w, h] of [[1400, 900], [1920, 600], [600, 1000]]) {
+    await page.setViewportSize({ width: w, height: h });
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    const corners = await page.evaluate(() => window.skyrelayReplay.cornersInView());
+    const worst = Math.max(...corners.flat().map(Math.abs));
+    check(worst <= 1, `at ${w}x${h} the workspace box is in view (corners reach ${worst.toFixed(2)} of the half-width)`);
+  }
   check(errors.length === 0, `no console errors${errors.length ? ": " + errors.join("; ") : ""}`);
   check(requests.length === 0, `no network requests${requests.length ? ": " + requests.join(", ") : ""}`);
   if (shots) {

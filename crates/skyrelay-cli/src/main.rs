@@ -9,6 +9,7 @@ mod learning;
 mod pictures;
 mod sweep;
 mod training;
+mod video;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use skyrelay::generate::{Counts, Knobs};
@@ -68,6 +69,33 @@ the same axes, the legend naming each run's router.")]
         #[arg(long, value_enum, default_value_t = FormatArg::Png)]
         format: FormatArg,
         /// Replace figures that already exist.
+        #[arg(long)]
+        force: bool,
+        /// Print nothing on success.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Make a video of a run: the top view over time with its state line
+    /// (time, target, connected, uncovered sensors), as a GIF, or MP4 when
+    /// ffmpeg is installed.
+    #[command(after_help = "Examples:  skyrelay animate runs/paper
+           skyrelay animate runs/paper --out paper.mp4 --fps 25 --speed 2
+The extension of --out picks the format: .gif (written by skyrelay itself) or
+.mp4 (encoded by an installed ffmpeg, H.264). A GIF holds its last frame 2 s
+before it loops.")]
+    Animate {
+        /// The run directory (written by `skyrelay run`).
+        run_dir: PathBuf,
+        /// The video file, .gif or .mp4 [default: RUN_DIR/animation.gif].
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        /// Frames per second of video (at most 50 for a GIF).
+        #[arg(long, default_value_t = 10.0, value_name = "N")]
+        fps: f64,
+        /// Seconds of the run per second of video (1 = real time).
+        #[arg(long, default_value_t = 1.0, value_name = "X")]
+        speed: f64,
+        /// Replace the file if it exists.
         #[arg(long)]
         force: bool,
         /// Print nothing on success.
@@ -439,6 +467,9 @@ fn main() -> ExitCode {
             pictures::plot(&run_dirs, out.as_deref(), at, format.into(), force, quiet)
         }
         Command::View { run_dir, out, force, quiet } => pictures::view(&run_dir, out, force, quiet),
+        Command::Animate { run_dir, out, fps, speed, force, quiet } => {
+            pictures::animate(&run_dir, out, (fps, speed), force, quiet)
+        }
         Command::Generate { count, seed, out, sensors, obstacles, targets, knobs, layout, force, quiet } => {
             let knobs = Knobs {
                 coverage_radius: knobs.coverage_radius,

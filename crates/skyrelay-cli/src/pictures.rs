@@ -1,9 +1,9 @@
 //! `skyrelay plot` and `skyrelay view` (and `run --plot`): the figures and
 //! the HTML replay of a run directory.
 
-use crate::Failure;
+use crate::{Failure, video};
 use skyrelay::rundir::RunData;
-use skyrelay_plot::{Format, MAX_INSTANTS, OVERLAYS, PLOTS, PlotError};
+use skyrelay_plot::{Format, MAX_INSTANTS, OVERLAYS, PLOTS, PlotError, animate};
 use std::path::{Path, PathBuf};
 
 /// Instants (s) given to `--at`.
@@ -29,11 +29,12 @@ fn read(dir: &Path) -> Result<RunData, Failure> {
     RunData::read(dir).map_err(|e| Failure::BadInput(e.into()))
 }
 
-fn plot_failure(e: PlotError) -> Failure {
+pub(crate) fn plot_failure(e: PlotError) -> Failure {
     match e {
         PlotError::TimeOutside { .. }
         | PlotError::InstantCount(_)
         | PlotError::RunCount(_)
+        | PlotError::Animation(_)
         | PlotError::DifferentScenes { .. } => Failure::BadInput(e.into()),
         // The output path is taken by something that is not a file.
         PlotError::Io { ref error, .. } if error.kind() == std::io::ErrorKind::AlreadyExists => {
@@ -147,9 +148,59 @@ pub fn view(dir: &Path, out: Option<PathBuf>, force: bool, quiet: bool) -> Resul
     Ok(())
 }
 
+/// `skyrelay animate`: the top view over time, as a GIF or (through
+/// ffmpeg) an MP4.
+pub fn animate(
+    dir: &Path,
+    out: Option<PathBuf>,
+    (fps, speed): (f64, f64),
+    force: bool,
+    quiet: bool,
+) -> Result<(), Failure> {
+    let run = read(dir)?;
+    let path = out.unwrap_or_else(|| dir.join(ANIMATIONS[0]));
+    let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let mp4 = match extension.as_deref() {
+        Some("gif") => false,
+        Some("mp4") => true,
+        _ => {
+            return Err(Failure::BadInput(anyhow::anyhow!(
+                "{}: expected a .gif or .mp4 file name (the extension picks the format)",
+                path.display()
+            )));
+        }
+    };
+    check_free(std::slice::from_ref(&path), force)?;
+    let started = std::time::Instant::now();
+    let (frames, bytes) = if mp4 {
+        video::write_mp4(&run, &path, fps, speed)?
+    } else {
+        let stats = animate::write_gif(&run, &path, fps, speed).map_err(plot_failure)?;
+        (stats.frames, stats.bytes)
+    };
+    if !quiet {
+        let (w, h) = animate::frame_size(&run);
+        println!(
+            "wrote {} ({frames} frames of {w}x{h} px at {fps} fps, {speed}x real time, {:.1} MB, in {:.1} s)",
+            path.display(),
+            bytes as f64 / 1e6,
+            started.elapsed().as_secs_f64()
+        );
+    }
+    Ok(())
+}
+
+/// The file names of `animate`'s default output, and the figures a forced
+/// rerun removes.
+pub const ANIMATIONS: [&str; 2] = ["animation.gif", "animation.mp4"];
+
 /// The figures and replay of an earlier run that `dir` holds (a forced
 /// rerun removes them).
 pub fn existing_figures(dir: &Path) -> Vec<String> {
-    let names = PLOTS.iter().flat_map(|n| [format!("{n}.png"), format!("{n}.svg")]).chain(["replay.html".to_string()]);
+    let names = PLOTS
+        .iter()
+        .flat_map(|n| [format!("{n}.png"), format!("{n}.svg")])
+        .chain(["replay.html".to_string()])
+        .chain(ANIMATIONS.map(String::from));
     names.filter(|name| std::fs::symlink_metadata(dir.join(name)).is_ok()).collect()
 }

@@ -633,6 +633,55 @@ fn plot_overlays_several_runs_into_one_directory() {
     expect_bad(&["plot", "a", "c", "--out", "x"], "not a run of the same scene");
 }
 
+/// `animate`: a GIF by default, never over an existing file without
+/// --force; an MP4 through ffmpeg, with a clear message where there is none.
+#[test]
+fn animate_writes_a_gif_and_an_mp4_only_through_ffmpeg() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 2.0);
+    let out = skyrelay(tmp.path(), &["run", scenario.to_str().unwrap(), "--out", "r", "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let out = skyrelay(tmp.path(), &["animate", "r", "--fps", "2"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("5 frames"), "{}", text(&out.stdout));
+    let gif = std::fs::read(tmp.path().join("r/animation.gif")).unwrap();
+    assert!(gif.starts_with(b"GIF89a"));
+    let again = skyrelay(tmp.path(), &["animate", "r", "--fps", "2"]);
+    assert_eq!(again.status.code(), Some(2), "no silent overwrite");
+    assert!(text(&again.stderr).contains("--force"), "{}", text(&again.stderr));
+    for (args, needle) in [
+        (&["animate", "r", "--out", "a.avi"][..], "expected a .gif or .mp4"),
+        (&["animate", "r", "--fps", "0", "--out", "z.gif"][..], "--fps 0"),
+        (&["animate", "r", "--fps", "60", "--out", "z.gif"][..], "at most 50"),
+        (&["animate", "missing"][..], "not a run directory"),
+    ] {
+        let out = skyrelay(tmp.path(), args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out.stderr));
+        assert!(text(&out.stderr).contains(needle), "{args:?}: {}", text(&out.stderr));
+    }
+    // No ffmpeg on the PATH: a runtime failure that says what to do, and
+    // no file left behind.
+    let empty = tmp.path().join("empty-path");
+    std::fs::create_dir(&empty).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_skyrelay"))
+        .args(["animate", "r", "--fps", "2", "--out", "v.mp4"])
+        .current_dir(tmp.path())
+        .env("PATH", &empty)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("ffmpeg is not installed"), "{}", text(&out.stderr));
+    assert!(!tmp.path().join("v.mp4").exists());
+    assert!(names(tmp.path()).iter().all(|n| !n.contains("mp4")), "{:?}", names(tmp.path()));
+    // With ffmpeg (CI installs it): an MP4 file.
+    if Command::new("ffmpeg").arg("-version").output().is_ok_and(|o| o.status.success()) {
+        let out = skyrelay(tmp.path(), &["animate", "r", "--fps", "2", "--out", "v.mp4"]);
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        let mp4 = std::fs::read(tmp.path().join("v.mp4")).unwrap();
+        assert_eq!(&mp4[4..8], b"ftyp", "an MP4 container");
+    }
+}
+
 /// Plotting a missing, incomplete or damaged run directory is bad input:
 /// exit 2 and a message naming the file (and line and column).
 #[test]

@@ -53,7 +53,10 @@
   world.background = new T.Color(0xf4f5f7);
   const camera = new T.PerspectiveCamera(40, 1, span / 200, span * 50);
   camera.up.set(0, 0, 1);
-  camera.position.set(mid[0] + 0.75 * span, mid[1] - 1.15 * span, lo[2] + 1.05 * span);
+  // Seen from the south-east and above, towards a point low in the box.
+  const viewDir = new T.Vector3(0.75, -1.15, 1.05).normalize();
+  const aim = new T.Vector3(mid[0], mid[1], lo[2] + 0.2 * (hi[2] - lo[2]));
+  camera.position.copy(aim).addScaledVector(viewDir, 2 * span);
   world.add(new T.AmbientLight(0xffffff, 1.6));
   const sun = new T.DirectionalLight(0xffffff, 1.8);
   sun.position.set(mid[0] + span, mid[1] - 2 * span, lo[2] + 3 * span);
@@ -302,14 +305,46 @@
     renderer.setPixelRatio(window.devicePixelRatio || 1);
     view.appendChild(renderer.domElement);
     controls = new T.OrbitControls(camera, renderer.domElement);
-    controls.target.set(mid[0], mid[1], ground + 0.2 * (hi[2] - lo[2]));
+    controls.target.copy(aim);
     controls.update();
     controls.addEventListener("change", render);
+    controls.addEventListener("start", () => { framed = false; });
+  }
+  // Frames the whole workspace box at the view's aspect ratio: along the
+  // view direction, the camera backs off until every corner of the box
+  // projects inside the view with a 10 % margin (for a corner at offset v
+  // from the aim, distance >= v.dir + |v.right| / tan(half width) and
+  // >= v.dir + |v.up| / tan(half height)). Until the user moves the camera,
+  // every resize frames again; the "f" key frames on demand.
+  let framed = true;
+  function frameWorkspace() {
+    const tanV = 0.9 * Math.tan((camera.fov * Math.PI) / 360);
+    const tanH = tanV * camera.aspect;
+    const forward = viewDir.clone().negate();
+    const right = new T.Vector3().crossVectors(forward, camera.up).normalize();
+    const up = new T.Vector3().crossVectors(right, forward);
+    let distance = 0;
+    for (let k = 0; k < 8; k++) {
+      const corner = new T.Vector3(k & 1 ? hi[0] : lo[0], k & 2 ? hi[1] : lo[1], k & 4 ? hi[2] : lo[2]);
+      const v = corner.sub(aim);
+      const along = v.dot(viewDir);
+      distance = Math.max(distance, along + Math.abs(v.dot(right)) / tanH, along + Math.abs(v.dot(up)) / tanV);
+    }
+    camera.position.copy(aim).addScaledVector(viewDir, distance);
+    camera.far = Math.max(span * 50, 4 * distance);
+    camera.lookAt(aim);
+    camera.updateProjectionMatrix();
+    if (controls) {
+      controls.target.copy(aim);
+      controls.update();
+    }
+    framed = true;
   }
   function resize() {
     const w = view.clientWidth, h = view.clientHeight;
     camera.aspect = w / Math.max(h, 1);
     camera.updateProjectionMatrix();
+    if (framed) frameWorkspace();
     if (renderer) renderer.setSize(w, h);
     render();
   }
@@ -365,6 +400,9 @@
       setPlaying(!playing);
     } else if (e.key === "ArrowRight" || e.key === "ArrowLeft") {
       if (e.target !== slider) setFrame(current + (e.key === "ArrowRight" ? 1 : -1));
+    } else if (e.key === "f") {
+      frameWorkspace();
+      render();
     }
   });
 
@@ -374,6 +412,17 @@
   setFrame(start ? frameAt(Number(start[1])) : 0);
 
   // For scripts and tests: the state, and a way to move the timeline.
-  window.skyrelayReplay = { frames: frameCount, setFrame, frame: () => current, webgl: renderer !== null };
+  window.skyrelayReplay = {
+    frames: frameCount,
+    setFrame,
+    frame: () => current,
+    webgl: renderer !== null,
+    // Where the workspace box's corners fall in the view, in normalised
+    // device coordinates (-1 to 1 across the view when inside it).
+    cornersInView: () => [...Array(8).keys()].map((k) => {
+      const c = new T.Vector3(k & 1 ? hi[0] : lo[0], k & 2 ? hi[1] : lo[1], k & 4 ? hi[2] : lo[2]).project(camera);
+      return [c.x, c.y];
+    }),
+  };
   document.body.dataset.ready = "1";
 })();

@@ -10,6 +10,8 @@
 //! - [`series`]: `reward.png` (Figure 5 a) and `distances.png` (Figure 5 b).
 //! - [`curve`]: `learning-curve.png`, a learner's reward and connectivity
 //!   per episode beside a baseline router's.
+//! - [`animate`]: `animation.gif` (or frames for an MP4 encoder), the top
+//!   view over time.
 //! - [`replay`]: `replay.html`, one self-contained page with a 3-D scene,
 //!   timeline and playback (three.js, vendored and inlined).
 //!
@@ -28,6 +30,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod animate;
 pub mod curve;
 mod place;
 pub mod replay;
@@ -88,6 +91,9 @@ pub enum PlotError {
         /// What the backend said.
         message: String,
     },
+    /// An animation's timing or size cannot be made.
+    #[error("{0}")]
+    Animation(String),
     /// More runs than an overlay draws, or none.
     #[error("{0} runs given, expected 1 to {MAX_INSTANTS}")]
     RunCount(usize),
@@ -113,7 +119,7 @@ pub enum PlotError {
 
 impl PlotError {
     /// A failed atomic write of `path`, from the library's writer.
-    fn written(path: &Path, e: skyrelay::fsio::FileError) -> PlotError {
+    pub(crate) fn written(path: &Path, e: skyrelay::fsio::FileError) -> PlotError {
         PlotError::Io { path: path.to_path_buf(), error: e.error }
     }
 }

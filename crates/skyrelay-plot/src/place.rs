@@ -40,12 +40,13 @@ pub(crate) struct Placed {
 /// stays inside `frame` and overlaps neither a label placed before, nor
 /// any of `keep_clear` (the agents' bodies and markers). When nothing is
 /// free the least-overlapping far spot is taken, so every point gets a
-/// label. `gap` is the near ring's distance from a point to its label's
-/// box (px: the body's radius and a little). Deterministic.
-pub(crate) fn place_labels(points: &[DVec2], size: DVec2, gap: f64, keep_clear: &[PxBox], frame: PxBox) -> Vec<Placed> {
+/// label. Each point comes with its gap: the near ring's distance from
+/// the point to its label's box (px: the body's radius and a little).
+/// Deterministic.
+pub(crate) fn place_labels(points: &[(DVec2, f64)], size: DVec2, keep_clear: &[PxBox], frame: PxBox) -> Vec<Placed> {
     let mut taken: Vec<PxBox> = Vec::with_capacity(points.len());
     let mut out = Vec::with_capacity(points.len());
-    for &p in points {
+    for &(p, gap) in points {
         let mut best: Option<(usize, Placed, PxBox)> = None;
         'rings: for (ring, leader) in [(1.0, false), (2.2, true), (3.6, true)] {
             for k in 0..8 {
@@ -117,7 +118,7 @@ mod tests {
 
     #[test]
     fn a_lone_label_sits_up_and_right_without_a_leader() {
-        let placed = place_labels(&[DVec2::new(300.0, 300.0)], DVec2::new(10.0, 16.0), 8.0, &[], frame());
+        let placed = place_labels(&[(DVec2::new(300.0, 300.0), 8.0)], DVec2::new(10.0, 16.0), &[], frame());
         assert!(!placed[0].leader);
         assert!(placed[0].offset.x > 0.0 && placed[0].offset.y < 0.0, "{:?}", placed[0]);
     }
@@ -129,7 +130,7 @@ mod tests {
             (0..12).map(|k| DVec2::new(300.0 + 6.0 * (k % 4) as f64, 300.0 + 6.0 * (k / 4) as f64)).collect();
         let bodies: Vec<PxBox> = points.iter().map(|&p| PxBox::centred(p, DVec2::splat(10.0))).collect();
         let size = DVec2::new(16.0, 16.0);
-        let placed = place_labels(&points, size, 7.0, &bodies, frame());
+        let placed = place_labels(&points.iter().map(|&p| (p, 7.0)).collect::<Vec<_>>(), size, &bodies, frame());
         let boxes: Vec<PxBox> = points.iter().zip(&placed).map(|(&p, l)| PxBox::centred(p + l.offset, size)).collect();
         for (a, ba) in boxes.iter().enumerate() {
             assert!(bodies.iter().all(|b| !b.overlaps(ba)), "label {a} covers a body");
@@ -142,7 +143,7 @@ mod tests {
 
     #[test]
     fn labels_stay_inside_the_frame() {
-        let placed = place_labels(&[DVec2::new(598.0, 2.0)], DVec2::new(10.0, 16.0), 8.0, &[], frame());
+        let placed = place_labels(&[(DVec2::new(598.0, 2.0), 8.0)], DVec2::new(10.0, 16.0), &[], frame());
         let b = PxBox::centred(DVec2::new(598.0, 2.0) + placed[0].offset, DVec2::new(10.0, 16.0));
         assert!(b.inside(&frame()), "{b:?}");
     }

@@ -319,8 +319,10 @@ fn sensor_labels<DB: DrawingBackend>(
     let widest = labels.last().map_or(Ok((8, 14)), |l| area.estimate_text_size(l, &style)).or_text()?;
     let size = DVec2::new(f64::from(widest.0) + 2.0, f64::from(widest.1));
     let at: Vec<DVec2> = tr.sensors.iter().map(|s| px(s.x[k], s.y[k])).collect();
+    // A sensor's body, and the ring round it when it is not covered.
+    let reach: Vec<f64> = tr.sensors.iter().map(|s| if s.covered[k] { body_px + 2.0 } else { body_px + 9.0 }).collect();
     let mut keep_clear: Vec<place::PxBox> =
-        at.iter().map(|&p| place::PxBox::centred(p, DVec2::splat(2.0 * body_px + 4.0))).collect();
+        at.iter().zip(&reach).map(|(&p, r)| place::PxBox::centred(p, DVec2::splat(2.0 * r))).collect();
     for t in &run.scene.targets {
         let outline = t.footprint.outline(16);
         let c = outline.iter().copied().sum::<DVec2>() / outline.len() as f64;
@@ -334,7 +336,8 @@ fn sensor_labels<DB: DrawingBackend>(
         min: DVec2::new(f64::from(xs.start), f64::from(ys.start)),
         max: DVec2::new(f64::from(xs.end), f64::from(ys.end)),
     };
-    let placed = place::place_labels(&at, size, body_px + 4.0, &keep_clear, frame);
+    let points: Vec<(DVec2, f64)> = at.iter().zip(&reach).map(|(&p, r)| (p, r + 2.0)).collect();
+    let placed = place::place_labels(&points, size, &keep_clear, frame);
     // Drawn in pixels from the plotting area's corner.
     let pixels = area.strip_coord_spec();
     let to = |v: DVec2| ((v.x - frame.min.x).round() as i32, (v.y - frame.min.y).round() as i32);

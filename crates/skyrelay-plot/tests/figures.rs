@@ -144,6 +144,75 @@ fn overlays_draw_several_runs_of_one_scene_on_one_figure_set() {
 }
 
 #[test]
+fn the_animation_is_a_gif_whose_frames_follow_the_run() {
+    use skyrelay_plot::animate;
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = run("paper.toml", 3.0, &tmp.path().join("paper"));
+    let times = animate::frame_times(&paper, 2.5, 1.25).unwrap();
+    assert_eq!(times.len(), 7, "0, 0.5, ..., 3 s: {times:?}");
+    assert_eq!((times[0], *times.last().unwrap()), (0.0, 3.0));
+    let path = tmp.path().join("a.gif");
+    let stats = animate::write_gif(&paper, &path, 2.5, 1.25).unwrap();
+    assert_eq!(stats.frames, 7);
+    assert_eq!(stats.size, animate::frame_size(&paper));
+    let bytes = std::fs::read(&path).unwrap();
+    assert!(bytes.starts_with(b"GIF89a"));
+    assert_eq!(stats.bytes, bytes.len() as u64);
+
+    // Decoded with the crate's own decoder, composed frame over frame: the
+    // first and last pictures differ, each frame waits 1/2.5 s (the last
+    // holds 2 s more), and the composed last frame is the top view at 3 s
+    // up to the palette.
+    let mut options = gif::DecodeOptions::new();
+    options.set_color_output(gif::ColorOutput::RGBA);
+    let mut decoder = options.read_info(std::fs::File::open(&path).unwrap()).unwrap();
+    let (w, h) = (decoder.width() as usize, decoder.height() as usize);
+    let mut canvas = vec![0u8; w * h * 4];
+    let mut pictures = Vec::new();
+    let mut delays = Vec::new();
+    while let Some(frame) = decoder.read_next_frame().unwrap() {
+        delays.push(frame.delay);
+        for y in 0..frame.height as usize {
+            for x in 0..frame.width as usize {
+                let src = &frame.buffer[4 * (y * frame.width as usize + x)..][..4];
+                if src[3] != 0 {
+                    let at = 4 * ((y + frame.top as usize) * w + x + frame.left as usize);
+                    canvas[at..at + 4].copy_from_slice(src);
+                }
+            }
+        }
+        pictures.push(canvas.clone());
+    }
+    assert_eq!(pictures.len(), 7);
+    assert!(delays[..6].iter().all(|&d| d == 40) && delays[6] == 240, "{delays:?}");
+    let changed = |a: &[u8], b: &[u8]| a.chunks(4).zip(b.chunks(4)).filter(|(p, q)| p != q).count();
+    assert!(changed(&pictures[0], &pictures[6]) > 1000, "the run moves");
+    assert!(pictures.windows(2).all(|p| changed(&p[0], &p[1]) > 0), "every frame shows a new instant");
+    plot_run(&paper, &[3.0], Format::Png).unwrap();
+    let still = decode(&paper.dir.join("top.png"));
+    assert_eq!((still.width as usize, still.height as usize), (w, h));
+    let off = still
+        .rgb
+        .chunks(3)
+        .zip(pictures[6].chunks(4))
+        .filter(|(p, q)| (0..3).any(|c| (i32::from(p[c]) - i32::from(q[c])).abs() > 24))
+        .count();
+    assert!((off as f64) < 0.002 * (w * h) as f64, "{off} pixels off the still figure");
+
+    // Byte-identical when written again.
+    let again = tmp.path().join("b.gif");
+    animate::write_gif(&paper, &again, 2.5, 1.25).unwrap();
+    assert_eq!(std::fs::read(&again).unwrap(), bytes);
+    // Bad timing is refused.
+    for (fps, speed, needle) in
+        [(0.0, 1.0, "--fps"), (10.0, -1.0, "--speed"), (60.0, 1.0, "at most 50"), (50.0, 0.00001, "frames")]
+    {
+        let e = animate::write_gif(&paper, &again, fps, speed).unwrap_err().to_string();
+        assert!(e.contains(needle), "{fps} {speed}: {e}");
+    }
+}
+
+#[test]
 fn the_instants_change_the_views() {
     let tmp = tempfile::tempdir().unwrap();
     let paper = run("paper.toml", 30.0, &tmp.path().join("paper"));
