@@ -11,7 +11,7 @@ use std::path::Path;
 /// Pixel size of the figure.
 pub const SIZE: (u32, u32) = (1300, 900);
 /// The legend column on the right (px).
-const LEGEND_W: u32 = 300;
+const LEGEND_W: u32 = 360;
 
 /// One episode of a learning curve.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -77,7 +77,7 @@ fn draw<DB: DrawingBackend>(
     root.fill(&WHITE).or_text()?;
     let (w, _) = root.dim_in_pixel();
     let (plot, legend_area) = root.split_horizontally(w - LEGEND_W);
-    let plot = plot.titled(title, text(24, style::INK)).or_text()?;
+    let plot = plot.titled(title, text(style::TITLE, style::INK)).or_text()?;
     let (top, bottom) = plot.split_vertically(plot.dim_in_pixel().1 / 2);
     let win = window(points.len());
     let reward: Vec<f64> = points.iter().map(|p| p.reward).collect();
@@ -110,8 +110,8 @@ fn panel<DB: DrawingBackend>(
     let pad = 0.05 * (hi - lo);
     let mut chart = ChartBuilder::on(area)
         .margin(20)
-        .x_label_area_size(50)
-        .y_label_area_size(80)
+        .x_label_area_size(64)
+        .y_label_area_size(100)
         .build_cartesian_2d(x0..x1, lo - pad..hi + pad)
         .or_text()?;
     style::line_plot_mesh(&mut chart, "episode", y_desc)?;

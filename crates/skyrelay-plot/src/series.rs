@@ -12,9 +12,9 @@ use plotters::prelude::*;
 use skyrelay::rundir::{RunData, Trajectory};
 
 /// Pixel size of both plots.
-pub const SIZE: (u32, u32) = (1300, 650);
+pub const SIZE: (u32, u32) = (1300, 680);
 /// The legend column on the right (px).
-const LEGEND_W: u32 = 280;
+const LEGEND_W: u32 = 360;
 /// A line keeps its minimum and maximum within each of this many time
 /// buckets (so short spikes stay visible); below twice as many rows every
 /// row is drawn.
@@ -84,10 +84,10 @@ fn time_axes<'a, DB: DrawingBackend>(
     y_range: std::ops::Range<f64>,
 ) -> Result<Chart<'a, DB>, String> {
     let mut chart = ChartBuilder::on(area)
-        .caption(title, text(24, style::INK))
+        .caption(title, text(style::TITLE, style::INK))
         .margin(20)
-        .x_label_area_size(55)
-        .y_label_area_size(80)
+        .x_label_area_size(66)
+        .y_label_area_size(100)
         .build_cartesian_2d(t0..t1.max(t0 + 1e-9), y_range)
         .or_text()?;
     style::line_plot_mesh(&mut chart, "time t (s)", y_desc)?;
@@ -131,7 +131,8 @@ fn target_markers<DB: DrawingBackend>(
         .or_text()?;
     chart
         .draw_series(times.iter().map(|&(j, t)| {
-            EmptyElement::at((t, y_range.end)) + Text::new(format!("T{j} {t:.2} s"), (5, 6), text(14, style::INK))
+            EmptyElement::at((t, y_range.end))
+                + Text::new(format!("T{j} {t:.2} s"), (5, 6), text(style::NOTE, style::INK))
         }))
         .or_text()?;
     if !times.is_empty() {

@@ -81,7 +81,7 @@ impl crate::Painter for SweepPainter<'_> {
         root.fill(&WHITE).or_text()?;
         let (w, _) = root.dim_in_pixel();
         let (plot, legend_area) = root.split_horizontally(w - LEGEND_W);
-        let plot = plot.titled(&f.title, text(24, style::INK)).or_text()?;
+        let plot = plot.titled(&f.title, text(style::TITLE, style::INK)).or_text()?;
         let rows = f.panels.len().div_ceil(2).max(1);
         let areas = plot.split_evenly((rows, 2));
         for (panel, area) in f.panels.iter().zip(&areas) {
@@ -114,8 +114,8 @@ fn sweep_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &SweepFigur
     let (y0, y1) = y_range(panel.bands.iter().flat_map(|b| b.points.iter().flat_map(|p| [p.0, p.1, p.2])));
     let mut chart = ChartBuilder::on(area)
         .margin(15)
-        .x_label_area_size(50)
-        .y_label_area_size(80)
+        .x_label_area_size(64)
+        .y_label_area_size(100)
         .build_cartesian_2d(x0..x1, y0..y1)
         .or_text()?;
     match &f.x {
@@ -128,8 +128,8 @@ fn sweep_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &SweepFigur
                 .y_desc(panel.metric.as_str())
                 .x_labels(labels.len().max(2))
                 .x_label_formatter(&|x| category(&labels, *x))
-                .label_style(text(15, style::INK))
-                .axis_desc_style(text(17, style::INK))
+                .label_style(text(style::TICK, style::INK))
+                .axis_desc_style(text(style::AXIS, style::INK))
                 .max_light_lines(2)
                 .light_line_style(RGBColor(240, 240, 240))
                 .bold_line_style(RGBColor(220, 220, 220))
@@ -194,7 +194,7 @@ pub fn quantile(v: &[f64], q: f64) -> f64 {
 impl crate::Painter for DistributionPainter<'_> {
     fn paint<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         root.fill(&WHITE).or_text()?;
-        let plot = root.titled(self.title, text(24, style::INK)).or_text()?;
+        let plot = root.titled(self.title, text(style::TITLE, style::INK)).or_text()?;
         let areas = plot.split_evenly((1, self.panels.len().max(1)));
         for ((metric, routers), area) in self.panels.iter().zip(&areas) {
             let (y0, y1) = y_range(routers.iter().flat_map(|r| r.values.iter().copied()));
@@ -202,8 +202,8 @@ impl crate::Painter for DistributionPainter<'_> {
             let names: Vec<String> = routers.iter().map(|r| r.label.clone()).collect();
             let mut chart = ChartBuilder::on(area)
                 .margin(15)
-                .x_label_area_size(50)
-                .y_label_area_size(80)
+                .x_label_area_size(64)
+                .y_label_area_size(100)
                 .build_cartesian_2d(-0.6..(n as f64 - 0.4), y0..y1)
                 .or_text()?;
             chart
@@ -211,8 +211,8 @@ impl crate::Painter for DistributionPainter<'_> {
                 .y_desc(metric.as_str())
                 .x_labels(n.max(2))
                 .x_label_formatter(&|x| category(&names, *x))
-                .label_style(text(15, style::INK))
-                .axis_desc_style(text(17, style::INK))
+                .label_style(text(style::TICK, style::INK))
+                .axis_desc_style(text(style::AXIS, style::INK))
                 .disable_x_mesh()
                 .max_light_lines(2)
                 .light_line_style(RGBColor(240, 240, 240))

@@ -24,6 +24,24 @@ pub fn register_font() {
     });
 }
 
+/// Text sizes (px) of every figure. The line box of a size-`s` text is `s`
+/// px high; sizes are set for print: in a 1000 px wide figure printed a
+/// column wide (85 mm), [`TICK`] is 4.6 pt; the two-panel top view printed
+/// full width (170 mm) has its ticks at 5.6 pt and its titles at 7.6 pt.
+pub const TITLE: u32 = 26;
+/// A panel's title (the state line of the top and 3-D views).
+pub const PANEL_TITLE: u32 = 21;
+/// An axis's description ("time t (s)").
+pub const AXIS: u32 = 21;
+/// Tick labels.
+pub const TICK: u32 = 19;
+/// Legend entries.
+pub const LEGEND: u32 = 19;
+/// Labels inside a plot: T1, base, sensor numbers, target times.
+pub const NOTE: u32 = 17;
+/// A legend's row height (px).
+const LEGEND_ROW: i32 = 30;
+
 /// Labelled ticks per axis (plotters' default, written out so the labels'
 /// decimals can be computed from the same ticks).
 pub const TICKS: usize = 10;
@@ -66,8 +84,8 @@ pub fn line_plot_mesh<DB: DrawingBackend>(
         .y_labels(TICKS)
         .x_label_formatter(&|v| tick_label(*v, dx))
         .y_label_formatter(&|v| tick_label(*v, dy))
-        .label_style(text(15, INK))
-        .axis_desc_style(text(17, INK))
+        .label_style(text(TICK, INK))
+        .axis_desc_style(text(AXIS, INK))
         .max_light_lines(2)
         .light_line_style(RGBColor(240, 240, 240))
         .bold_line_style(RGBColor(220, 220, 220))
@@ -170,10 +188,9 @@ pub enum Swatch {
 
 /// Draws a legend: one swatch and label a row, from the top of `area`.
 pub fn legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str, entries: &[(Swatch, String)]) -> Drawn {
-    let row = 26;
-    area.draw(&Text::new(title.to_string(), (10, 12), text(18, INK))).or_text()?;
+    area.draw(&Text::new(title.to_string(), (10, 10), text(PANEL_TITLE, INK))).or_text()?;
     for (k, (swatch, label)) in entries.iter().enumerate() {
-        let y = 48 + row * k as i32;
+        let y = 56 + LEGEND_ROW * k as i32;
         match *swatch {
             Swatch::Line(c, w) => {
                 area.draw(&PathElement::new(vec![(12, y), (42, y)], c.stroke_width(w))).or_text()?;
@@ -185,7 +202,7 @@ pub fn legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str, en
             Swatch::Ring(c) => area.draw(&Circle::new((27, y), 8, c.stroke_width(3))).or_text()?,
             Swatch::Square(c) => area.draw(&Rectangle::new([(21, y - 6), (33, y + 6)], c.filled())).or_text()?,
         }
-        area.draw(&Text::new(label.clone(), (52, y - 9), fitted(area, label, 15, area.dim_in_pixel().0 - 56)?))
+        area.draw(&Text::new(label.clone(), (52, y - 10), fitted(area, label, LEGEND, area.dim_in_pixel().0 - 56)?))
             .or_text()?;
     }
     Ok(())
@@ -222,9 +239,9 @@ pub fn sensor_entries(sensors: usize, max: usize, what: &str) -> Vec<(Swatch, St
 pub type Area<DB> = DrawingArea<DB, Shift>;
 
 /// Width of the legend column of the panel figures (px).
-pub const LEGEND_W: u32 = 300;
+pub const LEGEND_W: u32 = 360;
 /// Height of a panel figure's title band (px).
-pub const HEADER_H: u32 = 50;
+pub const HEADER_H: u32 = 54;
 
 /// The title of a figure of one run: "`what` of run "NAME" (ROUTER router,
 /// N sensors)".
@@ -244,7 +261,7 @@ pub fn panel_figure<DB: DrawingBackend>(
     let (w, _) = root.dim_in_pixel();
     let (body, legend) = root.split_horizontally(w - LEGEND_W);
     let (header, panels) = body.split_vertically(HEADER_H);
-    header.draw(&Text::new(title.to_string(), (20, 14), text(24, INK))).or_text()?;
+    header.draw(&Text::new(title.to_string(), (20, 14), text(TITLE, INK))).or_text()?;
     Ok((panels, legend.margin(HEADER_H, 0, 0, 0)))
 }
 

@@ -17,12 +17,12 @@ use skyrelay::rundir::RunData;
 use skyrelay::scene::{Footprint, Scene};
 
 /// A panel's title band, axis label areas and margin (px).
-const PANEL_TITLE_H: u32 = 40;
-const X_LABELS_H: u32 = 50;
-const Y_LABELS_W: u32 = 70;
+const PANEL_TITLE_H: u32 = 46;
+const X_LABELS_H: u32 = 62;
+const Y_LABELS_W: u32 = 86;
 const MARGIN: u32 = 15;
 /// The longer side of a panel's plotting area (px).
-const PLOT_SIDE: f64 = 600.0;
+const PLOT_SIDE: f64 = 560.0;
 /// At most this many points of a trajectory are drawn (decimated by stride;
 /// the data is not).
 pub(crate) const MAX_TRACK_POINTS: usize = 4000;
@@ -88,7 +88,7 @@ fn legend_entries(run: &RunData) -> Vec<(Swatch, String)> {
 pub fn size(run: &RunData, instants: usize) -> (u32, u32) {
     let (pw, ph) = panel_size(&run.scene);
     let (rows, cols) = grid(instants);
-    let legend_h = 60 + 26 * legend_entries(run).len() as u32;
+    let legend_h = 70 + 30 * legend_entries(run).len() as u32;
     (cols as u32 * pw + LEGEND_W, (HEADER_H + rows as u32 * ph).max(legend_h))
 }
 
@@ -179,7 +179,9 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
     let scene = &run.scene;
     let tr = &run.trajectory;
     let (title_area, plot) = area.split_vertically(PANEL_TITLE_H);
-    title_area.draw(&Text::new(title.to_string(), (Y_LABELS_W as i32, 12), text(18, style::INK))).or_text()?;
+    title_area
+        .draw(&Text::new(title.to_string(), (Y_LABELS_W as i32, 12), text(style::PANEL_TITLE, style::INK)))
+        .or_text()?;
     let (xr, yr) = ranges(scene);
     let scale = f64::from(plot_area(scene).0) / (xr.end - xr.start); // px per m
     let (dx, dy) = (style::tick_decimals(xr.clone()), style::tick_decimals(yr.clone()));
@@ -197,8 +199,8 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
         .y_labels(style::TICKS)
         .x_label_formatter(&|v| style::tick_label(*v, dx))
         .y_label_formatter(&|v| style::tick_label(*v, dy))
-        .label_style(text(14, style::INK))
-        .axis_desc_style(text(16, style::INK))
+        .label_style(text(style::TICK, style::INK))
+        .axis_desc_style(text(style::AXIS, style::INK))
         .max_light_lines(1)
         .light_line_style(RGBColor(235, 235, 235))
         .bold_line_style(RGBColor(215, 215, 215))
@@ -220,7 +222,7 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
         chart.draw_series([PathElement::new(closed(pts), style::INK.stroke_width(1))]).or_text()?;
         let c = outline.iter().copied().sum::<DVec2>() / outline.len() as f64;
         chart
-            .draw_series([Text::new(format!("T{}", j + 1), (c.x, c.y), text(14, style::INK).pos(centered()))])
+            .draw_series([Text::new(format!("T{}", j + 1), (c.x, c.y), text(style::NOTE, style::INK).pos(centered()))])
             .or_text()?;
     }
 
@@ -276,7 +278,7 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
     chart
         .draw_series([EmptyElement::at(base)
             + Rectangle::new([(-7, -7), (7, 7)], style::BASE.filled())
-            + Text::new("base", (10, -20), text(14, style::INK))])
+            + Text::new("base", (10, -24), text(style::NOTE, style::INK))])
         .or_text()?;
     router_marker(chart.plotting_area(), (router.x, router.y), 0.55)?;
 
@@ -314,7 +316,7 @@ fn sensor_labels<DB: DrawingBackend>(
         DVec2::new(f64::from(u), f64::from(v))
     };
     let area = chart.plotting_area();
-    let style = text(14, style::INK);
+    let style = text(style::NOTE, style::INK);
     let labels: Vec<String> = (1..=tr.sensors.len()).map(|i| i.to_string()).collect();
     let widest = labels.last().map_or(Ok((8, 14)), |l| area.estimate_text_size(l, &style)).or_text()?;
     let size = DVec2::new(f64::from(widest.0) + 2.0, f64::from(widest.1));
@@ -326,11 +328,11 @@ fn sensor_labels<DB: DrawingBackend>(
     for t in &run.scene.targets {
         let outline = t.footprint.outline(16);
         let c = outline.iter().copied().sum::<DVec2>() / outline.len() as f64;
-        keep_clear.push(place::PxBox::centred(px(c.x, c.y), DVec2::new(22.0, 16.0)));
+        keep_clear.push(place::PxBox::centred(px(c.x, c.y), DVec2::new(26.0, 18.0)));
     }
     keep_clear.push(place::PxBox::centred(px(router.x, router.y), DVec2::splat(34.0)));
     let base = px(run.scene.base_station[0], run.scene.base_station[1]);
-    keep_clear.push(place::PxBox { min: base - DVec2::new(8.0, 22.0), max: base + DVec2::new(44.0, 8.0) });
+    keep_clear.push(place::PxBox { min: base - DVec2::new(8.0, 26.0), max: base + DVec2::new(52.0, 8.0) });
     let (xs, ys) = area.get_pixel_range();
     let frame = place::PxBox {
         min: DVec2::new(f64::from(xs.start), f64::from(ys.start)),

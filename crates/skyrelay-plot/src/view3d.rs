@@ -8,6 +8,7 @@
 //! back to front with back faces culled (painter's algorithm), which is
 //! exact for the convex, disjoint prisms a scenario holds.
 
+use crate::place::{PxBox, place_labels};
 use crate::style::{self, HEADER_H, LEGEND_W, Swatch, sensor, text};
 use crate::top::{disc, fov_sector, router_marker, state_line, track_rows};
 use crate::{Drawn, OrText};
@@ -19,9 +20,9 @@ use skyrelay::rundir::RunData;
 use skyrelay::scene::{Scene, ScenePrism};
 
 /// One panel (px).
-const PANEL: (u32, u32) = (760, 640);
+const PANEL: (u32, u32) = (760, 660);
 /// Title band of a panel (px).
-const PANEL_TITLE_H: u32 = 36;
+const PANEL_TITLE_H: u32 = 42;
 /// Panels per row.
 const COLUMNS: usize = 3;
 /// Direction from the scene to the camera: from the south-east and above,
@@ -66,7 +67,7 @@ impl Camera {
         let min = corners.iter().fold(DVec2::MAX, |a, &b| a.min(b));
         let max = corners.iter().fold(DVec2::MIN, |a, &b| a.max(b));
         // Leave room for the tick labels (px).
-        let margin = 70.0;
+        let margin = 80.0;
         let scale =
             ((f64::from(w) - 2.0 * margin) / (max.x - min.x)).min((f64::from(h) - 2.0 * margin) / (max.y - min.y));
         camera.scale = scale;
@@ -126,7 +127,7 @@ pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, at
         let area = panels.clone().shrink((c * PANEL.0, r * ph), (PANEL.0, ph));
         let (title, scene_area) = area.split_vertically(PANEL_TITLE_H);
         let k = run.trajectory.row_at(t);
-        title.draw(&Text::new(state_line(run, k), (20, 8), text(18, style::INK))).or_text()?;
+        title.draw(&Text::new(state_line(run, k), (20, 8), text(style::PANEL_TITLE, style::INK))).or_text()?;
         panel(&scene_area, run, k)?;
     }
     style::legend(&legend, "Legend", &legend_entries(run))
@@ -176,7 +177,7 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
     let near_y = if cam.eye.y < 0.5 * (lo.y + hi.y) { lo.y } else { hi.y };
     let near_x = if cam.eye.x > 0.5 * (lo.x + hi.x) { hi.x } else { lo.x };
     let far_x = lo.x + hi.x - near_x;
-    let label = text(13, style::INK);
+    let label = text(style::NOTE, style::INK);
     let outward_y = near_y + (near_y - 0.5 * (lo.y + hi.y)) * 0.12;
     let outward_x = near_x + (near_x - 0.5 * (lo.x + hi.x)) * 0.12;
     for x in ticks(lo.x, hi.x, step) {
@@ -187,7 +188,7 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
         let p = at(outward_x, y, ground);
         area.draw(&Text::new(tick_label(y, step), p, label.pos(Pos::new(HPos::Center, VPos::Center)))).or_text()?;
     }
-    let desc = text(16, style::INK).pos(Pos::new(HPos::Center, VPos::Center));
+    let desc = text(style::AXIS, style::INK).pos(Pos::new(HPos::Center, VPos::Center));
     let mid = 0.5 * (lo + hi);
     area.draw(&Text::new("x (m)", at(mid.x, near_y + (near_y - mid.y) * 0.3, ground), desc.clone())).or_text()?;
     area.draw(&Text::new("y (m)", at(near_x + (near_x - mid.x) * 0.3, mid.y, ground), desc.clone())).or_text()?;
@@ -216,17 +217,22 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
     // On the ground: the coverage disk under the router, the sensors'
     // trajectories and fields of view.
     let router = DVec3::new(tr.router[0][k], tr.router[1][k], tr.router[2][k]);
-    let disk: Vec<(i32, i32)> =
-        disc(DVec2::new(router.x, router.y), scene.coverage_radius).iter().map(|p| at(p.x, p.y, ground)).collect();
+    // Clipped to the floor, as in the top view.
+    let on_floor = |shape: Vec<DVec2>| -> Vec<(i32, i32)> {
+        crate::place::clip_to_rect(&shape, lo.truncate(), hi.truncate()).iter().map(|p| at(p.x, p.y, ground)).collect()
+    };
+    let disk = on_floor(disc(DVec2::new(router.x, router.y), scene.coverage_radius));
     area.draw(&Polygon::new(disk.clone(), style::ROUTER.mix(0.07).filled())).or_text()?;
     let mut ring = disk;
-    ring.push(ring[0]);
+    if let Some(&first) = ring.first() {
+        ring.push(first);
+    }
     area.draw(&PathElement::new(ring, style::ROUTER.mix(0.5).stroke_width(1))).or_text()?;
     for (i, s) in tr.sensors.iter().enumerate() {
         let path: Vec<_> = track_rows(k).map(|r| at(s.x[r], s.y[r], ground)).collect();
         area.draw(&PathElement::new(path, sensor(i).mix(0.8).stroke_width(2))).or_text()?;
-        let sector = fov_sector(DVec2::new(s.x[k], s.y[k]), s.theta[k], scene.fov_range, scene.fov_half_angle);
-        let sector: Vec<_> = sector.iter().map(|p| at(p.x, p.y, ground)).collect();
+        let sector =
+            on_floor(fov_sector(DVec2::new(s.x[k], s.y[k]), s.theta[k], scene.fov_range, scene.fov_half_angle));
         area.draw(&Polygon::new(sector, sensor(i).mix(0.18).filled())).or_text()?;
     }
 
@@ -264,19 +270,13 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
                 if !s.covered[k] {
                     area.draw(&Circle::new(p, body_px + 6, style::UNCOVERED.stroke_width(3))).or_text()?;
                 }
-                area.draw(&Text::new(
-                    (i + 1).to_string(),
-                    (p.0 + body_px + 2, p.1 - body_px - 12),
-                    text(14, style::INK),
-                ))
-                .or_text()?;
             }
             Item::Base => {
                 let (foot, head) = (at(base.x, base.y, base.z), at(base.x, base.y, base.z + 0.15 * (hi.z - lo.z)));
                 area.draw(&PathElement::new(vec![foot, head], style::BASE.stroke_width(3))).or_text()?;
                 area.draw(&Rectangle::new([(head.0 - 6, head.1 - 6), (head.0 + 6, head.1 + 6)], style::BASE.filled()))
                     .or_text()?;
-                area.draw(&Text::new("base", (head.0 + 10, head.1 - 8), text(14, style::INK))).or_text()?;
+                area.draw(&Text::new("base", (head.0 + 10, head.1 - 10), text(style::NOTE, style::INK))).or_text()?;
             }
         }
     }
@@ -299,6 +299,30 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
     }
     area.draw(&PathElement::new(vec![r_px, cam.px(base)], style::LINK.stroke_width(3))).or_text()?;
     router_marker(area, r_px, 0.75)?;
+
+    // The sensors' numbers, clear of each other, the sensors and the router.
+    let px = |p: (i32, i32)| DVec2::new(f64::from(p.0), f64::from(p.1));
+    let at_sensor: Vec<DVec2> = tr.sensors.iter().map(|s| px(at(s.x[k], s.y[k], ground))).collect();
+    let reach = f64::from(body_px) + 4.0;
+    let mut keep_clear: Vec<PxBox> = at_sensor.iter().map(|&p| PxBox::centred(p, DVec2::splat(2.0 * reach))).collect();
+    keep_clear.push(PxBox::centred(px(r_px), DVec2::splat(34.0)));
+    let style = text(style::NOTE, style::INK);
+    let widest = area.estimate_text_size(&tr.sensors.len().to_string(), &style).or_text()?;
+    let size = DVec2::new(f64::from(widest.0) + 2.0, f64::from(widest.1));
+    let frame = PxBox { min: DVec2::ZERO, max: DVec2::new(f64::from(w), f64::from(h)) };
+    let points: Vec<(DVec2, f64)> = at_sensor.iter().map(|&p| (p, reach + 2.0)).collect();
+    let placed = place_labels(&points, size, &keep_clear, frame);
+    let centre = Pos::new(HPos::Center, VPos::Center);
+    for (i, (&p, spot)) in at_sensor.iter().zip(&placed).enumerate() {
+        let to = |v: DVec2| (v.x.round() as i32, v.y.round() as i32);
+        if spot.leader {
+            let dir = spot.offset.normalize_or_zero();
+            let into_box = 0.5 * (size.x * dir.x.abs() + size.y * dir.y.abs());
+            let ends = vec![to(p + dir * reach), to(p + spot.offset - dir * into_box)];
+            area.draw(&PathElement::new(ends, style::INK.mix(0.7).stroke_width(1))).or_text()?;
+        }
+        area.draw(&Text::new((i + 1).to_string(), to(p + spot.offset), style.pos(centre))).or_text()?;
+    }
     Ok(())
 }
 

@@ -199,9 +199,10 @@ fn the_animation_is_a_gif_whose_frames_follow_the_run() {
         .count();
     assert!((off as f64) < 0.002 * (w * h) as f64, "{off} pixels off the still figure");
 
-    // Byte-identical when written again.
+    // Byte-identical when written again, on one thread as on several.
     let again = tmp.path().join("b.gif");
-    animate::write_gif(&paper, &again, 2.5, 1.25).unwrap();
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    one.install(|| animate::write_gif(&paper, &again, 2.5, 1.25)).unwrap();
     assert_eq!(std::fs::read(&again).unwrap(), bytes);
     // Bad timing is refused.
     for (fps, speed, needle) in
