@@ -68,6 +68,9 @@ the same axes, the legend naming each run's router.")]
         /// Image format.
         #[arg(long, value_enum, default_value_t = FormatArg::Png)]
         format: FormatArg,
+        /// Figure layout.
+        #[arg(long, value_enum, default_value_t = LayoutArg::Page)]
+        layout: LayoutArg,
         /// Replace figures that already exist.
         #[arg(long)]
         force: bool,
@@ -431,6 +434,24 @@ impl From<FormatArg> for skyrelay_plot::Format {
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
+enum LayoutArg {
+    /// Panels side by side, the legend on the right: a page or a screen.
+    Page,
+    /// Narrower panels one above another, the legend under them: to print
+    /// one journal column (85 mm) wide.
+    Column,
+}
+
+impl From<LayoutArg> for skyrelay_plot::Layout {
+    fn from(l: LayoutArg) -> Self {
+        match l {
+            LayoutArg::Page => skyrelay_plot::Layout::Page,
+            LayoutArg::Column => skyrelay_plot::Layout::Column,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
 enum IntegratorArg {
     /// Closed-form zero-order-hold solution (default).
     Exact,
@@ -463,8 +484,9 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => run(args),
         Command::Check { scenario, set } => check(&scenario, &set.set),
-        Command::Plot { run_dirs, out, at, format, force, quiet } => {
-            pictures::plot(&run_dirs, out.as_deref(), at, format.into(), force, quiet)
+        Command::Plot { run_dirs, out, at, format, layout, force, quiet } => {
+            let figures = pictures::Figures { format: format.into(), layout: layout.into(), force, quiet };
+            pictures::plot(&run_dirs, out.as_deref(), at, figures)
         }
         Command::View { run_dir, out, force, quiet } => pictures::view(&run_dir, out, force, quiet),
         Command::Animate { run_dir, out, fps, speed, force, quiet } => {
@@ -693,7 +715,13 @@ fn run(args: RunArgs) -> Result<(), Failure> {
         println!("  removed:     the earlier run's {}", stale.join(", "));
     }
     if args.plot {
-        pictures::plot(std::slice::from_ref(&out), None, None, skyrelay_plot::Format::Png, false, args.quiet)?;
+        let figures = pictures::Figures {
+            format: skyrelay_plot::Format::Png,
+            layout: skyrelay_plot::Layout::Page,
+            force: false,
+            quiet: args.quiet,
+        };
+        pictures::plot(std::slice::from_ref(&out), None, None, figures)?;
     }
     Ok(())
 }

@@ -3,7 +3,7 @@
 
 use crate::{Failure, video};
 use skyrelay::rundir::RunData;
-use skyrelay_plot::{Format, MAX_INSTANTS, OVERLAYS, PLOTS, PlotError, animate};
+use skyrelay_plot::{Format, Layout, MAX_INSTANTS, OVERLAYS, PLOTS, PlotError, animate};
 use std::path::{Path, PathBuf};
 
 /// Instants (s) given to `--at`.
@@ -62,16 +62,23 @@ fn check_free(paths: &[PathBuf], force: bool) -> Result<(), Failure> {
     )))
 }
 
+/// How `plot` draws and writes.
+#[derive(Debug, Clone, Copy)]
+pub struct Figures {
+    /// Image format.
+    pub format: Format,
+    /// Figure layout.
+    pub layout: Layout,
+    /// Replace figures that exist.
+    pub force: bool,
+    /// Print nothing on success.
+    pub quiet: bool,
+}
+
 /// `skyrelay plot`: one run's four figures into its directory (or `out`),
 /// or the overlay figures of several runs into `out`.
-pub fn plot(
-    dirs: &[PathBuf],
-    out: Option<&Path>,
-    at: Option<Instants>,
-    format: Format,
-    force: bool,
-    quiet: bool,
-) -> Result<(), Failure> {
+pub fn plot(dirs: &[PathBuf], out: Option<&Path>, at: Option<Instants>, figures: Figures) -> Result<(), Failure> {
+    let Figures { format, layout, force, quiet } = figures;
     let at = at.map(|Instants(at)| at).filter(|at| !at.is_empty());
     let written = match dirs {
         [dir] => {
@@ -81,7 +88,7 @@ pub fn plot(
             let out = prepare_out(out.unwrap_or(dir))?;
             let paths: Vec<PathBuf> = PLOTS.iter().map(|n| out.join(format!("{n}.{}", format.extension()))).collect();
             check_free(&paths, force)?;
-            let written = skyrelay_plot::plot_run_to(&run, &at, format, &out).map_err(plot_failure)?;
+            let written = skyrelay_plot::plot_run_to(&run, &at, format, &out, layout).map_err(plot_failure)?;
             (written, at)
         }
         _ => {
@@ -107,7 +114,7 @@ pub fn plot(
             let paths: Vec<PathBuf> =
                 OVERLAYS.iter().map(|n| out.join(format!("{n}.{}", format.extension()))).collect();
             check_free(&paths, force)?;
-            let written = skyrelay_plot::plot_runs(&runs, &out, t, format).map_err(plot_failure)?;
+            let written = skyrelay_plot::plot_runs(&runs, &out, t, format, layout).map_err(plot_failure)?;
             (written, vec![t])
         }
     };

@@ -613,6 +613,10 @@ fn plot_overlays_several_runs_into_one_directory() {
     assert_eq!(names(&tmp.path().join("figs/ab")), ["distances.png", "reward.png", "top.png"]);
     let again = skyrelay(tmp.path(), &["plot", "a", "b", "--out", "figs/ab"]);
     assert_eq!(again.status.code(), Some(2), "no silent overwrite");
+    let column =
+        skyrelay(tmp.path(), &["plot", "a", "b", "--out", "figs/col", "--layout", "column", "--format", "svg"]);
+    assert_eq!(column.status.code(), Some(0), "{}", text(&column.stderr));
+    assert_eq!(names(&tmp.path().join("figs/col")), ["distances.svg", "reward.svg", "top.svg"]);
     let one = skyrelay(tmp.path(), &["plot", "a", "--out", "figs/a", "--at", "2"]);
     assert_eq!(one.status.code(), Some(0), "{}", text(&one.stderr));
     assert_eq!(names(&tmp.path().join("figs/a")).len(), 4);

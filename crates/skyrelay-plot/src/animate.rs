@@ -75,7 +75,7 @@ fn draw_frame(run: &RunData, t: f64, rgb: &mut [u8]) -> Result<(), PlotError> {
     let size = frame_size(run);
     style::register_font();
     let root = Typeset::new(BitMapBackend::with_buffer(rgb, size)).into_drawing_area();
-    crate::top::draw(&root, run, &[t])
+    crate::top::draw(&root, run, &[t], crate::Layout::Page)
         .and_then(|()| root.present().or_text())
         .map_err(|message| PlotError::Draw { path: run.dir.join("(animation frame)"), message })
 }

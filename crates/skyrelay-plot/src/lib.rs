@@ -45,6 +45,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use skyrelay::rundir::RunData;
 use std::path::{Path, PathBuf};
+pub use style::Layout;
 use typeset::Typeset;
 
 /// Image file format of [`plot_run`].
@@ -162,16 +163,24 @@ pub fn check_instants(run: &RunData, at: &[f64]) -> Result<(), PlotError> {
 /// `view3d` at the instants `at` (s; 1 to [`MAX_INSTANTS`] of them, inside
 /// the run). Returns the paths written.
 pub fn plot_run(run: &RunData, at: &[f64], format: Format) -> Result<Vec<PathBuf>, PlotError> {
-    plot_run_to(run, at, format, &run.dir)
+    plot_run_to(run, at, format, &run.dir, Layout::Page)
 }
 
-/// [`plot_run`] into the directory `out` instead of the run's.
-pub fn plot_run_to(run: &RunData, at: &[f64], format: Format, out: &Path) -> Result<Vec<PathBuf>, PlotError> {
+/// [`plot_run`] into the directory `out` instead of the run's, laid out
+/// for `layout`.
+pub fn plot_run_to(
+    run: &RunData,
+    at: &[f64],
+    format: Format,
+    out: &Path,
+    layout: Layout,
+) -> Result<Vec<PathBuf>, PlotError> {
     check_instants(run, at)?;
     let mut written = Vec::new();
     for name in PLOTS {
         let path = out.join(format!("{name}.{}", format.extension()));
-        render(&path, format, name, run, at)?;
+        let plot = RunPlot { name, run, at, layout };
+        write_with(&path, format, size_of(name, std::slice::from_ref(run), at.len(), layout), &plot)?;
         written.push(path);
     }
     Ok(written)
@@ -231,7 +240,13 @@ pub fn default_overlay_instant(runs: &[RunData]) -> f64 {
 /// `format`): `top`, the runs side by side at `t` (s, inside every run);
 /// `reward` and `distances`, every run's series on one set of axes.
 /// Returns the paths written.
-pub fn plot_runs(runs: &[RunData], out: &Path, t: f64, format: Format) -> Result<Vec<PathBuf>, PlotError> {
+pub fn plot_runs(
+    runs: &[RunData],
+    out: &Path,
+    t: f64,
+    format: Format,
+    layout: Layout,
+) -> Result<Vec<PathBuf>, PlotError> {
     check_same_scene(runs)?;
     for run in runs {
         check_instants(run, &[t])?;
@@ -240,8 +255,8 @@ pub fn plot_runs(runs: &[RunData], out: &Path, t: f64, format: Format) -> Result
     let mut written = Vec::new();
     for name in OVERLAYS {
         let path = out.join(format!("{name}.{}", format.extension()));
-        let size = if name == "top" { top::size(&runs[0], runs.len()) } else { series::SIZE };
-        write_with(&path, format, size, &OverlayPlot { name, runs, labels: &labels, t })?;
+        let size = size_of(name, runs, runs.len(), layout);
+        write_with(&path, format, size, &OverlayPlot { name, runs, labels: &labels, t, layout })?;
         written.push(path);
     }
     Ok(written)
@@ -253,34 +268,26 @@ struct OverlayPlot<'a> {
     runs: &'a [RunData],
     labels: &'a [String],
     t: f64,
+    layout: Layout,
 }
 
 impl Painter for OverlayPlot<'_> {
     fn paint<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Drawn {
         match self.name {
-            "top" => top::draw_runs(area, self.runs, self.labels, self.t),
-            "reward" => series::draw_reward_runs(area, self.runs, self.labels),
-            _ => series::draw_distances_runs(area, self.runs, self.labels),
+            "top" => top::draw_runs(area, self.runs, self.labels, self.t, self.layout),
+            "reward" => series::draw_reward_runs(area, self.runs, self.labels, self.layout),
+            _ => series::draw_distances_runs(area, self.runs, self.labels, self.layout),
         }
     }
 }
 
-/// The pixel size of plot `name`.
-fn size_of(name: &str, run: &RunData, at: &[f64]) -> (u32, u32) {
+/// The pixel size of figure `name` of `runs` (one run, or an overlay's)
+/// with `panels` panels in the top and 3-D views, laid out for `layout`.
+fn size_of(name: &str, runs: &[RunData], panels: usize, layout: Layout) -> (u32, u32) {
     match name {
-        "top" => top::size(run, at.len()),
-        "view3d" => view3d::size(at.len()),
-        _ => series::SIZE,
-    }
-}
-
-/// Draws plot `name` on any backend.
-fn draw<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, name: &str, run: &RunData, at: &[f64]) -> Drawn {
-    match name {
-        "top" => top::draw(area, run, at),
-        "view3d" => view3d::draw(area, run, at),
-        "reward" => series::draw_reward(area, run),
-        _ => series::draw_distances(area, run),
+        "top" => top::size_in(&runs[0], panels, layout),
+        "view3d" => view3d::size_in(panels, view3d::legend_len(&runs[0]), layout),
+        _ => series::size_in(series::legend_rows(name, runs), layout),
     }
 }
 
@@ -363,23 +370,22 @@ pub(crate) fn write_with(
     }
 }
 
-/// Draws plot `name` and writes it to `path` atomically: to a temporary
-/// file in the same directory, renamed into place once complete. (A PNG is
-/// encoded by plotters straight to a file, so it is drawn to the temporary
-/// path itself, which keeps its extension for the encoder.)
-fn render(path: &Path, format: Format, name: &str, run: &RunData, at: &[f64]) -> Result<(), PlotError> {
-    write_with(path, format, size_of(name, run, at), &RunPlot { name, run, at })
-}
-
 /// Plot `name` of a run.
 struct RunPlot<'a> {
     name: &'a str,
     run: &'a RunData,
     at: &'a [f64],
+    layout: Layout,
 }
 
 impl Painter for RunPlot<'_> {
     fn paint<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Drawn {
-        draw(area, self.name, self.run, self.at)
+        let (run, at, layout) = (self.run, self.at, self.layout);
+        match self.name {
+            "top" => top::draw(area, run, at, layout),
+            "view3d" => view3d::draw(area, run, at, layout),
+            "reward" => series::draw_reward(area, run, layout),
+            _ => series::draw_distances(area, run, layout),
+        }
     }
 }

@@ -4,7 +4,7 @@
 //! times the team advanced past a target and shade the time spans in which
 //! some sensor was not covered.
 
-use crate::style::{self, Area, Swatch, sensor, text};
+use crate::style::{self, Area, Layout, Swatch, sensor, text};
 use crate::{Drawn, OrText};
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
@@ -83,8 +83,9 @@ fn time_axes<'a, DB: DrawingBackend>(
     (title, y_desc): (&str, &str),
     y_range: std::ops::Range<f64>,
 ) -> Result<Chart<'a, DB>, String> {
+    let caption = style::fitted(area, title, style::TITLE, area.dim_in_pixel().0.saturating_sub(20))?;
     let mut chart = ChartBuilder::on(area)
-        .caption(title, text(style::TITLE, style::INK))
+        .caption(title, caption)
         .margin(20)
         .x_label_area_size(66)
         .y_label_area_size(100)
@@ -129,12 +130,25 @@ fn target_markers<DB: DrawingBackend>(
     chart
         .draw_series(times.iter().map(|&(_, t)| PathElement::new(vec![(t, y_range.start), (t, y_range.end)], marker)))
         .or_text()?;
-    chart
-        .draw_series(times.iter().map(|&(j, t)| {
-            EmptyElement::at((t, y_range.end))
-                + Text::new(format!("T{j} {t:.2} s"), (5, 6), text(style::NOTE, style::INK))
-        }))
-        .or_text()?;
+    // Each label right of its line, in the first row where it clears the
+    // labels before it.
+    let note = text(style::NOTE, style::INK);
+    let mut row_ends: Vec<i32> = Vec::new();
+    for &(j, t) in &times {
+        let label = format!("T{j} {t:.2} s");
+        let x = chart.backend_coord(&(t, y_range.end)).0 + 5;
+        let width = chart.plotting_area().estimate_text_size(&label, &note).or_text()?.0 as i32;
+        let row = match row_ends.iter().position(|&end| x > end + 6) {
+            Some(r) => r,
+            None => {
+                row_ends.push(i32::MIN);
+                row_ends.len() - 1
+            }
+        };
+        row_ends[row] = x + width;
+        let dy = 6 + row as i32 * (style::NOTE as i32 + 4);
+        chart.draw_series([EmptyElement::at((t, y_range.end)) + Text::new(label, (5, dy), note.clone())]).or_text()?;
+    }
     if !times.is_empty() {
         legend.push((Swatch::Line(style::TARGET_CURRENT, 2), "team advanced past target Tj".into()));
     }
@@ -161,6 +175,7 @@ pub fn draw_reward_runs<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     runs: &[RunData],
     labels: &[String],
+    layout: Layout,
 ) -> Drawn {
     let lo = runs.iter().flat_map(|r| r.trajectory.reward.iter().copied()).fold(f64::INFINITY, f64::min);
     let hi = runs.iter().flat_map(|r| r.trajectory.reward.iter().copied()).fold(f64::NEG_INFINITY, f64::max);
@@ -169,7 +184,7 @@ pub fn draw_reward_runs<DB: DrawingBackend>(
         runs.len(),
         runs[0].scene.scenario
     );
-    let (plot, legend_area) = layout(root)?;
+    let (plot, legend_area) = split(root, layout, legend_rows("reward", runs))?;
     let y = padded(lo.min(0.0), hi);
     let mut chart = time_axes(&plot, span_of(runs), (&title, "reward \u{3d2}"), y.clone())?;
     let mut legend = Vec::new();
@@ -180,7 +195,7 @@ pub fn draw_reward_runs<DB: DrawingBackend>(
         legend.push((Swatch::Line(style::run_color(n), 2), format!("{label}: mean {:.3}", run.summary.reward_mean)));
     }
     target_markers(&mut chart, &shared_target_times(runs), y, &mut legend)?;
-    style::legend(&legend_area, "Legend", &legend)
+    style::legend_in(&legend_area, "Legend", &legend, layout)
 }
 
 /// Draws, for each of `runs`, the distance from its router to the farthest
@@ -190,6 +205,7 @@ pub fn draw_distances_runs<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     runs: &[RunData],
     labels: &[String],
+    layout: Layout,
 ) -> Drawn {
     let farthest =
         |tr: &Trajectory, k: usize| (0..tr.sensors.len()).map(|i| tr.router_distance(i, k)).fold(0.0, f64::max);
@@ -203,7 +219,7 @@ pub fn draw_distances_runs<DB: DrawingBackend>(
         runs.len(),
         runs[0].scene.scenario
     );
-    let (plot, legend_area) = layout(root)?;
+    let (plot, legend_area) = split(root, layout, legend_rows("distances", runs))?;
     let y = 0.0..1.08 * hi;
     let (t0, t1) = span_of(runs);
     let mut chart = time_axes(&plot, (t0, t1), (&title, "farthest sensor max\u{1d62} \u{3c1}\u{1d63} (m)"), y.clone())?;
@@ -222,7 +238,7 @@ pub fn draw_distances_runs<DB: DrawingBackend>(
         legend.push((Swatch::Line(style::INK, 2), format!("coverage radius \u{3b4}\u{1d63} = {radius} m (dashed)")));
     }
     target_markers(&mut chart, &shared_target_times(runs), y, &mut legend)?;
-    style::legend(&legend_area, "Legend", &legend)
+    style::legend_in(&legend_area, "Legend", &legend, layout)
 }
 
 /// A dashed horizontal line at `y` over `t0..t1`.
@@ -233,13 +249,64 @@ fn dashes((t0, t1): (f64, f64), y: f64) -> impl Iterator<Item = PathElement<(f64
     })
 }
 
-/// Splits a figure into its plot and its legend column.
-fn layout<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>) -> Result<(Area<DB>, Area<DB>), String> {
+/// Splits a figure into its plot and its legend: a column on the right
+/// ([`Layout::Page`]) or a band of `rows` entries under the plot
+/// ([`Layout::Column`]).
+fn split<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    layout: Layout,
+    rows: usize,
+) -> Result<(Area<DB>, Area<DB>), String> {
     root.fill(&WHITE).or_text()?;
-    let (w, _) = root.dim_in_pixel();
-    let (plot, legend) = root.split_horizontally(w - LEGEND_W);
-    Ok((plot, legend.margin(60, 0, 0, 0)))
+    let (w, h) = root.dim_in_pixel();
+    Ok(match layout {
+        Layout::Page => {
+            let (plot, legend) = root.split_horizontally(w - LEGEND_W);
+            (plot, legend.margin(60, 0, 0, 0))
+        }
+        Layout::Column => root.split_vertically(h.saturating_sub(style::legend_height(rows, layout))),
+    })
 }
+
+/// The plot's size (px) in [`Layout::Column`], above its legend.
+const COLUMN_PLOT: (u32, u32) = (640, 460);
+
+/// The pixel size of a time-series figure whose legend has `rows` entries,
+/// laid out for `layout`.
+pub fn size_in(rows: usize, layout: Layout) -> (u32, u32) {
+    match layout {
+        Layout::Page => SIZE,
+        Layout::Column => (COLUMN_PLOT.0, COLUMN_PLOT.1 + style::legend_height(rows, layout)),
+    }
+}
+
+/// Whether any target was advanced past in `times`.
+fn any_target(times: &[Option<f64>]) -> bool {
+    times.iter().any(Option::is_some)
+}
+
+/// The legend entries of figure `name` ("reward" or "distances") of one
+/// run, or of several (an overlay).
+pub fn legend_rows(name: &str, runs: &[RunData]) -> usize {
+    let targets = usize::from(match runs {
+        [run] => any_target(&run.summary.target_times),
+        _ => any_target(&shared_target_times(runs)),
+    });
+    match (name, runs) {
+        ("reward", [_]) => 3 + targets,
+        (_, [run]) => style::sensor_entries(run.trajectory.sensors.len(), DISTANCE_SENSORS, "").len() + 2 + targets,
+        ("reward", _) => runs.len() + targets,
+        _ => {
+            let mut radii: Vec<f64> = runs.iter().map(|r| r.scene.coverage_radius).collect();
+            radii.sort_by(f64::total_cmp);
+            radii.dedup();
+            runs.len() + radii.len() + targets
+        }
+    }
+}
+
+/// Sensors named one by one in the distances legend.
+const DISTANCE_SENSORS: usize = 12;
 
 /// A value range with 5 % room above and below.
 fn padded(lo: f64, hi: f64) -> std::ops::Range<f64> {
@@ -248,13 +315,13 @@ fn padded(lo: f64, hi: f64) -> std::ops::Range<f64> {
 }
 
 /// Draws `reward`: `Upsilon(q_r, u_r)` (eq. 18) against time.
-pub fn draw_reward<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData) -> Drawn {
+pub fn draw_reward<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, layout: Layout) -> Drawn {
     let tr = &run.trajectory;
     let lo = tr.reward.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = tr.reward.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let title =
         format!("Router reward \u{3d2}(q\u{1d63}, u\u{1d63}), eq. (18) \u{2014} run \"{}\"", run.scene.scenario);
-    let (plot, legend_area) = layout(root)?;
+    let (plot, legend_area) = split(root, layout, legend_rows("reward", std::slice::from_ref(run)))?;
     let mut legend = Vec::new();
     let mut chart = time_chart(&plot, run, (&title, "reward \u{3d2}"), padded(lo.min(0.0), hi), &mut legend)?;
     chart.draw_series(LineSeries::new(envelope(&tr.t, |k| tr.reward[k]), style::ROUTER.stroke_width(2))).or_text()?;
@@ -263,12 +330,12 @@ pub fn draw_reward<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunD
         Swatch::Line(WHITE, 1),
         format!("mean {:.3}, min {:.3}", run.summary.reward_mean, run.summary.reward_min),
     ));
-    style::legend(&legend_area, "Legend", &legend)
+    style::legend_in(&legend_area, "Legend", &legend, layout)
 }
 
 /// Draws `distances`: the distance in the plane from the router to each
 /// sensor (`rho_r`, Def. 3.1) against time, with the coverage radius.
-pub fn draw_distances<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData) -> Drawn {
+pub fn draw_distances<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, layout: Layout) -> Drawn {
     let tr = &run.trajectory;
     let radius = run.scene.coverage_radius;
     let hi = (0..tr.sensors.len())
@@ -276,8 +343,8 @@ pub fn draw_distances<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &R
         .map(|(i, k)| tr.router_distance(i, k))
         .fold(radius, f64::max);
     let title = format!("Distance from the router to each sensor \u{2014} run \"{}\"", run.scene.scenario);
-    let (plot, legend_area) = layout(root)?;
-    let mut legend = style::sensor_entries(tr.sensors.len(), 12, "");
+    let (plot, legend_area) = split(root, layout, legend_rows("distances", std::slice::from_ref(run)))?;
+    let mut legend = style::sensor_entries(tr.sensors.len(), DISTANCE_SENSORS, "");
     let axes = (title.as_str(), "router-sensor distance \u{3c1}\u{1d63} (m)");
     let mut chart = time_chart(&plot, run, axes, 0.0..1.08 * hi, &mut legend)?;
     for i in 0..tr.sensors.len() {
@@ -286,7 +353,7 @@ pub fn draw_distances<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &R
     }
     chart.draw_series(dashes((tr.t[0], tr.t[tr.len() - 1]), radius)).or_text()?;
     legend.push((Swatch::Line(style::INK, 2), format!("coverage radius \u{3b4}\u{1d63} = {radius} m")));
-    style::legend(&legend_area, "Legend", &legend)
+    style::legend_in(&legend_area, "Legend", &legend, layout)
 }
 
 #[cfg(test)]

@@ -122,12 +122,15 @@ fn sweep_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &SweepFigur
         XAxis::Numbers(_) => style::line_plot_mesh(&mut chart, &f.x_label, &panel.metric)?,
         XAxis::Labels(labels) => {
             let labels = labels.clone();
+            let dy = style::tick_decimals(chart.y_range());
             chart
                 .configure_mesh()
                 .x_desc(f.x_label.as_str())
                 .y_desc(panel.metric.as_str())
                 .x_labels(labels.len().max(2))
                 .x_label_formatter(&|x| category(&labels, *x))
+                .y_labels(style::TICKS)
+                .y_label_formatter(&|v| style::tick_label(*v, dy))
                 .label_style(text(style::TICK, style::INK))
                 .axis_desc_style(text(style::AXIS, style::INK))
                 .max_light_lines(2)
@@ -206,11 +209,14 @@ impl crate::Painter for DistributionPainter<'_> {
                 .y_label_area_size(100)
                 .build_cartesian_2d(-0.6..(n as f64 - 0.4), y0..y1)
                 .or_text()?;
+            let dy = style::tick_decimals(chart.y_range());
             chart
                 .configure_mesh()
                 .y_desc(metric.as_str())
                 .x_labels(n.max(2))
                 .x_label_formatter(&|x| category(&names, *x))
+                .y_labels(style::TICKS)
+                .y_label_formatter(&|v| style::tick_label(*v, dy))
                 .label_style(text(style::TICK, style::INK))
                 .axis_desc_style(text(style::AXIS, style::INK))
                 .disable_x_mesh()

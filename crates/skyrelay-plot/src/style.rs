@@ -186,31 +186,89 @@ pub enum Swatch {
     Square(RGBColor),
 }
 
-/// Draws a legend: one swatch and label a row, from the top of `area`.
-pub fn legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str, entries: &[(Swatch, String)]) -> Drawn {
+/// How a figure is laid out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Layout {
+    /// For a page or a screen: panels side by side (up to three a row), the
+    /// legend in a column on the right.
+    #[default]
+    Page,
+    /// For one journal column (85 mm): narrower panels one above another,
+    /// the legend under them in two columns. Printed 85 mm wide, its ticks
+    /// are about 7 pt.
+    Column,
+}
+
+impl Layout {
+    /// Legend columns.
+    fn legend_columns(self) -> usize {
+        match self {
+            Layout::Page => 1,
+            Layout::Column => 2,
+        }
+    }
+
+    /// Panels per row, at most.
+    pub fn panels_per_row(self) -> usize {
+        match self {
+            Layout::Page => 3,
+            Layout::Column => 1,
+        }
+    }
+}
+
+/// The height (px) of a legend of `entries` rows' worth of entries laid out
+/// for `layout`.
+pub fn legend_height(entries: usize, layout: Layout) -> u32 {
+    56 + 14 + LEGEND_ROW as u32 * entries.div_ceil(layout.legend_columns()) as u32
+}
+
+/// Draws a legend for `layout`: its title, then one swatch and label a
+/// row from the top of `area`, in one column ([`Layout::Page`]) or two
+/// filled row by row ([`Layout::Column`]).
+pub fn legend_in<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    entries: &[(Swatch, String)],
+    layout: Layout,
+) -> Drawn {
+    let columns = layout.legend_columns();
+    let width = area.dim_in_pixel().0 / columns as u32;
     area.draw(&Text::new(title.to_string(), (10, 10), text(PANEL_TITLE, INK))).or_text()?;
     for (k, (swatch, label)) in entries.iter().enumerate() {
-        let y = 56 + LEGEND_ROW * k as i32;
-        match *swatch {
-            Swatch::Line(c, w) => {
-                area.draw(&PathElement::new(vec![(12, y), (42, y)], c.stroke_width(w))).or_text()?;
-            }
-            Swatch::Fill(c) => {
-                area.draw(&Rectangle::new([(12, y - 8), (42, y + 8)], c.filled())).or_text()?;
-                area.draw(&Rectangle::new([(12, y - 8), (42, y + 8)], INK.stroke_width(1))).or_text()?;
-            }
-            Swatch::Ring(c) => area.draw(&Circle::new((27, y), 8, c.stroke_width(3))).or_text()?,
-            Swatch::Square(c) => area.draw(&Rectangle::new([(21, y - 6), (33, y + 6)], c.filled())).or_text()?,
-        }
-        area.draw(&Text::new(label.clone(), (52, y - 10), fitted(area, label, LEGEND, area.dim_in_pixel().0 - 56)?))
-            .or_text()?;
+        let (row, column) = (k / columns, k % columns);
+        let cell = area.clone().shrink((column as u32 * width, 0), (width, area.dim_in_pixel().1));
+        legend_entry(&cell, 56 + LEGEND_ROW * row as i32, *swatch, label)?;
     }
+    Ok(())
+}
+
+/// Draws a legend: one swatch and label a row, from the top of `area`.
+pub fn legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str, entries: &[(Swatch, String)]) -> Drawn {
+    legend_in(area, title, entries, Layout::Page)
+}
+
+/// One legend entry, its swatch and label centred on row `y` (px).
+fn legend_entry<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, y: i32, swatch: Swatch, label: &str) -> Drawn {
+    match swatch {
+        Swatch::Line(c, w) => {
+            area.draw(&PathElement::new(vec![(12, y), (42, y)], c.stroke_width(w))).or_text()?;
+        }
+        Swatch::Fill(c) => {
+            area.draw(&Rectangle::new([(12, y - 8), (42, y + 8)], c.filled())).or_text()?;
+            area.draw(&Rectangle::new([(12, y - 8), (42, y + 8)], INK.stroke_width(1))).or_text()?;
+        }
+        Swatch::Ring(c) => area.draw(&Circle::new((27, y), 8, c.stroke_width(3))).or_text()?,
+        Swatch::Square(c) => area.draw(&Rectangle::new([(21, y - 6), (33, y + 6)], c.filled())).or_text()?,
+    }
+    area.draw(&Text::new(label.to_string(), (52, y - 10), fitted(area, label, LEGEND, area.dim_in_pixel().0 - 56)?))
+        .or_text()?;
     Ok(())
 }
 
 /// Text of `size` px, or smaller (down to 11 px) as far as `label` needs
 /// to fit in `width` px.
-fn fitted<DB: DrawingBackend>(
+pub fn fitted<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     label: &str,
     size: u32,
@@ -251,18 +309,29 @@ pub fn run_title(what: &str, run: &RunData) -> String {
 }
 
 /// The layout of `top` and `view3d`: a white figure with `title` over its
-/// panels and a legend column on the right. Returns the panels' area and
-/// the legend's.
+/// panels, and a legend of `legend_entries` entries: a column on the right
+/// ([`Layout::Page`]) or a band under the panels ([`Layout::Column`]).
+/// Returns the panels' area and the legend's.
 pub fn panel_figure<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
+    legend_entries: usize,
+    layout: Layout,
 ) -> Result<(Area<DB>, Area<DB>), String> {
     root.fill(&WHITE).or_text()?;
-    let (w, _) = root.dim_in_pixel();
-    let (body, legend) = root.split_horizontally(w - LEGEND_W);
+    let (w, h) = root.dim_in_pixel();
+    let (body, legend) = match layout {
+        Layout::Page => {
+            let (body, legend) = root.split_horizontally(w - LEGEND_W);
+            (body, legend.margin(HEADER_H, 0, 0, 0))
+        }
+        Layout::Column => root.split_vertically(h.saturating_sub(legend_height(legend_entries, layout))),
+    };
     let (header, panels) = body.split_vertically(HEADER_H);
-    header.draw(&Text::new(title.to_string(), (20, 14), text(TITLE, INK))).or_text()?;
-    Ok((panels, legend.margin(HEADER_H, 0, 0, 0)))
+    header
+        .draw(&Text::new(title.to_string(), (20, 14), fitted(&header, title, TITLE, w.saturating_sub(30))?))
+        .or_text()?;
+    Ok((panels, legend))
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@
 //! to the base. Axes in metres, equal aspect.
 
 use crate::place;
-use crate::style::{self, HEADER_H, LEGEND_W, Swatch, sensor, text};
+use crate::style::{self, HEADER_H, LEGEND_W, Layout, Swatch, sensor, text};
 use crate::{Drawn, OrText};
 use glam::DVec2;
 use plotters::coord::types::RangedCoordf64;
@@ -21,13 +21,16 @@ const PANEL_TITLE_H: u32 = 46;
 const X_LABELS_H: u32 = 62;
 const Y_LABELS_W: u32 = 86;
 const MARGIN: u32 = 15;
-/// The longer side of a panel's plotting area (px).
-const PLOT_SIDE: f64 = 560.0;
+/// The longer side of a panel's plotting area (px), by layout.
+fn plot_side(layout: Layout) -> f64 {
+    match layout {
+        Layout::Page => 560.0,
+        Layout::Column => 440.0,
+    }
+}
 /// At most this many points of a trajectory are drawn (decimated by stride;
 /// the data is not).
 pub(crate) const MAX_TRACK_POINTS: usize = 4000;
-/// Panels per row.
-const COLUMNS: usize = 3;
 /// Legend rows shown for individual sensors.
 const LEGEND_SENSORS: usize = 8;
 
@@ -40,21 +43,23 @@ fn ranges(scene: &Scene) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
 }
 
 /// The plotting area of one panel (px), with the workspace's aspect ratio.
-fn plot_area(scene: &Scene) -> (u32, u32) {
+fn plot_area(scene: &Scene, layout: Layout) -> (u32, u32) {
     let (x, y) = ranges(scene);
     let (dx, dy) = (x.end - x.start, y.end - y.start);
-    let (w, h) = if dx >= dy { (PLOT_SIDE, PLOT_SIDE * dy / dx) } else { (PLOT_SIDE * dx / dy, PLOT_SIDE) };
+    let side = plot_side(layout);
+    let (w, h) = if dx >= dy { (side, side * dy / dx) } else { (side * dx / dy, side) };
     (w.round().max(60.0) as u32, h.round().max(60.0) as u32)
 }
 
-fn panel_size(scene: &Scene) -> (u32, u32) {
-    let (w, h) = plot_area(scene);
+fn panel_size(scene: &Scene, layout: Layout) -> (u32, u32) {
+    let (w, h) = plot_area(scene, layout);
     (w + Y_LABELS_W + 2 * MARGIN, h + X_LABELS_H + 2 * MARGIN + PANEL_TITLE_H)
 }
 
-fn grid(instants: usize) -> (usize, usize) {
-    let cols = instants.clamp(1, COLUMNS);
-    (instants.div_ceil(cols).max(1), cols)
+/// Rows and columns of `panels` panels.
+fn grid(panels: usize, layout: Layout) -> (usize, usize) {
+    let cols = panels.clamp(1, layout.panels_per_row());
+    (panels.div_ceil(cols).max(1), cols)
 }
 
 /// The legend's entries.
@@ -84,12 +89,22 @@ fn legend_entries(run: &RunData) -> Vec<(Swatch, String)> {
     e
 }
 
-/// The pixel size of `top` with `instants` panels (or runs side by side).
+/// The pixel size of `top` with `instants` panels (or runs side by side)
+/// in [`Layout::Page`].
 pub fn size(run: &RunData, instants: usize) -> (u32, u32) {
-    let (pw, ph) = panel_size(&run.scene);
-    let (rows, cols) = grid(instants);
-    let legend_h = 70 + 30 * legend_entries(run).len() as u32;
-    (cols as u32 * pw + LEGEND_W, (HEADER_H + rows as u32 * ph).max(legend_h))
+    size_in(run, instants, Layout::Page)
+}
+
+/// The pixel size of `top` with `instants` panels laid out for `layout`.
+pub fn size_in(run: &RunData, instants: usize, layout: Layout) -> (u32, u32) {
+    let (pw, ph) = panel_size(&run.scene, layout);
+    let (rows, cols) = grid(instants, layout);
+    let legend_h = style::legend_height(legend_entries(run).len(), layout);
+    let panels = (cols as u32 * pw, HEADER_H + rows as u32 * ph);
+    match layout {
+        Layout::Page => (panels.0 + LEGEND_W, panels.1.max(legend_h + HEADER_H)),
+        Layout::Column => (panels.0, panels.1 + legend_h),
+    }
 }
 
 /// The rows drawn of a track that ends at row `last`: every `stride`-th and
@@ -118,18 +133,17 @@ pub(crate) fn state_line(run: &RunData, k: usize) -> String {
     format!("t = {:.2} s  ·  {target}  ·  {link}", tr.t[k])
 }
 
-/// Draws `top` with one panel per instant of `at` (s).
-pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, at: &[f64]) -> Drawn {
-    let (panels, legend) = style::panel_figure(root, &style::run_title("Top view", run))?;
-    let (pw, ph) = panel_size(&run.scene);
-    let (_, cols) = grid(at.len());
-    for (n, &t) in at.iter().enumerate() {
-        let (r, c) = ((n / cols) as u32, (n % cols) as u32);
-        let area = panels.clone().shrink((c * pw, r * ph), (pw, ph));
-        let k = run.trajectory.row_at(t);
-        panel(&area, run, k, &state_line(run, k))?;
-    }
-    style::legend(&legend, "Legend", &legend_entries(run))
+/// Draws `top` with one panel per instant of `at` (s), laid out for
+/// `layout`.
+pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, at: &[f64], layout: Layout) -> Drawn {
+    let panels: Vec<(&RunData, usize, String)> = at
+        .iter()
+        .map(|&t| {
+            let k = run.trajectory.row_at(t);
+            (run, k, state_line(run, k))
+        })
+        .collect();
+    draw_panels(root, &style::run_title("Top view", run), &panels, layout)
 }
 
 /// Draws the top view of several runs of one scene side by side, each at
@@ -139,18 +153,38 @@ pub fn draw_runs<DB: DrawingBackend>(
     runs: &[RunData],
     labels: &[String],
     t: f64,
+    layout: Layout,
 ) -> Drawn {
-    let what = format!("Top view of {} runs of \"{}\" at t = {t} s", runs.len(), runs[0].scene.scenario);
-    let (panels, legend) = style::panel_figure(root, &what)?;
-    let (pw, ph) = panel_size(&runs[0].scene);
-    let (_, cols) = grid(runs.len());
-    for (n, (run, label)) in runs.iter().zip(labels).enumerate() {
+    let title = format!("Top view of {} runs of \"{}\" at t = {t} s", runs.len(), runs[0].scene.scenario);
+    let panels: Vec<(&RunData, usize, String)> = runs
+        .iter()
+        .zip(labels)
+        .map(|(run, label)| {
+            let k = run.trajectory.row_at(t);
+            (run, k, format!("{label}  \u{b7}  {}", state_line(run, k)))
+        })
+        .collect();
+    draw_panels(root, &title, &panels, layout)
+}
+
+/// The figure: `title`, a panel per `(run, row, panel title)` of one
+/// scene, and the first run's legend.
+fn draw_panels<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[(&RunData, usize, String)],
+    layout: Layout,
+) -> Drawn {
+    let first = panels[0].0;
+    let entries = legend_entries(first);
+    let (area, legend) = style::panel_figure(root, title, entries.len(), layout)?;
+    let (pw, ph) = panel_size(&first.scene, layout);
+    let (_, cols) = grid(panels.len(), layout);
+    for (n, (run, k, panel_title)) in panels.iter().enumerate() {
         let (r, c) = ((n / cols) as u32, (n % cols) as u32);
-        let area = panels.clone().shrink((c * pw, r * ph), (pw, ph));
-        let k = run.trajectory.row_at(t);
-        panel(&area, run, k, &format!("{label}  \u{b7}  {}", state_line(run, k)))?;
+        panel(&area.clone().shrink((c * pw, r * ph), (pw, ph)), run, *k, panel_title, layout)?;
     }
-    style::legend(&legend, "Legend", &legend_entries(&runs[0]))
+    style::legend_in(&legend, "Legend", &entries, layout)
 }
 
 /// A closed polygon's points, for plotters.
@@ -175,15 +209,21 @@ pub(crate) fn fov_sector(p: DVec2, theta: f64, range: f64, half: f64) -> Vec<DVe
 }
 
 /// One panel: the scene and the run at row `k`, under `title`.
-fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: usize, title: &str) -> Drawn {
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    run: &RunData,
+    k: usize,
+    title: &str,
+    layout: Layout,
+) -> Drawn {
     let scene = &run.scene;
     let tr = &run.trajectory;
     let (title_area, plot) = area.split_vertically(PANEL_TITLE_H);
-    title_area
-        .draw(&Text::new(title.to_string(), (Y_LABELS_W as i32, 12), text(style::PANEL_TITLE, style::INK)))
-        .or_text()?;
+    let room = title_area.dim_in_pixel().0.saturating_sub(Y_LABELS_W + 10);
+    let title_style = style::fitted(&title_area, title, style::PANEL_TITLE, room)?;
+    title_area.draw(&Text::new(title.to_string(), (Y_LABELS_W as i32, 12), title_style)).or_text()?;
     let (xr, yr) = ranges(scene);
-    let scale = f64::from(plot_area(scene).0) / (xr.end - xr.start); // px per m
+    let scale = f64::from(plot_area(scene, layout).0) / (xr.end - xr.start); // px per m
     let (dx, dy) = (style::tick_decimals(xr.clone()), style::tick_decimals(yr.clone()));
     let mut chart = ChartBuilder::on(&plot)
         .margin(MARGIN)
@@ -421,13 +461,13 @@ mod tests {
         {
             let root = crate::typeset::Typeset::new(BitMapBackend::with_buffer(&mut buf, (w, h))).into_drawing_area();
             crate::style::register_font();
-            draw(&root, &run, &[run.trajectory.t[k]]).unwrap();
+            draw(&root, &run, &[run.trajectory.t[k]], Layout::Page).unwrap();
             root.present().unwrap();
         }
         // The sensor's pixel: the panel's plotting area starts after the
         // header, the panel title, the margin and the y labels.
         let (xr, yr) = ranges(&run.scene);
-        let (pw, ph) = plot_area(&run.scene);
+        let (pw, ph) = plot_area(&run.scene, Layout::Page);
         let left = f64::from(MARGIN + Y_LABELS_W);
         let top = f64::from(HEADER_H + PANEL_TITLE_H + MARGIN);
         let px = left + (x - xr.start) / (xr.end - xr.start) * f64::from(pw);
@@ -447,7 +487,7 @@ mod tests {
         for (lo, hi) in [([-2.0, -2.0], [2.0, 2.0]), ([0.0, 0.0], [10.0, 4.0]), ([0.0, -3.0], [2.0, 3.0])] {
             scene.workspace_min[..2].copy_from_slice(&lo);
             scene.workspace_max[..2].copy_from_slice(&hi);
-            let (w, h) = plot_area(&scene);
+            let (w, h) = plot_area(&scene, Layout::Page);
             let (x, y) = ranges(&scene);
             let (sx, sy) = (f64::from(w) / (x.end - x.start), f64::from(h) / (y.end - y.start));
             assert!((sx / sy - 1.0).abs() < 0.01, "{lo:?}..{hi:?}: {sx} vs {sy} px/m");

@@ -9,7 +9,7 @@
 //! exact for the convex, disjoint prisms a scenario holds.
 
 use crate::place::{PxBox, place_labels};
-use crate::style::{self, HEADER_H, LEGEND_W, Swatch, sensor, text};
+use crate::style::{self, HEADER_H, LEGEND_W, Layout, Swatch, sensor, text};
 use crate::top::{disc, fov_sector, router_marker, state_line, track_rows};
 use crate::{Drawn, OrText};
 use glam::{DVec2, DVec3};
@@ -19,23 +19,42 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use skyrelay::rundir::RunData;
 use skyrelay::scene::{Scene, ScenePrism};
 
-/// One panel (px).
-const PANEL: (u32, u32) = (760, 660);
+/// One panel (px), by layout.
+fn panel_px(layout: Layout) -> (u32, u32) {
+    match layout {
+        Layout::Page => (760, 660),
+        Layout::Column => (580, 500),
+    }
+}
 /// Title band of a panel (px).
 const PANEL_TITLE_H: u32 = 42;
-/// Panels per row.
-const COLUMNS: usize = 3;
 /// Direction from the scene to the camera: from the south-east and above,
 /// close to MATLAB's default 3-D view that the paper's figure uses.
 const VIEW_DIRECTION: DVec3 = DVec3::new(0.62, -0.95, 1.05);
 /// Where light comes from, for face shading.
 const LIGHT: DVec3 = DVec3::new(0.3, -0.6, 0.75);
 
-/// The pixel size of `view3d` with `instants` panels.
+/// The pixel size of `view3d` with `instants` panels in [`Layout::Page`].
 pub fn size(instants: usize) -> (u32, u32) {
-    let cols = instants.clamp(1, COLUMNS);
+    size_in(instants, 0, Layout::Page)
+}
+
+/// The pixel size of `view3d` with `instants` panels and `legend_entries`
+/// legend entries, laid out for `layout`.
+pub fn size_in(instants: usize, legend_entries: usize, layout: Layout) -> (u32, u32) {
+    let panel = panel_px(layout);
+    let cols = instants.clamp(1, layout.panels_per_row());
     let rows = instants.div_ceil(cols).max(1);
-    (cols as u32 * PANEL.0 + LEGEND_W, HEADER_H + rows as u32 * (PANEL.1 + PANEL_TITLE_H))
+    let panels = (cols as u32 * panel.0, HEADER_H + rows as u32 * (panel.1 + PANEL_TITLE_H));
+    match layout {
+        Layout::Page => (panels.0 + LEGEND_W, panels.1),
+        Layout::Column => (panels.0, panels.1 + style::legend_height(legend_entries, layout)),
+    }
+}
+
+/// The number of legend entries of `run`'s 3-D view.
+pub fn legend_len(run: &RunData) -> usize {
+    legend_entries(run).len()
 }
 
 /// A pinhole camera looking at the workspace, scaled to fit a panel.
@@ -117,20 +136,23 @@ fn legend_entries(run: &RunData) -> Vec<(Swatch, String)> {
     e
 }
 
-/// Draws `view3d` with one panel per instant of `at` (s).
-pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, at: &[f64]) -> Drawn {
-    let (panels, legend) = style::panel_figure(root, &style::run_title("3-D view", run))?;
-    let cols = at.len().clamp(1, COLUMNS);
-    let ph = PANEL.1 + PANEL_TITLE_H;
+/// Draws `view3d` with one panel per instant of `at` (s), laid out for
+/// `layout`.
+pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, at: &[f64], layout: Layout) -> Drawn {
+    let entries = legend_entries(run);
+    let (panels, legend) = style::panel_figure(root, &style::run_title("3-D view", run), entries.len(), layout)?;
+    let cols = at.len().clamp(1, layout.panels_per_row());
+    let panel_size = panel_px(layout);
+    let ph = panel_size.1 + PANEL_TITLE_H;
     for (n, &t) in at.iter().enumerate() {
         let (r, c) = ((n / cols) as u32, (n % cols) as u32);
-        let area = panels.clone().shrink((c * PANEL.0, r * ph), (PANEL.0, ph));
+        let area = panels.clone().shrink((c * panel_size.0, r * ph), (panel_size.0, ph));
         let (title, scene_area) = area.split_vertically(PANEL_TITLE_H);
         let k = run.trajectory.row_at(t);
         title.draw(&Text::new(state_line(run, k), (20, 8), text(style::PANEL_TITLE, style::INK))).or_text()?;
         panel(&scene_area, run, k)?;
     }
-    style::legend(&legend, "Legend", &legend_entries(run))
+    style::legend_in(&legend, "Legend", &entries, layout)
 }
 
 /// A "nice" grid step (1, 2 or 5 times a power of ten) for a span (m).
@@ -208,7 +230,9 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
     for z in ticks(lo.z, hi.z, zstep) {
         let (px, py) = at(far_x, near_y, z);
         area.draw(&PathElement::new(vec![(px - 5, py), (px, py)], style::INK.stroke_width(1))).or_text()?;
-        let pos = label.pos(Pos::new(HPos::Right, VPos::Center));
+        // The floor's label sits above its tick, clear of the x label below.
+        let v = if z <= ground { VPos::Bottom } else { VPos::Center };
+        let pos = label.pos(Pos::new(HPos::Right, v));
         area.draw(&Text::new(tick_label(z, zstep), (px - 8, py), pos)).or_text()?;
     }
     let (zx, zy) = at(far_x, near_y, hi.z);

@@ -5,7 +5,7 @@
 use skyrelay::Scenario;
 use skyrelay::output::write_run;
 use skyrelay::rundir::RunData;
-use skyrelay_plot::{Format, PLOTS, plot_run};
+use skyrelay_plot::{Format, Layout, PLOTS, plot_run};
 use std::path::Path;
 
 fn run(name: &str, seconds: f64, dir: &Path) -> RunData {
@@ -107,7 +107,7 @@ fn overlays_draw_several_runs_of_one_scene_on_one_figure_set() {
     assert_eq!(skyrelay_plot::run_labels(&runs), ["potential", "mec"]);
     let out = tmp.path().join("overlay");
     std::fs::create_dir(&out).unwrap();
-    let written = skyrelay_plot::plot_runs(&runs, &out, 20.0, Format::Png).unwrap();
+    let written = skyrelay_plot::plot_runs(&runs, &out, 20.0, Format::Png, Layout::Page).unwrap();
     assert_eq!(written.len(), skyrelay_plot::OVERLAYS.len());
     let top = decode(&out.join("top.png"));
     assert_eq!((top.width, top.height), skyrelay_plot::top::size(&runs[0], 2));
@@ -125,21 +125,21 @@ fn overlays_draw_several_runs_of_one_scene_on_one_figure_set() {
     // Byte-identical when drawn again; SVG too.
     let again = tmp.path().join("again");
     std::fs::create_dir(&again).unwrap();
-    skyrelay_plot::plot_runs(&runs, &again, 20.0, Format::Png).unwrap();
+    skyrelay_plot::plot_runs(&runs, &again, 20.0, Format::Png, Layout::Page).unwrap();
     for name in skyrelay_plot::OVERLAYS {
         let file = format!("{name}.png");
         assert_eq!(std::fs::read(out.join(&file)).unwrap(), std::fs::read(again.join(&file)).unwrap(), "{file}");
     }
-    skyrelay_plot::plot_runs(&runs, &out, 20.0, Format::Svg).unwrap();
+    skyrelay_plot::plot_runs(&runs, &out, 20.0, Format::Svg, Layout::Page).unwrap();
     let svg = std::fs::read_to_string(out.join("reward.svg")).unwrap();
     assert!(svg.contains("potential: mean") && svg.contains("mec: mean"), "the legend names each run's router");
 
     // Runs of another scene, or an instant outside a run, are refused.
     let other = run("single-sensor.toml", 5.0, &tmp.path().join("single"));
     let mixed = [runs[0].clone(), other];
-    let e = skyrelay_plot::plot_runs(&mixed, &out, 5.0, Format::Png).unwrap_err().to_string();
+    let e = skyrelay_plot::plot_runs(&mixed, &out, 5.0, Format::Png, Layout::Page).unwrap_err().to_string();
     assert!(e.contains("not a run of the same scene"), "{e}");
-    let e = skyrelay_plot::plot_runs(&runs, &out, 25.0, Format::Png).unwrap_err().to_string();
+    let e = skyrelay_plot::plot_runs(&runs, &out, 25.0, Format::Png, Layout::Page).unwrap_err().to_string();
     assert!(e.contains("outside the run"), "{e}");
 }
 
@@ -210,6 +210,28 @@ fn the_animation_is_a_gif_whose_frames_follow_the_run() {
     {
         let e = animate::write_gif(&paper, &again, fps, speed).unwrap_err().to_string();
         assert!(e.contains(needle), "{fps} {speed}: {e}");
+    }
+}
+
+#[test]
+fn the_column_layout_prints_its_text_at_six_points_a_column_wide() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = run("paper.toml", 20.0, &tmp.path().join("paper"));
+    let out = tmp.path().join("column");
+    std::fs::create_dir(&out).unwrap();
+    let written = skyrelay_plot::plot_run_to(&paper, &[10.0, 20.0], Format::Png, &out, Layout::Column).unwrap();
+    // DejaVu Sans: a size-s text has an em of s / 1.164 px.
+    let tick_em = 19.0 / 1.1640625;
+    let column_pt = 85.0 / 25.4 * 72.0;
+    plot_run(&paper, &[10.0, 20.0], Format::Png).unwrap();
+    for path in &written {
+        let image = decode(path);
+        let page = decode(&paper.dir.join(path.file_name().unwrap()));
+        let pt = tick_em / f64::from(image.width) * column_pt;
+        assert!(pt >= 6.0, "{}: {} px wide, ticks at {pt:.1} pt a column wide", path.display(), image.width);
+        assert!(image.width < page.width, "{}: narrower than the page layout", path.display());
+        let (colours, inked) = content(&image);
+        assert!(colours >= 20 && inked > 0.03, "{}: {colours} colours, {inked:.3} inked", path.display());
     }
 }
 
