@@ -2,6 +2,7 @@
 # Draws every image that docs/figures.md, docs/lspi.md and the README show,
 # from runs made here, into docs/figures/:
 #   paper-{top,view3d,reward,distances}.png   the paper run's four figures
+#   column-{top,distances}.png                the same, --layout column
 #   overlay-{top,reward,distances}.png        three routers on the paper scenario
 #   paper-animation.gif                       `skyrelay animate` (5 fps, 2x)
 #   trap-pocket-guided-top.png                a trap with roadmap guidance
@@ -27,6 +28,8 @@ for router in potential mec lspi; do
 done
 "$bin" plot "$work/paper-potential" --force -q
 for f in top view3d reward distances; do cp "$work/paper-potential/$f.png" "$fig/paper-$f.png"; done
+"$bin" plot "$work/paper-potential" --at 60 --layout column --out "$work/column" --force -q
+for f in top distances; do cp "$work/column/$f.png" "$fig/column-$f.png"; done
 "$bin" plot "$work/paper-potential" "$work/paper-mec" "$work/paper-lspi" --out "$work/overlay" --force -q
 for f in top reward distances; do cp "$work/overlay/$f.png" "$fig/overlay-$f.png"; done
 "$bin" animate "$work/paper-potential" --out "$fig/paper-animation.gif" --fps 5 --speed 2 --force -q

@@ -1,7 +1,11 @@
 //! Figure geometry in pixels and metres: labels placed without overlaps,
 //! and shapes clipped to the workspace.
 
+use crate::{Drawn, OrText};
 use glam::DVec2;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 /// An axis-aligned box in pixels (y down).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,6 +80,32 @@ pub(crate) fn place_labels(points: &[(DVec2, f64)], size: DVec2, keep_clear: &[P
         out.push(placed);
     }
     out
+}
+
+/// Draws `labels` at the spots [`place_labels`] found for `points` (px in
+/// `area`'s frame, offset by `origin`), each centred in its box of `size`,
+/// with a leader line from the point's body (its gap, less 1 px) to the
+/// box where one is needed.
+pub(crate) fn draw_labels<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    origin: DVec2,
+    labels: Vec<String>,
+    points: &[(DVec2, f64)],
+    placed: &[Placed],
+    (size, style): (DVec2, &TextStyle<'_>),
+) -> Drawn {
+    let to = |v: DVec2| ((v.x - origin.x).round() as i32, (v.y - origin.y).round() as i32);
+    let centre = Pos::new(HPos::Center, VPos::Center);
+    for ((label, &(p, gap)), spot) in labels.into_iter().zip(points).zip(placed) {
+        if spot.leader {
+            let dir = spot.offset.normalize_or_zero();
+            let into_box = 0.5 * (size.x * dir.x.abs() + size.y * dir.y.abs());
+            let ends = vec![to(p + dir * (gap - 1.0)), to(p + spot.offset - dir * into_box)];
+            area.draw(&PathElement::new(ends, crate::style::INK.mix(0.7).stroke_width(1))).or_text()?;
+        }
+        area.draw(&Text::new(label, to(p + spot.offset), style.pos(centre))).or_text()?;
+    }
+    Ok(())
 }
 
 /// `polygon` clipped to the rectangle `[lo, hi]` (Sutherland-Hodgman

@@ -25,9 +25,10 @@ pub fn register_font() {
 }
 
 /// Text sizes (px) of every figure. The line box of a size-`s` text is `s`
-/// px high; sizes are set for print: in a 1000 px wide figure printed a
-/// column wide (85 mm), [`TICK`] is 4.6 pt; the two-panel top view printed
-/// full width (170 mm) has its ticks at 5.6 pt and its titles at 7.6 pt.
+/// px high (an em of `s / 1.164` px in DejaVu Sans). Printed, [`TICK`] is
+/// 6.1 pt in a 1300 px time series a page wide (170 mm), and 6.1-7.1 pt in
+/// the [`Layout::Column`] figures (556-640 px) a column wide (85 mm).
+/// A figure's title.
 pub const TITLE: u32 = 26;
 /// A panel's title (the state line of the top and 3-D views).
 pub const PANEL_TITLE: u32 = 21;

@@ -381,20 +381,7 @@ fn sensor_labels<DB: DrawingBackend>(
     let points: Vec<(DVec2, f64)> = at.iter().zip(&reach).map(|(&p, r)| (p, r + 2.0)).collect();
     let placed = place::place_labels(&points, size, &keep_clear, frame);
     // Drawn in pixels from the plotting area's corner.
-    let pixels = area.strip_coord_spec();
-    let to = |v: DVec2| ((v.x - frame.min.x).round() as i32, (v.y - frame.min.y).round() as i32);
-    let centre = plotters::style::text_anchor::Pos::new(HPos::Center, VPos::Center);
-    for ((label, &p), spot) in labels.into_iter().zip(&at).zip(&placed) {
-        if spot.leader {
-            // From the body's edge to the label box's edge.
-            let dir = spot.offset.normalize_or_zero();
-            let into_box = 0.5 * (size.x * dir.x.abs() + size.y * dir.y.abs());
-            let ends = vec![to(p + dir * (body_px + 1.0)), to(p + spot.offset - dir * into_box)];
-            pixels.draw(&PathElement::new(ends, style::INK.mix(0.7).stroke_width(1))).or_text()?;
-        }
-        pixels.draw(&Text::new(label, to(p + spot.offset), style.pos(centre))).or_text()?;
-    }
-    Ok(())
+    place::draw_labels(&area.strip_coord_spec(), frame.min, labels, &points, &placed, (size, &style))
 }
 
 /// The router as the paper draws it: a cross with a rotor circle at the end

@@ -8,7 +8,7 @@
 //! back to front with back faces culled (painter's algorithm), which is
 //! exact for the convex, disjoint prisms a scenario holds.
 
-use crate::place::{PxBox, place_labels};
+use crate::place::{PxBox, draw_labels, place_labels};
 use crate::style::{self, HEADER_H, LEGEND_W, Layout, Swatch, sensor, text};
 use crate::top::{disc, fov_sector, router_marker, state_line, track_rows};
 use crate::{Drawn, OrText};
@@ -336,18 +336,8 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
     let frame = PxBox { min: DVec2::ZERO, max: DVec2::new(f64::from(w), f64::from(h)) };
     let points: Vec<(DVec2, f64)> = at_sensor.iter().map(|&p| (p, reach + 2.0)).collect();
     let placed = place_labels(&points, size, &keep_clear, frame);
-    let centre = Pos::new(HPos::Center, VPos::Center);
-    for (i, (&p, spot)) in at_sensor.iter().zip(&placed).enumerate() {
-        let to = |v: DVec2| (v.x.round() as i32, v.y.round() as i32);
-        if spot.leader {
-            let dir = spot.offset.normalize_or_zero();
-            let into_box = 0.5 * (size.x * dir.x.abs() + size.y * dir.y.abs());
-            let ends = vec![to(p + dir * reach), to(p + spot.offset - dir * into_box)];
-            area.draw(&PathElement::new(ends, style::INK.mix(0.7).stroke_width(1))).or_text()?;
-        }
-        area.draw(&Text::new((i + 1).to_string(), to(p + spot.offset), style.pos(centre))).or_text()?;
-    }
-    Ok(())
+    let labels = (1..=tr.sensors.len()).map(|i| i.to_string()).collect();
+    draw_labels(area, DVec2::ZERO, labels, &points, &placed, (size, &style))
 }
 
 /// The depth of a prism's centre, for ordering.
