@@ -107,6 +107,33 @@ fn y_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - 0.08 * span, hi + 0.08 * span)
 }
 
+/// How a metric or a swept scenario key is written on an axis: words,
+/// the paper's symbol and the unit for those skyrelay knows, the key itself
+/// otherwise.
+pub fn axis_label(key: &str) -> String {
+    let known = match key {
+        "connected_fraction" => "connected fraction",
+        "coverage_bound" => "coverage bound",
+        "gap_to_bound" => "gap to the coverage bound",
+        "longest_outage" => "longest outage (s)",
+        "reward_mean" => "mean reward \u{3d2}",
+        "reward_min" => "minimum reward \u{3d2}",
+        "router_effort" => "router effort",
+        "mission_complete" => "missions complete",
+        "completion_time" => "completion time (s)",
+        "collisions" => "collisions",
+        "min_obstacle_clearance" => "smallest obstacle clearance (m)",
+        "min_sensor_separation" => "smallest sensor separation (m)",
+        "router.coverage_radius" => "coverage radius \u{3b4}\u{1d63} (m)",
+        "sensors.cohesion_radius" => "cohesion radius (m)",
+        "sensors.sensing_distance" => "sensing distance (m)",
+        "scenario.duration" => "duration (s)",
+        "integrator.method" => "integrator",
+        _ => return key.to_string(),
+    };
+    known.to_string()
+}
+
 fn sweep_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &SweepFigure, panel: &Panel) -> Drawn {
     let xs = f.x.positions();
     let (x0, x1) = y_range(xs.iter().copied());
@@ -119,14 +146,14 @@ fn sweep_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &SweepFigur
         .build_cartesian_2d(x0..x1, y0..y1)
         .or_text()?;
     match &f.x {
-        XAxis::Numbers(_) => style::line_plot_mesh(&mut chart, &f.x_label, &panel.metric)?,
+        XAxis::Numbers(_) => style::line_plot_mesh(&mut chart, &axis_label(&f.x_label), &axis_label(&panel.metric))?,
         XAxis::Labels(labels) => {
             let labels = labels.clone();
             let dy = style::tick_decimals(chart.y_range());
             chart
                 .configure_mesh()
-                .x_desc(f.x_label.as_str())
-                .y_desc(panel.metric.as_str())
+                .x_desc(axis_label(&f.x_label))
+                .y_desc(axis_label(&panel.metric))
                 .x_labels(labels.len().max(2))
                 .x_label_formatter(&|x| category(&labels, *x))
                 .y_labels(style::TICKS)
@@ -212,7 +239,7 @@ impl crate::Painter for DistributionPainter<'_> {
             let dy = style::tick_decimals(chart.y_range());
             chart
                 .configure_mesh()
-                .y_desc(metric.as_str())
+                .y_desc(axis_label(metric))
                 .x_labels(n.max(2))
                 .x_label_formatter(&|x| category(&names, *x))
                 .y_labels(style::TICKS)
@@ -264,6 +291,13 @@ impl crate::Painter for DistributionPainter<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn axis_labels_name_known_keys_and_keep_the_others() {
+        assert_eq!(axis_label("router.coverage_radius"), "coverage radius \u{3b4}\u{1d63} (m)");
+        assert_eq!(axis_label("reward_mean"), "mean reward \u{3d2}");
+        assert_eq!(axis_label("sensors.beta"), "sensors.beta");
+    }
 
     #[test]
     fn quantiles_by_hand() {

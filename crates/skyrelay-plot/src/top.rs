@@ -315,10 +315,12 @@ fn panel<DB: DrawingBackend>(
     // The base station, and the router (a cross with four rotors, as the
     // paper draws it) see-through and under the sensors, so a sensor below
     // it stays in sight.
+    // Its label above it, or below where the workspace's top edge is close.
+    let label_dy = if hi[1] - base.1 < 0.08 * (hi[1] - lo[1]) { 6 } else { -24 };
     chart
         .draw_series([EmptyElement::at(base)
             + Rectangle::new([(-7, -7), (7, 7)], style::BASE.filled())
-            + Text::new("base", (10, -24), text(style::NOTE, style::INK))])
+            + Text::new("base", (10, label_dy), text(style::NOTE, style::INK))])
         .or_text()?;
     router_marker(chart.plotting_area(), (router.x, router.y), 0.55)?;
 
@@ -372,7 +374,7 @@ fn sensor_labels<DB: DrawingBackend>(
     }
     keep_clear.push(place::PxBox::centred(px(router.x, router.y), DVec2::splat(34.0)));
     let base = px(run.scene.base_station[0], run.scene.base_station[1]);
-    keep_clear.push(place::PxBox { min: base - DVec2::new(8.0, 26.0), max: base + DVec2::new(52.0, 8.0) });
+    keep_clear.push(place::PxBox { min: base - DVec2::new(8.0, 26.0), max: base + DVec2::new(52.0, 26.0) });
     let (xs, ys) = area.get_pixel_range();
     let frame = place::PxBox {
         min: DVec2::new(f64::from(xs.start), f64::from(ys.start)),

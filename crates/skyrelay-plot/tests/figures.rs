@@ -236,6 +236,19 @@ fn the_column_layout_prints_its_text_at_six_points_a_column_wide() {
 }
 
 #[test]
+fn figures_are_byte_identical_when_drawn_again() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = run("paper.toml", 10.0, &tmp.path().join("paper"));
+    for format in [Format::Png, Format::Svg] {
+        let first: Vec<Vec<u8>> =
+            plot_run(&paper, &[5.0, 10.0], format).unwrap().iter().map(|p| std::fs::read(p).unwrap()).collect();
+        let again: Vec<Vec<u8>> =
+            plot_run(&paper, &[5.0, 10.0], format).unwrap().iter().map(|p| std::fs::read(p).unwrap()).collect();
+        assert!(first == again, "{format:?}");
+    }
+}
+
+#[test]
 fn the_instants_change_the_views() {
     let tmp = tempfile::tempdir().unwrap();
     let paper = run("paper.toml", 30.0, &tmp.path().join("paper"));
