@@ -74,7 +74,7 @@ pub fn generate(count: usize, seed: u64, counts: Counts, out: &Path, force: bool
         write_file(out, &format!("{}.toml", scenario.name), &generate::file_text(&scenario))?;
     }
     if !quiet {
-        println!("wrote {count} scenarios to {} ({prefix}-*.toml, seed {seed})", out.display());
+        say!("wrote {count} scenarios to {} ({prefix}-*.toml, seed {seed})", out.display());
     }
     Ok(())
 }
@@ -391,8 +391,8 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
         md += &format!("| {} |\n", r.join(" | "));
     }
     if !o.quiet {
-        println!("{} scenarios x {} routers\n", kept.len(), routers);
-        print!("{}", table(&names, &rows));
+        say!("{} scenarios x {} routers\n", kept.len(), routers);
+        say_raw!("{}", table(&names, &rows));
     }
     if let Some(out) = &o.out {
         let mut runs = String::from(
@@ -464,7 +464,7 @@ pub fn compare(o: CompareOptions) -> Result<(), Failure> {
         )
         .map_err(runtime)?;
         if !o.quiet {
-            println!("\nwrote {}/compare.csv, compare.md, paired.csv, runs.csv, compare.png", out.display());
+            say!("\nwrote {}/compare.csv, compare.md, paired.csv, runs.csv, compare.png", out.display());
         }
     }
     Ok(())

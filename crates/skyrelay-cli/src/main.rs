@@ -4,6 +4,36 @@
 //! Exit codes: 0 success, 1 runtime failure (I/O, or a run that overflows
 //! double precision), 2 bad input or usage.
 
+/// Writes to standard output like `print!`, and lets a closed pipe end the
+/// output quietly (`skyrelay ... | head`) instead of panicking: the command
+/// still runs to its end and writes its files; only its printing stops.
+/// Any other failure to print is reported on standard error.
+macro_rules! say {
+    () => {
+        $crate::emit(format_args!("\n"))
+    };
+    ($($arg:tt)*) => {
+        $crate::emit(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
+/// [`say!`] without the newline.
+macro_rules! say_raw {
+    ($($arg:tt)*) => {
+        $crate::emit(format_args!($($arg)*))
+    };
+}
+
+/// Prints `args` for [`say!`].
+fn emit(args: std::fmt::Arguments<'_>) {
+    use std::io::Write as _;
+    if let Err(e) = std::io::stdout().write_fmt(args)
+        && e.kind() != std::io::ErrorKind::BrokenPipe
+    {
+        eprintln!("skyrelay: cannot print to standard output: {e}");
+    }
+}
+
 mod describe;
 mod learning;
 mod pictures;
@@ -611,12 +641,12 @@ fn load(path: &Path, overrides: &[Override]) -> Result<Scenario, Failure> {
 fn check(path: &Path, overrides: &[Override]) -> Result<(), Failure> {
     let (scenario, reach) =
         skyrelay::guidance::load_checked(path, overrides).map_err(|e| Failure::BadInput(e.into()))?;
-    print!("{}", describe::describe(path, &scenario));
+    say_raw!("{}", describe::describe(path, &scenario));
     for w in scenario.start_warnings() {
-        println!("  warning:    {w}");
+        say!("  warning:    {w}");
     }
     for r in reach {
-        println!("  warning:    {}", r.message(&scenario));
+        say!("  warning:    {}", r.message(&scenario));
     }
     Ok(())
 }
@@ -709,10 +739,10 @@ fn run(args: RunArgs) -> Result<(), Failure> {
         other => Failure::Runtime(other.into()),
     })?;
     if !args.quiet {
-        print!("{}", describe::run_report(&scenario, &summary, &out));
+        say_raw!("{}", describe::run_report(&scenario, &summary, &out));
     }
     if !args.quiet && !stale.is_empty() {
-        println!("  removed:     the earlier run's {}", stale.join(", "));
+        say!("  removed:     the earlier run's {}", stale.join(", "));
     }
     if args.plot {
         let figures = pictures::Figures {

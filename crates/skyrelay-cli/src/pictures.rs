@@ -124,7 +124,7 @@ pub fn plot(dirs: &[PathBuf], out: Option<&Path>, at: Option<Instants>, figures:
             written.iter().map(|p| p.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
         let at: Vec<String> = at.iter().map(|t| format!("{t} s")).collect();
         let dir: PathBuf = written[0].parent().unwrap_or(Path::new(".")).components().collect();
-        println!("plots at {}: {}/{{{}}}", at.join(", "), dir.display(), names.join(", "));
+        say!("plots at {}: {}/{{{}}}", at.join(", "), dir.display(), names.join(", "));
     }
     Ok(())
 }
@@ -150,7 +150,7 @@ pub fn view(dir: &Path, out: Option<PathBuf>, force: bool, quiet: bool) -> Resul
     if !quiet {
         let stride = skyrelay_plot::replay::frame_stride(run.trajectory.len(), run.scene.sensors);
         let shown = if stride > 1 { format!(", every {stride}th row shown") } else { String::new() };
-        println!("wrote {} ({} rows{shown}); open it in a browser", path.display(), run.trajectory.len());
+        say!("wrote {} ({} rows{shown}); open it in a browser", path.display(), run.trajectory.len());
     }
     Ok(())
 }
@@ -187,7 +187,7 @@ pub fn animate(
     };
     if !quiet {
         let (w, h) = animate::frame_size(&run);
-        println!(
+        say!(
             "wrote {} ({frames} frames of {w}x{h} px at {fps} fps, {speed}x real time, {:.1} MB, in {:.1} s)",
             path.display(),
             bytes as f64 / 1e6,

@@ -81,7 +81,7 @@ fn report(outcome: &SweepOutcome, out: &Path, quiet: bool, shard: Option<Shard>)
     }
     let shard_text =
         shard.filter(|s| s.count > 1).map_or(String::new(), |s| format!(" (shard {}/{})", s.index, s.count));
-    println!(
+    say!(
         "{}: {} cells{shard_text}, {} run now, {} from the journal, {failed} failed",
         info.name,
         outcome.results.len(),
@@ -89,10 +89,10 @@ fn report(outcome: &SweepOutcome, out: &Path, quiet: bool, shard: Option<Shard>)
         outcome.results.len() - outcome.ran
     );
     if outcome.complete {
-        print!("{}", overview(info, &outcome.groups));
-        println!("wrote {}/{{cells.csv, summary.csv, paired.csv, sweep.png, sweep.svg, journal.jsonl}}", out.display());
+        say_raw!("{}", overview(info, &outcome.groups));
+        say!("wrote {}/{{cells.csv, summary.csv, paired.csv, sweep.png, sweep.svg, journal.jsonl}}", out.display());
     } else {
-        println!(
+        say!(
             "wrote {}/{{cells.csv, journal.jsonl}}; join the shards with `skyrelay sweep-merge DIR... --out DIR`",
             out.display()
         );

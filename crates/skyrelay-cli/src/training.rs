@@ -257,7 +257,7 @@ pub fn train(o: TrainOptions) -> Result<(), Failure> {
     draw_curve(&figure, "LSPI training", &curve.rows, &baseline)?;
     if !o.quiet {
         let info = trained.policy.training.as_ref().expect("trained");
-        println!(
+        say!(
             "trained {} episodes over {} scenarios in {wall:.1} s (episodes {} in all): {} transitions, {} policy improvements, {} features\n",
             curve.rows.len(),
             scenarios.len(),
@@ -266,8 +266,8 @@ pub fn train(o: TrainOptions) -> Result<(), Failure> {
             info.improvements,
             trained.policy.mdp.n_features()
         );
-        print!("{summary}");
-        println!(
+        say_raw!("{summary}");
+        say!(
             "\npolicy: {} (statistics: {})\nlearning curve: {}, {}",
             o.out.display(),
             statistics_path(&o.out).display(),
@@ -394,7 +394,7 @@ pub fn fly(o: FlyOptions) -> Result<(), Failure> {
         let k = SUMMARY_EPISODES.min(curve.rows.len());
         let rows = &curve.rows;
         let ends = [("first", &rows[..k]), ("last", &rows[rows.len() - k..])];
-        println!(
+        say!(
             "flew {} missions over {} scenarios{}",
             rows.len(),
             scenarios.len(),
@@ -403,15 +403,20 @@ pub fn fly(o: FlyOptions) -> Result<(), Failure> {
         for (which, part) in ends {
             let l = means(part.iter().map(|r| &r.summary));
             let p = means(part.iter().map(|r| &base[&r.scenario]));
-            println!(
+            say!(
                 "  {which} {k}: connected {:.4} (potential {:.4}), reward {:.2} (potential {:.2}), longest outage {:.2} s ({:.2} s)",
-                l[0], p[0], l[1], p[1], l[2], p[2]
+                l[0],
+                p[0],
+                l[1],
+                p[1],
+                l[2],
+                p[2]
             );
         }
         if let Some(out) = &o.out {
-            println!("policy: {} (statistics: {})", out.display(), statistics_path(out).display());
+            say!("policy: {} (statistics: {})", out.display(), statistics_path(out).display());
         }
-        println!("curve: {}, {}", curve_path.display(), figure.display());
+        say!("curve: {}, {}", curve_path.display(), figure.display());
     }
     Ok(())
 }

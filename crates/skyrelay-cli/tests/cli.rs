@@ -686,6 +686,28 @@ fn animate_writes_a_gif_and_an_mp4_only_through_ffmpeg() {
     }
 }
 
+/// Output into a closed pipe (`skyrelay ... | head`) ends the printing
+/// quietly: no panic, and the command still finishes its work.
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = short_paper(tmp.path(), 1.0);
+    for args in [vec!["check", scenario.to_str().unwrap()], vec!["run", scenario.to_str().unwrap(), "--out", "r"]] {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = Command::new(env!("CARGO_BIN_EXE_skyrelay"))
+            .args(&args)
+            .current_dir(tmp.path())
+            .stdout(writer)
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {}", text(&out.stderr));
+        assert!(!text(&out.stderr).contains("panicked"), "{args:?}: {}", text(&out.stderr));
+    }
+    assert!(tmp.path().join("r/summary.json").is_file(), "the run finished and wrote its files");
+}
+
 /// Plotting a missing, incomplete or damaged run directory is bad input:
 /// exit 2 and a message naming the file (and line and column).
 #[test]
