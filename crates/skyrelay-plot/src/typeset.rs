@@ -80,7 +80,8 @@ pub(crate) fn rasterize(line: &Line, (x0, y0): (f32, f32), mut pixel: impl FnMut
     }
 }
 
-/// A raster backend whose text is set by [`layout`] and [`rasterize`].
+/// A raster backend whose text is set by `layout` and `rasterize` (the
+/// module documentation says how).
 pub struct Typeset<B> {
     inner: B,
 }
