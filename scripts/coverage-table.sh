@@ -21,13 +21,14 @@ for f in "$work"/big/*.toml; do
     sed 's/^coverage_radius = .*/coverage_radius = 0.7/' "$f" > "$work/hard/$(basename "$f")"
 done
 # The learned router measured from the enclosing circle's centre instead
-# of the centroid (docs/coverage.md), trained like the shipped policy.
-"$bin" generate --count 200 --seed 1 --out "$work/train" -q
-printf '[lspi]\nreference = "mec"\n' > "$work/lspi-mec.toml"
-"$bin" train "$work/train" --episodes 200 --seed 1 --config "$work/lspi-mec.toml" \
-    --out "$work/lspi-mec.json" -q
+# of the centroid (docs/coverage.md), shipped as policies/lspi-router-mec.json;
+# it was trained like the shipped default policy:
+#   skyrelay generate --count 200 --seed 1 --out train
+#   printf '[lspi]\nreference = "mec"\n' > lspi-mec.toml
+#   skyrelay train train --episodes 200 --seed 1 --config lspi-mec.toml --out policies/lspi-router-mec.json
+mec_policy=policies/lspi-router-mec.json
 routers=(--router potential --router centroid --router mec --router lspi --router lspi-bare
-    --router "lspi:$work/lspi-mec.json" --router "lspi-bare:$work/lspi-mec.json")
+    --router "lspi:$mec_policy" --router "lspi-bare:$mec_policy")
 for set in eval2 eval3 hard; do
     "$bin" compare "$work/$set" "${routers[@]}" -q --out "$work/compare-$set"
 done

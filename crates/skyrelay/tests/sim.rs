@@ -409,3 +409,31 @@ fn the_coverage_bound_is_recomputed_from_the_recorded_positions() {
     assert!(bound < 1.0 && bound > 0.5, "a radius that the team sometimes outgrows: {bound}");
     assert!(summary.connected_fraction <= bound, "no router beats the bound");
 }
+
+/// The coverage router with its default gains comes within 0.01 of the
+/// coverage bound on wide teams (5-8 sensors, a 0.7 m disk: the team often
+/// barely fits), where the potential router does not (docs/coverage.md).
+#[test]
+fn mec_comes_within_a_hundredth_of_the_bound_on_wide_teams() {
+    let counts = skyrelay::generate::Counts { sensors: 5..=8, ..Default::default() };
+    let scenarios = skyrelay::generate::scenarios(10, 11, &counts, "wide").unwrap();
+    let gap = |spec: &RouterSpec| -> f64 {
+        let mut gaps = Vec::new();
+        for s in &scenarios {
+            let mut s = s.clone();
+            s.router.coverage_radius = 0.7;
+            s.set_duration(30.0).unwrap();
+            let mut sum = SummaryRecorder::for_scenario(&s);
+            Simulation::builder(&s).router_spec(spec).build().run(&mut sum).unwrap();
+            let summary = sum.finish(0.0);
+            let bound = summary.coverage_bound.unwrap();
+            assert!(summary.connected_fraction <= bound + 1e-12, "{}: above the bound", s.name);
+            gaps.push(bound - summary.connected_fraction);
+        }
+        gaps.iter().sum::<f64>() / gaps.len() as f64
+    };
+    let (mec, potential) =
+        (gap(&RouterSpec::from_name("mec").unwrap()), gap(&RouterSpec::from_name("potential").unwrap()));
+    assert!(mec <= 0.01, "mec is {mec:.4} short of the bound on average");
+    assert!(potential > mec, "potential {potential:.4} vs mec {mec:.4}");
+}

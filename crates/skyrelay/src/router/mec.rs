@@ -19,29 +19,31 @@ use glam::{DVec2, DVec3};
 /// Gains of the coverage router (`[router.mec]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MecGains {
-    /// `k_p` (1/s^2); default 4.
+    /// `k_p` (1/s^2); default 36.
     pub kp: f64,
-    /// `k_d` (1/s); default 3 (damping ratio `k_d / (2 sqrt(k_p))` = 0.75).
+    /// `k_d` (1/s); default 9 (damping ratio `k_d / (2 sqrt(k_p))` = 0.75).
     pub kd: f64,
-    /// How far ahead the sensors are predicted (s), > 0; default 0.25
-    /// (about the router's response time `k_d / k_p`).
+    /// How far ahead the sensors are predicted (s), > 0; default 0.05.
     pub lead: f64,
-    /// The largest acceleration (m/s^2); default 1.
+    /// The largest acceleration (m/s^2); default 10 (about 1 g, within a
+    /// small multirotor's reach).
     pub accel: f64,
 }
 
 impl MecGains {
-    /// The defaults.
-    /// Tuned on the 200 training scenarios (`generate --seed 1`), never on
-    /// the held-out sets (docs/coverage.md).
-    pub const DEFAULT: MecGains = MecGains { kp: 4.0, kd: 3.0, lead: 0.25, accel: 1.0 };
+    /// The defaults: a stiff tracker, since a team as wide as the disk
+    /// leaves no room for lag. Tuned on training sets only (the 200
+    /// scenarios of `generate --seed 1` and 50 wide teams of `--seed 1
+    /// --sensors 5..8` with a 0.7 m disk), never on the held-out sets
+    /// (docs/coverage.md).
+    pub const DEFAULT: MecGains = MecGains { kp: 36.0, kd: 9.0, lead: 0.05, accel: 10.0 };
 
     /// The keys of `mec = { ... }`, defaulting to [`Self::DEFAULT`].
     pub const KEYS: [Gain; 4] = [
-        Gain { key: "kp", default: 4.0 },
-        Gain { key: "kd", default: 3.0 },
-        Gain { key: "lead", default: 0.25 },
-        Gain { key: "accel", default: 1.0 },
+        Gain { key: "kp", default: 36.0 },
+        Gain { key: "kd", default: 9.0 },
+        Gain { key: "lead", default: 0.05 },
+        Gain { key: "accel", default: 10.0 },
     ];
 
     /// The gains from their values in the order of [`Self::KEYS`].
