@@ -5,11 +5,13 @@
 //! interactive replay.
 //!
 //! - [`top`]: `top.png`, the 2-D top view of Figure 4 (b, d), one panel per
-//!   instant.
+//!   instant (or per run, for several runs of one scene).
 //! - [`view3d`]: `view3d.png`, the 3-D perspective view of Figure 4 (a, c).
 //! - [`series`]: `reward.png` (Figure 5 a) and `distances.png` (Figure 5 b).
 //! - [`curve`]: `learning-curve.png`, a learner's reward and connectivity
 //!   per episode beside a baseline router's.
+//! - [`study`]: `sweep.png` and `compare.png`, a study's means with their
+//!   intervals and each router's per-scenario distribution.
 //! - [`animate`]: `animation.gif` (or frames for an MP4 encoder), the top
 //!   view over time.
 //! - [`replay`]: `replay.html`, one self-contained page with a 3-D scene,
@@ -17,8 +19,8 @@
 //!
 //! Text is drawn with an embedded font (DejaVu Sans), so plots render on a
 //! machine without system fonts; raster text is set by [`typeset`] from the
-//! font's advance widths, side bearings and kerning. Each file is written under a temporary
-//! name and renamed into place when complete.
+//! font's advance widths, side bearings and kerning. Each file is written
+//! under a temporary name and renamed into place when complete.
 //!
 //! ```no_run
 //! use skyrelay::rundir::RunData;
@@ -190,7 +192,7 @@ pub fn plot_run_to(
 pub const OVERLAYS: [&str; 3] = ["top", "reward", "distances"];
 
 /// Checks that `runs` (1 to [`MAX_INSTANTS`]) are runs of one scene: the
-/// same workspace, base station, obstacles and targets.
+/// same workspace, base station, obstacles, targets and team size.
 pub fn check_same_scene(runs: &[RunData]) -> Result<(), PlotError> {
     if runs.is_empty() || runs.len() > MAX_INSTANTS {
         return Err(PlotError::RunCount(runs.len()));
