@@ -24,10 +24,11 @@ pub fn register_font() {
     });
 }
 
-/// Text sizes (px) of every figure. The line box of a size-`s` text is `s`
-/// px high (an em of `s / 1.164` px in DejaVu Sans). Printed, [`TICK`] is
-/// 6.1 pt in a 1300 px time series a page wide (170 mm), and 6.1-7.1 pt in
-/// the [`Layout::Column`] figures (556-640 px) a column wide (85 mm).
+// Text sizes (px) of every figure. The line box of a size-`s` text is `s`
+// px high (an em of `s / 1.164` px in DejaVu Sans). Printed, `TICK` is
+// 6.1 pt in a 1300 px time series a page wide (170 mm), and 6.1-7.1 pt in
+// the `Layout::Column` figures (556-640 px) a column wide (85 mm).
+
 /// A figure's title.
 pub const TITLE: u32 = 26;
 /// A panel's title (the state line of the top and 3-D views).
