@@ -47,6 +47,7 @@ use skyrelay::integrate::Method;
 use skyrelay::output::{self, OutputError};
 use skyrelay::record::TrajectoryLayout;
 use skyrelay::{Override, Scenario, ScenarioError};
+use skyrelay_plot::PlotError;
 use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -507,6 +508,24 @@ enum Failure {
     BadInput(anyhow::Error),
     Runtime(anyhow::Error),
     Interrupted(anyhow::Error),
+}
+
+/// A figure, replay or video error as a [`Failure`]: a bad instant, run set
+/// or timing is bad input, as is an output path taken by something that is
+/// not a file; anything else is a runtime failure.
+fn plot_failure(e: PlotError) -> Failure {
+    match e {
+        PlotError::TimeOutside { .. }
+        | PlotError::InstantCount(_)
+        | PlotError::RunCount(_)
+        | PlotError::Animation(_)
+        | PlotError::DifferentScenes { .. } => Failure::BadInput(e.into()),
+        // The output path is taken by something that is not a file.
+        PlotError::Io { ref error, .. } if error.kind() == std::io::ErrorKind::AlreadyExists => {
+            Failure::BadInput(e.into())
+        }
+        other => Failure::Runtime(other.into()),
+    }
 }
 
 fn main() -> ExitCode {

@@ -1,9 +1,9 @@
 //! `skyrelay plot` and `skyrelay view` (and `run --plot`): the figures and
 //! the HTML replay of a run directory.
 
-use crate::{Failure, video};
+use crate::{Failure, plot_failure, video};
 use skyrelay::rundir::RunData;
-use skyrelay_plot::{Format, Layout, MAX_INSTANTS, OVERLAYS, PLOTS, PlotError, animate};
+use skyrelay_plot::{Format, Layout, MAX_INSTANTS, OVERLAYS, PLOTS, animate};
 use std::path::{Path, PathBuf};
 
 /// Instants (s) given to `--at`.
@@ -27,21 +27,6 @@ pub fn parse_instants(text: &str) -> Result<Instants, String> {
 
 fn read(dir: &Path) -> Result<RunData, Failure> {
     RunData::read(dir).map_err(|e| Failure::BadInput(e.into()))
-}
-
-pub(crate) fn plot_failure(e: PlotError) -> Failure {
-    match e {
-        PlotError::TimeOutside { .. }
-        | PlotError::InstantCount(_)
-        | PlotError::RunCount(_)
-        | PlotError::Animation(_)
-        | PlotError::DifferentScenes { .. } => Failure::BadInput(e.into()),
-        // The output path is taken by something that is not a file.
-        PlotError::Io { ref error, .. } if error.kind() == std::io::ErrorKind::AlreadyExists => {
-            Failure::BadInput(e.into())
-        }
-        other => Failure::Runtime(other.into()),
-    }
 }
 
 /// Refuses to replace files that exist unless `force`.

@@ -3,8 +3,7 @@
 //! [`skyrelay_plot::animate::frames`], piped as raw RGB. The file is written
 //! under a temporary name and renamed into place once ffmpeg succeeds.
 
-use crate::Failure;
-use crate::pictures::plot_failure;
+use crate::{Failure, plot_failure};
 use skyrelay::rundir::RunData;
 use skyrelay_plot::PlotError;
 use skyrelay_plot::animate;
