@@ -71,8 +71,7 @@ pub fn plot(dirs: &[PathBuf], out: Option<&Path>, at: Option<Instants>, figures:
             let at = at.unwrap_or_else(|| skyrelay_plot::default_instants(&run));
             skyrelay_plot::check_instants(&run, &at).map_err(plot_failure)?;
             let out = prepare_out(out.unwrap_or(dir))?;
-            let paths: Vec<PathBuf> = PLOTS.iter().map(|n| out.join(format!("{n}.{}", format.extension()))).collect();
-            check_free(&paths, force)?;
+            check_free(&skyrelay_plot::figure_paths(&out, &PLOTS, format), force)?;
             let written = skyrelay_plot::plot_run_to(&run, &at, format, &out, layout).map_err(plot_failure)?;
             (written, at)
         }
@@ -96,9 +95,7 @@ pub fn plot(dirs: &[PathBuf], out: Option<&Path>, at: Option<Instants>, figures:
                 }
             };
             let out = prepare_out(out)?;
-            let paths: Vec<PathBuf> =
-                OVERLAYS.iter().map(|n| out.join(format!("{n}.{}", format.extension()))).collect();
-            check_free(&paths, force)?;
+            check_free(&skyrelay_plot::figure_paths(&out, &OVERLAYS, format), force)?;
             let written = skyrelay_plot::plot_runs(&runs, &out, t, format, layout).map_err(plot_failure)?;
             (written, vec![t])
         }

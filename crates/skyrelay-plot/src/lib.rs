@@ -178,14 +178,18 @@ pub fn plot_run_to(
     layout: Layout,
 ) -> Result<Vec<PathBuf>, PlotError> {
     check_instants(run, at)?;
-    let mut written = Vec::new();
-    for name in PLOTS {
-        let path = out.join(format!("{name}.{}", format.extension()));
+    let written = figure_paths(out, &PLOTS, format);
+    for (name, path) in PLOTS.into_iter().zip(&written) {
         let plot = RunPlot { name, run, at, layout };
-        write_with(&path, format, size_of(name, std::slice::from_ref(run), at.len(), layout), &plot)?;
-        written.push(path);
+        write_with(path, format, size_of(name, std::slice::from_ref(run), at.len(), layout), &plot)?;
     }
     Ok(written)
+}
+
+/// The files figures `names` (such as [`PLOTS`] or [`OVERLAYS`]) are
+/// written to in `out`, with the extension of `format`.
+pub fn figure_paths(out: &Path, names: &[&str], format: Format) -> Vec<PathBuf> {
+    names.iter().map(|name| out.join(format!("{name}.{}", format.extension()))).collect()
 }
 
 /// The file names [`plot_runs`] writes, without extension.
@@ -254,12 +258,10 @@ pub fn plot_runs(
         check_instants(run, &[t])?;
     }
     let labels = run_labels(runs);
-    let mut written = Vec::new();
-    for name in OVERLAYS {
-        let path = out.join(format!("{name}.{}", format.extension()));
+    let written = figure_paths(out, &OVERLAYS, format);
+    for (name, path) in OVERLAYS.into_iter().zip(&written) {
         let size = size_of(name, runs, runs.len(), layout);
-        write_with(&path, format, size, &OverlayPlot { name, runs, labels: &labels, t, layout })?;
-        written.push(path);
+        write_with(path, format, size, &OverlayPlot { name, runs, labels: &labels, t, layout })?;
     }
     Ok(written)
 }
