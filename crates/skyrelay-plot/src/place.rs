@@ -108,6 +108,29 @@ pub(crate) fn draw_labels<DB: DrawingBackend>(
     Ok(())
 }
 
+/// Numbers the sensors 1, 2, ... : each sensor's `(pixel, radius)` of
+/// `bodies` (its body, and the ring round it where drawn) gets its label
+/// placed by [`place_labels`] clear of the other labels, every body and
+/// `others` (the router, the base, ...), inside `frame`, and drawn by
+/// [`draw_labels`] on `area` (whose pixel `(0, 0)` is `origin`).
+pub(crate) fn number_sensors<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    origin: DVec2,
+    bodies: &[(DVec2, f64)],
+    others: &[PxBox],
+    frame: PxBox,
+) -> Drawn {
+    let style = crate::style::text(crate::style::NOTE, crate::style::INK);
+    let labels: Vec<String> = (1..=bodies.len()).map(|i| i.to_string()).collect();
+    let widest = labels.last().map_or(Ok((8, 14)), |l| area.estimate_text_size(l, &style)).or_text()?;
+    let size = DVec2::new(f64::from(widest.0) + 2.0, f64::from(widest.1));
+    let mut keep_clear: Vec<PxBox> = bodies.iter().map(|&(p, r)| PxBox::centred(p, DVec2::splat(2.0 * r))).collect();
+    keep_clear.extend_from_slice(others);
+    let points: Vec<(DVec2, f64)> = bodies.iter().map(|&(p, r)| (p, r + 2.0)).collect();
+    let placed = place_labels(&points, size, &keep_clear, frame);
+    draw_labels(area, origin, labels, &points, &placed, (size, &style))
+}
+
 /// `polygon` clipped to the rectangle `[lo, hi]` (Sutherland-Hodgman
 /// against its four sides; the rectangle is convex, so any polygon clips
 /// correctly). Empty when the polygon lies outside.

@@ -358,15 +358,13 @@ fn sensor_labels<DB: DrawingBackend>(
         DVec2::new(f64::from(u), f64::from(v))
     };
     let area = chart.plotting_area();
-    let style = text(style::NOTE, style::INK);
-    let labels: Vec<String> = (1..=tr.sensors.len()).map(|i| i.to_string()).collect();
-    let widest = labels.last().map_or(Ok((8, 14)), |l| area.estimate_text_size(l, &style)).or_text()?;
-    let size = DVec2::new(f64::from(widest.0) + 2.0, f64::from(widest.1));
-    let at: Vec<DVec2> = tr.sensors.iter().map(|s| px(s.x[k], s.y[k])).collect();
     // A sensor's body, and the ring round it when it is not covered.
-    let reach: Vec<f64> = tr.sensors.iter().map(|s| if s.covered[k] { body_px + 2.0 } else { body_px + 9.0 }).collect();
-    let mut keep_clear: Vec<place::PxBox> =
-        at.iter().zip(&reach).map(|(&p, r)| place::PxBox::centred(p, DVec2::splat(2.0 * r))).collect();
+    let bodies: Vec<(DVec2, f64)> = tr
+        .sensors
+        .iter()
+        .map(|s| (px(s.x[k], s.y[k]), if s.covered[k] { body_px + 2.0 } else { body_px + 9.0 }))
+        .collect();
+    let mut keep_clear = Vec::new();
     for t in &run.scene.targets {
         let outline = t.footprint.outline(16);
         let c = outline.iter().copied().sum::<DVec2>() / outline.len() as f64;
@@ -380,10 +378,8 @@ fn sensor_labels<DB: DrawingBackend>(
         min: DVec2::new(f64::from(xs.start), f64::from(ys.start)),
         max: DVec2::new(f64::from(xs.end), f64::from(ys.end)),
     };
-    let points: Vec<(DVec2, f64)> = at.iter().zip(&reach).map(|(&p, r)| (p, r + 2.0)).collect();
-    let placed = place::place_labels(&points, size, &keep_clear, frame);
     // Drawn in pixels from the plotting area's corner.
-    place::draw_labels(&area.strip_coord_spec(), frame.min, labels, &points, &placed, (size, &style))
+    place::number_sensors(&area.strip_coord_spec(), frame.min, &bodies, &keep_clear, frame)
 }
 
 /// The router as the paper draws it: a cross with a rotor circle at the end

@@ -8,7 +8,7 @@
 //! back to front with back faces culled (painter's algorithm), which is
 //! exact for the convex, disjoint prisms a scenario holds.
 
-use crate::place::{PxBox, draw_labels, place_labels};
+use crate::place::{PxBox, number_sensors};
 use crate::style::{self, HEADER_H, LEGEND_W, Layout, Swatch, sensor, text};
 use crate::top::{disc, fov_sector, router_marker, state_line, track_rows};
 use crate::{Drawn, OrText};
@@ -326,18 +326,11 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
 
     // The sensors' numbers, clear of each other, the sensors and the router.
     let px = |p: (i32, i32)| DVec2::new(f64::from(p.0), f64::from(p.1));
-    let at_sensor: Vec<DVec2> = tr.sensors.iter().map(|s| px(at(s.x[k], s.y[k], ground))).collect();
     let reach = f64::from(body_px) + 4.0;
-    let mut keep_clear: Vec<PxBox> = at_sensor.iter().map(|&p| PxBox::centred(p, DVec2::splat(2.0 * reach))).collect();
-    keep_clear.push(PxBox::centred(px(r_px), DVec2::splat(34.0)));
-    let style = text(style::NOTE, style::INK);
-    let widest = area.estimate_text_size(&tr.sensors.len().to_string(), &style).or_text()?;
-    let size = DVec2::new(f64::from(widest.0) + 2.0, f64::from(widest.1));
+    let bodies: Vec<(DVec2, f64)> = tr.sensors.iter().map(|s| (px(at(s.x[k], s.y[k], ground)), reach)).collect();
+    let router_box = PxBox::centred(px(r_px), DVec2::splat(34.0));
     let frame = PxBox { min: DVec2::ZERO, max: DVec2::new(f64::from(w), f64::from(h)) };
-    let points: Vec<(DVec2, f64)> = at_sensor.iter().map(|&p| (p, reach + 2.0)).collect();
-    let placed = place_labels(&points, size, &keep_clear, frame);
-    let labels = (1..=tr.sensors.len()).map(|i| i.to_string()).collect();
-    draw_labels(area, DVec2::ZERO, labels, &points, &placed, (size, &style))
+    number_sensors(area, DVec2::ZERO, &bodies, &[router_box], frame)
 }
 
 /// The depth of a prism's centre, for ordering.
