@@ -83,6 +83,7 @@ pub mod integrate;
 pub mod lspi;
 pub mod metrics;
 pub mod mission;
+pub mod network;
 pub mod output;
 pub mod record;
 pub mod reward;
