@@ -75,20 +75,38 @@ pub fn describe(path: &Path, s: &Scenario) -> String {
     );
     let b = s.base_station;
     let _ = writeln!(out, "  base:       ({}, {}, {})", b.x, b.y, b.z);
-    let r = &s.router;
-    let controller = match (&r.controller, r.controller.gains()) {
-        (RouterSpec::Lspi(l), _) => lspi_description(l),
-        (spec, Some(gains)) => {
-            let gains: Vec<String> = gains.iter().map(|(key, v)| format!("{key} {v}")).collect();
-            format!("{} controller ({})", spec.name(), gains.join(", "))
-        }
-        (spec, None) => format!("{} controller", spec.name()),
-    };
-    let _ = writeln!(
-        out,
-        "  router:     at ({}, {}, {}), coverage radius {} m, {controller}",
-        r.position.x, r.position.y, r.position.z, r.coverage_radius
-    );
+    for (k, r) in s.routers.iter().enumerate() {
+        let controller = match (&r.controller, r.controller.gains()) {
+            (RouterSpec::Lspi(l), _) => lspi_description(l),
+            (spec, Some(gains)) => {
+                let gains: Vec<String> = gains.iter().map(|(key, v)| format!("{key} {v}")).collect();
+                format!("{} controller ({})", spec.name(), gains.join(", "))
+            }
+            (spec, None) => format!("{} controller", spec.name()),
+        };
+        let label = if s.routers.len() == 1 { "router:    ".to_string() } else { format!("router {:<3}", k + 1) };
+        let group = r.group.as_ref().map(|g| format!(", serves group `{g}`")).unwrap_or_default();
+        let _ = writeln!(
+            out,
+            "  {label} at ({}, {}, {}), coverage radius {} m, {controller}{group}",
+            r.position.x, r.position.y, r.position.z, r.coverage_radius
+        );
+    }
+    if let Some(c) = &s.comms {
+        let range = |r: f64| if r.is_finite() { format!("{r} m") } else { "unlimited".to_string() };
+        let base = match c.base_link {
+            skyrelay::network::BaseLink::Always => "always".to_string(),
+            skyrelay::network::BaseLink::Range(r) => format!("within {r} m"),
+        };
+        let _ = writeln!(
+            out,
+            "  comms:      {} model, line of sight {}, sensor antennas at {} m, router-router {}, router-base {base}",
+            c.model_name(),
+            if c.line_of_sight { "on" } else { "off" },
+            c.sensor_height,
+            range(c.router_range)
+        );
+    }
     let p = &s.sensors;
     let _ = writeln!(
         out,
@@ -99,7 +117,7 @@ pub fn describe(path: &Path, s: &Scenario) -> String {
         p.obstacle_distance,
         p.beta,
         p.body_radius,
-        p.eq10_delta_r(s.router.coverage_radius) / 2.0
+        p.eq10_delta_r(s.router().coverage_radius) / 2.0
     );
     let lim = &p.limits;
     if lim.v_max.is_some() || lim.a_max.is_some() || lim.omega_max.is_some() {

@@ -150,7 +150,10 @@ impl RouterChoice {
     /// Makes `scenario` fly this router ([`RouterSpec::with_gains_of`]
     /// the scenario's own).
     pub fn fly_in(&self, scenario: &mut Scenario) {
-        scenario.router.controller = self.spec.with_gains_of(&scenario.router.controller);
+        // Every router flies it.
+        for r in &mut scenario.routers {
+            r.controller = self.spec.with_gains_of(&r.controller);
+        }
     }
 
     /// Runs `scenario` with this router ([`RouterSpec::with_gains_of`] the

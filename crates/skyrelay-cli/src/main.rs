@@ -45,7 +45,6 @@ use clap::{Parser, Subcommand, ValueEnum};
 use skyrelay::generate::{Counts, Knobs};
 use skyrelay::integrate::Method;
 use skyrelay::output::{self, OutputError};
-use skyrelay::record::TrajectoryLayout;
 use skyrelay::{Override, Scenario, ScenarioError};
 use skyrelay_plot::PlotError;
 use std::ops::RangeInclusive;
@@ -677,7 +676,7 @@ fn check(path: &Path, overrides: &[Override]) -> Result<(), Failure> {
 fn check_trajectory_size(scenario: &Scenario, record_every: u64) -> Result<(), Failure> {
     const MAX_TRAJECTORY: f64 = 10.0 * (1u64 << 30) as f64;
     const SUGGESTED_TRAJECTORY: f64 = (1u64 << 30) as f64;
-    let layout = TrajectoryLayout { sensors: scenario.sensor_starts.len(), routers: 1 };
+    let layout = scenario.trajectory_layout();
     let bytes_per_row = layout.max_row_bytes() as f64;
     let rows = scenario.steps() as f64 / record_every as f64 + 1.0;
     let bytes = rows * bytes_per_row;

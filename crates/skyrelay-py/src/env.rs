@@ -195,7 +195,7 @@ impl Env {
         };
         external.u = u;
         let mut out = Outcome::default();
-        let delta_r = scenario.router.coverage_radius;
+        let delta_r = scenario.router().coverage_radius;
         for _ in 0..self.frame_skip {
             let mut last = Last::default();
             let status = sim.step(&mut last).map_err(|e: SimError| EnvError::Failed(e.to_string()))?;
@@ -219,7 +219,7 @@ impl Env {
         let (Some(sim), Some(scenario)) = (&self.sim, &self.scenario) else { return };
         let r = &sim.routers()[0];
         let p = r.position.truncate();
-        let delta_r = scenario.router.coverage_radius;
+        let delta_r = scenario.router().coverage_radius;
         out[0] = r.velocity.x as f32;
         out[1] = r.velocity.y as f32;
         out[2] = delta_r as f32;
@@ -241,7 +241,7 @@ impl Env {
         let world =
             |px: usize, py: usize| DVec2::new(x0 + (px as f64 + 0.5) / scale, y0 + h - (py as f64 + 0.5) / scale);
         let router = sim.routers()[0].position.truncate();
-        let delta_r = scenario.router.coverage_radius;
+        let delta_r = scenario.router().coverage_radius;
         let current = sim.mission().current;
         let mut img = vec![255u8; width * height * 3];
         for py in 0..height {

@@ -17,7 +17,7 @@ use skyrelay::router::{RouterContext, RouterController};
 pub fn builtin(name: &str, scenario: &Scenario) -> PyResult<RouterSpec> {
     let spec = RouterSpec::from_name(name)
         .map_err(|e| value_error(if e.starts_with("unknown router") { format!("{e}, or a callable") } else { e }))?;
-    Ok(spec.with_gains_of(&scenario.router.controller))
+    Ok(spec.with_gains_of(&scenario.router().controller))
 }
 
 /// A router flown by Python: `callable(obs)` or `obj.control(obs)` every

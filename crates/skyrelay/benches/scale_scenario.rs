@@ -19,7 +19,7 @@ pub fn scale_scenario(l: usize, r: usize, duration: f64) -> Scenario {
     let half = side as f64 / 2.0 + 3.0;
     let workspace = Workspace { min: DVec3::new(-half, -half, 0.0), max: DVec3::new(half, half, 1.5), walls: true };
     let at = |i: usize| DVec2::new((i % side) as f64 - side as f64 / 2.0, (i / side) as f64 - side as f64 / 2.0);
-    let starts = (0..l).map(|i| SensorStart { position: at(i), heading: 0.7, speed: 0.0 }).collect();
+    let starts = (0..l).map(|i| SensorStart { position: at(i), heading: 0.7, speed: 0.0, group: None }).collect();
     // A coverage radius over twice the team's extent: no pair is far enough
     // apart for the connectivity attraction of eq. (10), which with
     // hundreds of sensors would fling the team together.
@@ -31,6 +31,7 @@ pub fn scale_scenario(l: usize, r: usize, duration: f64) -> Scenario {
         velocity: DVec3::ZERO,
         coverage_radius: (3.0 * side as f64).min(20.0),
         controller: RouterSpec::Potential(PotentialGains::PAPER),
+        group: None,
     };
     let mut s = Scenario::new(&format!("scale-{l}-{r}"), workspace, starts, router);
     s.duration = duration;

@@ -56,7 +56,8 @@ impl Workspace {
 pub struct Prism {
     /// The footprint in the xy plane.
     pub footprint: Shape,
-    /// Height above the ground (m); used for drawing only.
+    /// Height above the ground (m): drawn, and blocking links under line of
+    /// sight (docs/network.md); the sensors' field sees only the footprint.
     pub height: f64,
 }
 
@@ -67,6 +68,9 @@ pub struct Target {
     pub prism: Prism,
     /// The reference points `o1`, `o2` of `rho_t` (eq. 8), inside the target.
     pub points: [DVec2; 2],
+    /// The sensor group that pursues it (`None`: the sensors without a
+    /// group, or the whole team when there are no groups).
+    pub group: Option<String>,
 }
 
 impl Target {
@@ -74,7 +78,7 @@ impl Target {
     /// [`Target::default_points`]).
     pub fn new(prism: Prism) -> Target {
         let points = Target::default_points(&prism.footprint);
-        Target { prism, points }
+        Target { prism, points, group: None }
     }
 
     /// The default reference points `o1, o2` of a footprint (docs/model.md

@@ -378,12 +378,13 @@ fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) ->
     // Drawn last, after everything else, as the files have always had it.
     let heights: Vec<f64> = obstacles.iter().map(|_| r4(uniform(rng, 0.3, 1.0))).collect();
     let workspace = Workspace { min: DVec3::new(-hx, -hy, 0.0), max: DVec3::new(hx, hy, 1.5), walls: true };
-    let starts = sensors.iter().map(|(p, heading)| SensorStart { position: *p, heading: *heading, speed: 0.0 });
+    let starts = sensors.iter().map(|(p, heading)| SensorStart { position: *p, heading: *heading, speed: 0.0, group: None });
     let router = RouterParams {
         position: router.extend(altitude),
         velocity: DVec3::new(vx, vy, 0.0),
         coverage_radius: 1.0,
         controller: RouterSpec::Potential(PotentialGains::PAPER),
+        group: None,
     };
     let mut s = Scenario::new(name, workspace, starts.collect(), router);
     apply_knobs(rng, &counts.knobs, &mut s);
@@ -407,7 +408,7 @@ fn apply_knobs(rng: &mut Xoshiro256PlusPlus, k: &Knobs, s: &mut Scenario) {
     let (coverage_radius, duration, sensing_distance, v_max) =
         (knob(&k.coverage_radius), knob(&k.duration), knob(&k.sensing_distance), knob(&k.v_max));
     if let Some(r) = coverage_radius {
-        s.router.coverage_radius = r;
+        s.router_mut().coverage_radius = r;
     }
     if let Some(d) = duration {
         s.duration = d.max(s.dt);
@@ -508,12 +509,13 @@ pub fn draw_trap(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed
     })?;
     let centroid = sensors.iter().map(|(p, _)| *p).sum::<DVec2>() / n_sensors as f64;
     let workspace = Workspace { min: DVec3::new(-h, -h, 0.0), max: DVec3::new(h, h, 1.5), walls: true };
-    let starts = sensors.iter().map(|(p, heading)| SensorStart { position: *p, heading: *heading, speed: 0.0 });
+    let starts = sensors.iter().map(|(p, heading)| SensorStart { position: *p, heading: *heading, speed: 0.0, group: None });
     let router = RouterParams {
         position: DVec3::new(r4(centroid.x), r4(centroid.y), 1.0),
         velocity: DVec3::ZERO,
         coverage_radius: 1.0,
         controller: RouterSpec::Potential(PotentialGains::PAPER),
+        group: None,
     };
     let mut s = Scenario::new(name, workspace, starts.collect(), router);
     s.duration = 120.0;
@@ -576,13 +578,13 @@ mod tests {
         let plain = scenarios(20, 9, &Counts::default(), "g").unwrap();
         let tuned = scenarios(20, 9, &Counts { knobs, ..Counts::default() }, "g").unwrap();
         for (p, s) in plain.iter().zip(&tuned) {
-            assert!((0.8..=1.2).contains(&s.router.coverage_radius) && (20.0..=30.0).contains(&s.duration));
+            assert!((0.8..=1.2).contains(&s.router().coverage_radius) && (20.0..=30.0).contains(&s.duration));
             let side = s.workspace.max - s.workspace.min;
             assert!((6.0..=8.0).contains(&side.x) && (6.0..=8.0).contains(&side.y), "{side}");
             assert_eq!(s.sensors.sensing_distance, 0.3);
             assert!(s.sensors.limits.v_max.is_some_and(|v| (0.2..=0.4).contains(&v)));
             // Without knobs: the generator's old values.
-            assert_eq!((p.router.coverage_radius, p.duration, p.sensors.limits.v_max), (1.0, 60.0, None));
+            assert_eq!((p.router().coverage_radius, p.duration, p.sensors.limits.v_max), (1.0, 60.0, None));
         }
         let bad = Counts { knobs: Knobs { coverage_radius: Some(0.1..=1.0), ..Knobs::default() }, ..Counts::default() };
         assert!(
@@ -615,7 +617,7 @@ mod tests {
         assert_eq!(traps, scenarios(12, 3, &counts, "t").unwrap());
         for s in &traps {
             assert!(crate::guidance::reachability(s).is_empty(), "{}", s.name);
-            assert_eq!((s.duration, s.router.coverage_radius), (120.0, 1.5));
+            assert_eq!((s.duration, s.router().coverage_radius), (120.0, 1.5));
             // Two or three walls of the trap, up to three obstacles around.
             assert!((2..=3 + 3).contains(&s.obstacles.len()) && !s.targets.is_empty());
             let back = Scenario::from_toml(&file_text(s), std::path::Path::new("t.toml")).unwrap();

@@ -60,6 +60,42 @@ pub struct Summary {
     /// made without a scenario ([`SummaryRecorder::new`]).
     #[serde(default)]
     pub provenance: Option<Provenance>,
+    /// The network's figures, in a run with one (docs/network.md); absent
+    /// from the paper model's summaries.
+    #[serde(default, skip_serializing_if = "Option::is_none", flatten)]
+    pub network: Option<NetworkSummary>,
+}
+
+/// What `summary.json` adds in a run with a network.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NetworkSummary {
+    /// Mean over rows of the graph's algebraic connectivity.
+    pub lambda2_mean: f64,
+    /// Its minimum over rows (0 whenever the graph was disconnected).
+    pub lambda2_min: f64,
+    /// Largest number of connected components in a row.
+    pub components_max: usize,
+    /// Per team (the order of `scene.json`'s `teams`).
+    pub groups: Vec<GroupSummary>,
+    /// Per router, `sum_{k < steps} |u_r,k|^2 dt` (m^2/s^3); they sum to
+    /// `router_effort`.
+    pub router_efforts: Vec<f64>,
+    /// Per router, the fraction of rows with a path to the base.
+    pub router_connected_fraction: Vec<f64>,
+}
+
+/// One team's figures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroupSummary {
+    /// Its name (`"ungrouped"` for the sensors without a group).
+    pub name: String,
+    /// Fraction of rows where every sensor of the team has a path to the
+    /// base.
+    pub connected_fraction: f64,
+    /// Whether it measured all its targets.
+    pub mission_complete: bool,
+    /// When (s), null if never.
+    pub completion_time: Option<f64>,
 }
 
 /// Which run a summary describes (docs/model.md §8): enough to tell two
@@ -89,11 +125,11 @@ impl Provenance {
     /// The provenance of a run of `scenario`, before its routers are known.
     pub fn of(scenario: &crate::scenario::Scenario) -> Provenance {
         Provenance {
-            router: scenario.router.controller.name().to_string(),
+            router: scenario.router().controller.name().to_string(),
             policy_checksum: None,
             seed: scenario.seed,
             integrator: scenario.integrator.method.name().to_string(),
-            coverage_radius: scenario.router.coverage_radius,
+            coverage_radius: scenario.router().coverage_radius,
             skyrelay_version: env!("CARGO_PKG_VERSION").to_string(),
             scenario_hash: crate::lspi::policy::checksum_of(scenario.to_toml().as_bytes()),
         }
@@ -120,6 +156,7 @@ impl Summary {
             ("min_obstacle_clearance", self.min_obstacle_clearance),
             ("min_sensor_separation", self.min_sensor_separation),
             ("completion_time", self.completion_time),
+            ("lambda2_mean", self.network.as_ref().map(|n| n.lambda2_mean)),
         ];
         named.into_iter().find_map(|(name, v)| v.filter(|x| !x.is_finite()).map(|x| (name, x)))
     }
@@ -156,6 +193,23 @@ pub struct SummaryRecorder {
     /// Scratch: the sensors' xy positions of a row.
     points: Vec<glam::DVec2>,
     provenance: Option<Provenance>,
+    /// The network's accumulators, in a run with one.
+    network: Option<NetworkTotals>,
+}
+
+/// What [`SummaryRecorder`] sums for [`NetworkSummary`].
+#[derive(Debug, Clone, Default)]
+struct NetworkTotals {
+    /// Sum of `lambda2` times [`SUM_SCALE`].
+    lambda2_sum: f64,
+    lambda2_min: f64,
+    components_max: usize,
+    names: Vec<String>,
+    team_connected_rows: Vec<usize>,
+    team_completion: Vec<Option<f64>>,
+    efforts: Vec<f64>,
+    previous_efforts: Vec<f64>,
+    router_connected_rows: Vec<usize>,
 }
 
 fn min_opt(a: Option<f64>, b: Option<f64>) -> Option<f64> {
@@ -169,9 +223,26 @@ impl SummaryRecorder {
     /// A recorder for a run of `scenario`, with its coverage bound.
     pub fn for_scenario(scenario: &crate::scenario::Scenario) -> Self {
         let mut recorder =
-            Self::new(&scenario.name, scenario.integrator.method.name(), scenario.targets.len(), scenario.dt)
-                .with_coverage_bound(scenario.router.coverage_radius);
+            Self::new(&scenario.name, scenario.integrator.method.name(), scenario.targets.len(), scenario.dt);
+        // The bound is a single router's (docs/coverage.md).
+        if scenario.routers.len() == 1 {
+            recorder = recorder.with_coverage_bound(scenario.router().coverage_radius);
+        }
         recorder.provenance = Some(Provenance::of(scenario));
+        if scenario.is_network() {
+            let teams = scenario.teams();
+            let k = scenario.routers.len();
+            recorder.network = Some(NetworkTotals {
+                lambda2_min: f64::INFINITY,
+                names: (0..teams.count).map(|g| teams.name(g).to_string()).collect(),
+                team_connected_rows: vec![0; teams.count],
+                team_completion: vec![None; teams.count],
+                efforts: vec![0.0; k],
+                previous_efforts: vec![0.0; k],
+                router_connected_rows: vec![0; k],
+                ..NetworkTotals::default()
+            });
+        }
         recorder
     }
 
@@ -207,6 +278,7 @@ impl SummaryRecorder {
             bound_rows: 0,
             points: Vec::new(),
             provenance: None,
+            network: None,
         }
     }
 
@@ -242,6 +314,24 @@ impl SummaryRecorder {
             wall_time,
             steps_per_second: if wall_time > 0.0 { self.last_step as f64 / wall_time } else { 0.0 },
             provenance: self.provenance.clone(),
+            network: self.network.as_ref().map(|n| {
+                let completion = |g: usize| if n.names.len() == 1 { self.completion_time } else { n.team_completion[g] };
+                NetworkSummary {
+                    lambda2_mean: n.lambda2_sum / rows / SUM_SCALE,
+                    lambda2_min: if self.rows == 0 { 0.0 } else { n.lambda2_min },
+                    components_max: n.components_max,
+                    groups: (0..n.names.len())
+                        .map(|g| GroupSummary {
+                            name: n.names[g].clone(),
+                            connected_fraction: n.team_connected_rows[g] as f64 / rows,
+                            mission_complete: completion(g).is_some(),
+                            completion_time: completion(g),
+                        })
+                        .collect(),
+                    router_efforts: n.efforts.clone(),
+                    router_connected_fraction: n.router_connected_rows.iter().map(|c| *c as f64 / rows).collect(),
+                }
+            }),
         }
     }
 }
@@ -264,6 +354,24 @@ impl Recorder for SummaryRecorder {
         // Every router's `|u_r|^2`, summed in router order.
         let effort: f64 = f.routers.iter().map(|r| r.input.length_squared()).sum();
         self.previous_effort = Some(effort * self.clock.dt());
+        if let (Some(n), Some(nf)) = (&mut self.network, &f.network) {
+            // Per router, the effort of the previous row's control, as the total.
+            for ((e, p), r) in n.efforts.iter_mut().zip(n.previous_efforts.iter_mut()).zip(f.routers) {
+                if self.previous_effort.is_some() {
+                    *e += *p;
+                }
+                *p = r.input.length_squared() * self.clock.dt();
+            }
+            n.lambda2_sum += nf.lambda2 * SUM_SCALE;
+            n.lambda2_min = n.lambda2_min.min(nf.lambda2);
+            n.components_max = n.components_max.max(nf.components);
+            for (count, c) in n.team_connected_rows.iter_mut().zip(nf.team_connected) {
+                *count += usize::from(*c);
+            }
+            for (count, c) in n.router_connected_rows.iter_mut().zip(nf.router_connected) {
+                *count += usize::from(*c);
+            }
+        }
         if self.covered_rows.len() < f.sensors.len() {
             self.covered_rows.resize(f.sensors.len(), 0);
         }
@@ -299,6 +407,11 @@ impl Recorder for SummaryRecorder {
             EventKind::TargetAdvanced { target, .. } => self.target_times[target.0] = Some(e.t),
             EventKind::MissionComplete => self.completion_time = Some(e.t),
             EventKind::Collision { .. } => self.collisions += 1,
+            EventKind::GroupComplete { group } => {
+                if let Some(n) = &mut self.network {
+                    n.team_completion[group] = Some(e.t);
+                }
+            }
             _ => {}
         }
         Ok(())
@@ -334,6 +447,7 @@ mod tests {
                 min_clearance: None,
                 min_separation: None,
                 last: k == 3,
+                network: None,
             };
             let _ = rec.frame(&f).unwrap();
         }

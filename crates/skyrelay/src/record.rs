@@ -54,28 +54,55 @@ pub struct RunLayout {
 /// writer, the run-directory reader and size estimates: `t`, then ten
 /// columns per sensor `s{i}_x, s{i}_y, s{i}_theta, s{i}_v, s{i}_a,
 /// s{i}_omega, s{i}_eta_t, s{i}_eta_c, s{i}_eta_o, s{i}_covered`, then nine
-/// per router (`r_x ... r_uz` for the first, `r{k}_x ...` for router `k >=
-/// 2`), then `connected, reward, target`.
+/// per router (`r_x ... r_uz`), then `connected, reward, target`.
+///
+/// A run with a network (docs/network.md, "Outputs") adds `s{i}_connected`
+/// after each sensor's `covered`, names every router `r{k}_` (`r1_x`, ...),
+/// and ends `connected, components, lambda2, reward, target`, then
+/// `g{k}_target` per team when the scenario has groups.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TrajectoryLayout {
     /// Number of sensors `L`.
     pub sensors: usize,
     /// Number of routers.
     pub routers: usize,
+    /// Whether the network's columns are written.
+    pub network: bool,
+    /// Number of `g{k}_target` columns (the teams of a scenario with
+    /// groups; 0 without).
+    pub teams: usize,
 }
 
 impl TrajectoryLayout {
     /// A sensor's columns, after its `s{i}_` prefix.
     pub const SENSOR_COLUMNS: [&'static str; 10] =
         ["x", "y", "theta", "v", "a", "omega", "eta_t", "eta_c", "eta_o", "covered"];
+    /// The sensor column a network adds.
+    pub const SENSOR_NETWORK_COLUMN: &'static str = "connected";
     /// A router's columns, after its `r_` (or `r{k}_`) prefix.
     pub const ROUTER_COLUMNS: [&'static str; 9] = ["x", "y", "z", "vx", "vy", "vz", "ux", "uy", "uz"];
     /// The columns after the routers'.
     pub const TAIL_COLUMNS: [&'static str; 3] = ["connected", "reward", "target"];
+    /// The columns after the routers' in a run with a network (then the
+    /// teams' `g{k}_target`).
+    pub const NETWORK_TAIL_COLUMNS: [&'static str; 5] = ["connected", "components", "lambda2", "reward", "target"];
+
+    /// The paper model's layout of `sensors` sensors and one router.
+    pub fn paper(sensors: usize) -> Self {
+        TrajectoryLayout { sensors, routers: 1, network: false, teams: 0 }
+    }
+
+    fn sensor_width(&self) -> usize {
+        Self::SENSOR_COLUMNS.len() + usize::from(self.network)
+    }
+
+    fn tail(&self) -> &'static [&'static str] {
+        if self.network { &Self::NETWORK_TAIL_COLUMNS } else { &Self::TAIL_COLUMNS }
+    }
 
     /// Number of columns.
     pub fn width(&self) -> usize {
-        1 + Self::SENSOR_COLUMNS.len() * self.sensors + Self::ROUTER_COLUMNS.len() * self.routers + 3
+        1 + self.sensor_width() * self.sensors + Self::ROUTER_COLUMNS.len() * self.routers + self.tail().len() + self.teams
     }
 
     /// The column names, in order.
@@ -84,34 +111,49 @@ impl TrajectoryLayout {
         cols.push("t".to_string());
         for i in 1..=self.sensors {
             cols.extend(Self::SENSOR_COLUMNS.iter().map(|c| format!("s{i}_{c}")));
+            if self.network {
+                cols.push(format!("s{i}_{}", Self::SENSOR_NETWORK_COLUMN));
+            }
         }
         for k in 1..=self.routers {
-            let prefix = if k == 1 { "r".to_string() } else { format!("r{k}") };
+            let prefix = if k == 1 && !self.network { "r".to_string() } else { format!("r{k}") };
             cols.extend(Self::ROUTER_COLUMNS.iter().map(|c| format!("{prefix}_{c}")));
         }
-        cols.extend(Self::TAIL_COLUMNS.iter().map(|c| c.to_string()));
+        cols.extend(self.tail().iter().map(|c| c.to_string()));
+        cols.extend((1..=self.teams).map(|g| format!("g{g}_target")));
         cols
     }
 
     /// The index of sensor `i`'s (0-based) column `name` (one of
-    /// [`Self::SENSOR_COLUMNS`]).
+    /// [`Self::SENSOR_COLUMNS`], or `connected` with a network).
     pub fn sensor_column(&self, i: usize, name: &str) -> usize {
-        let c = Self::SENSOR_COLUMNS.iter().position(|n| *n == name).expect("a sensor column");
-        1 + Self::SENSOR_COLUMNS.len() * i + c
+        let c = Self::SENSOR_COLUMNS
+            .iter()
+            .position(|n| *n == name)
+            .or_else(|| (self.network && name == Self::SENSOR_NETWORK_COLUMN).then_some(Self::SENSOR_COLUMNS.len()))
+            .expect("a sensor column");
+        1 + self.sensor_width() * i + c
     }
 
     /// The index of router `k`'s (0-based) column `name` (one of
     /// [`Self::ROUTER_COLUMNS`]).
     pub fn router_column(&self, k: usize, name: &str) -> usize {
         let c = Self::ROUTER_COLUMNS.iter().position(|n| *n == name).expect("a router column");
-        1 + Self::SENSOR_COLUMNS.len() * self.sensors + Self::ROUTER_COLUMNS.len() * k + c
+        1 + self.sensor_width() * self.sensors + Self::ROUTER_COLUMNS.len() * k + c
     }
 
     /// The index of the column `name` after the routers' (one of
-    /// [`Self::TAIL_COLUMNS`]).
+    /// [`Self::TAIL_COLUMNS`], or of [`Self::NETWORK_TAIL_COLUMNS`] with a
+    /// network).
     pub fn tail_column(&self, name: &str) -> usize {
-        let c = Self::TAIL_COLUMNS.iter().position(|n| *n == name).expect("a tail column");
-        1 + Self::SENSOR_COLUMNS.len() * self.sensors + Self::ROUTER_COLUMNS.len() * self.routers + c
+        let c = self.tail().iter().position(|n| *n == name).expect("a tail column");
+        1 + self.sensor_width() * self.sensors + Self::ROUTER_COLUMNS.len() * self.routers + c
+    }
+
+    /// The index of team `g`'s (0-based) `g{g+1}_target` column.
+    pub fn team_target_column(&self, g: usize) -> usize {
+        assert!(g < self.teams, "a team's column");
+        self.width() - self.teams + g
     }
 
     /// The header line (without its newline).
@@ -183,8 +225,12 @@ pub struct SensorFrame {
     pub eta_c: f64,
     /// `eta_o` of Algorithm 1.
     pub eta_o: f64,
-    /// Inside the router's coverage ball (Def. 3.2).
+    /// Linked to a router (Def. 3.2: inside a coverage disk, under the
+    /// default model).
     pub covered: bool,
+    /// A path to the base station (docs/network.md); equal to `covered`
+    /// under the paper's model, where every router reaches the base.
+    pub connected: bool,
 }
 
 /// The router's columns of a trajectory row.
@@ -223,6 +269,24 @@ pub struct Frame<'a> {
     /// Whether this is the run's last row (`k = N`, or the first complete
     /// row with `stop_when_done`).
     pub last: bool,
+    /// The network's columns, in a run with a network.
+    pub network: Option<NetworkFrame<'a>>,
+}
+
+/// The network's part of a row (docs/network.md, "Outputs").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NetworkFrame<'a> {
+    /// Connected components of the graph of base, routers and sensors.
+    pub components: usize,
+    /// Its algebraic connectivity (0 when disconnected).
+    pub lambda2: f64,
+    /// Per team, its current target (`None` once done); empty without
+    /// groups.
+    pub team_targets: &'a [Option<TargetId>],
+    /// Per team, whether every one of its sensors has a path to the base.
+    pub team_connected: &'a [bool],
+    /// Per router, whether it has a path to the base.
+    pub router_connected: &'a [bool],
 }
 
 /// What a collision is with.
@@ -251,6 +315,22 @@ pub enum EventKind {
     CoverageRegained { sensor: SensorId },
     /// `sensor` entered collision with something.
     Collision { sensor: SensorId, with: Contact },
+    /// A node lost its path to the base station (docs/network.md).
+    LinkLost { node: NetworkNode },
+    /// A node has a path to the base station again.
+    LinkRegained { node: NetworkNode },
+    /// Team `group` (0-based, in the order of `summary.json`'s `groups`)
+    /// measured all its targets.
+    GroupComplete { group: usize },
+}
+
+/// A sensor or a router, in link events.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NetworkNode {
+    /// A mobile sensor.
+    Sensor(SensorId),
+    /// A mobile router.
+    Router(crate::agent::RouterId),
 }
 
 /// An event at time `t` (s).
@@ -272,6 +352,9 @@ impl EventKind {
             EventKind::CoverageLost { .. } => "coverage_lost",
             EventKind::CoverageRegained { .. } => "coverage_regained",
             EventKind::Collision { .. } => "collision",
+            EventKind::LinkLost { .. } => "link_lost",
+            EventKind::LinkRegained { .. } => "link_regained",
+            EventKind::GroupComplete { .. } => "group_complete",
         }
     }
 }
@@ -303,6 +386,11 @@ impl Serialize for Event {
                     Contact::Sensor(s) => m.serialize_entry("other_sensor", &s.number())?,
                 }
             }
+            EventKind::LinkLost { node } | EventKind::LinkRegained { node } => match node {
+                NetworkNode::Sensor(s) => m.serialize_entry("sensor", &s.number())?,
+                NetworkNode::Router(r) => m.serialize_entry("router", &r.number())?,
+            },
+            EventKind::GroupComplete { group } => m.serialize_entry("group", &(group + 1))?,
         }
         m.end()
     }
@@ -412,6 +500,9 @@ pub struct RowRecord {
     pub reward: f64,
     /// Current target.
     pub target: Option<TargetId>,
+    /// Connected components and algebraic connectivity, in a run with a
+    /// network.
+    pub network: Option<(usize, f64)>,
 }
 
 /// Keeps the whole run in memory (tests, benchmarks, library users).
@@ -475,7 +566,8 @@ impl Recorder for MemoryRecorder {
     fn frame(&mut self, f: &Frame<'_>) -> Result<Flow, RecordError> {
         self.sensors_per_row = f.sensors.len();
         self.routers_per_row = f.routers.len();
-        self.rows.push(RowRecord { t: f.t, connected: f.connected, reward: f.reward, target: f.target });
+        let network = f.network.map(|n| (n.components, n.lambda2));
+        self.rows.push(RowRecord { t: f.t, connected: f.connected, reward: f.reward, target: f.target, network });
         self.sensors.extend_from_slice(f.sensors);
         // Usually one router: a push is cheaper than a memcpy call.
         for r in f.routers {
@@ -515,7 +607,10 @@ impl<W: Write> CsvRecorder<W> {
 
     fn write_row(&mut self, f: &Frame<'_>) -> io::Result<()> {
         if !self.header_written {
-            self.write_header(&TrajectoryLayout { sensors: f.sensors.len(), routers: f.routers.len() })?;
+            let teams = f.network.map_or(0, |n| n.team_targets.len());
+            let layout =
+                TrajectoryLayout { sensors: f.sensors.len(), routers: f.routers.len(), network: f.network.is_some(), teams };
+            self.write_header(&layout)?;
         }
         let line = &mut self.line;
         line.clear();
@@ -525,6 +620,9 @@ impl<W: Write> CsvRecorder<W> {
                 push_float(line, x);
             }
             push_flag(line, s.covered);
+            if f.network.is_some() {
+                push_flag(line, s.connected);
+            }
         }
         for r in f.routers {
             for x in r.position.to_array().into_iter().chain(r.velocity.to_array()).chain(r.input.to_array()) {
@@ -532,9 +630,18 @@ impl<W: Write> CsvRecorder<W> {
             }
         }
         push_flag(line, f.connected);
+        if let Some(n) = &f.network {
+            line.extend_from_slice(n.components.to_string().as_bytes());
+            line.push(b',');
+            push_float(line, n.lambda2);
+        }
         push_float(line, f.reward);
         let target = f.target.map_or(0, TargetId::number);
         line.extend_from_slice(target.to_string().as_bytes());
+        for g in f.network.iter().flat_map(|n| n.team_targets) {
+            line.push(b',');
+            line.extend_from_slice(g.map_or(0, TargetId::number).to_string().as_bytes());
+        }
         line.push(b'\n');
         self.out.write_all(line)
     }
@@ -634,16 +741,16 @@ mod tests {
 
     #[test]
     fn header_has_the_spec_columns() {
-        let h = TrajectoryLayout { sensors: 2, routers: 1 }.header();
+        let h = TrajectoryLayout::paper(2).header();
         let cols: Vec<&str> = h.split(',').collect();
         assert_eq!(cols.len(), 1 + 2 * 10 + 12);
-        let layout = TrajectoryLayout { sensors: 2, routers: 1 };
+        let layout = TrajectoryLayout::paper(2);
         assert_eq!(layout.width(), cols.len());
         assert_eq!(cols[layout.sensor_column(1, "theta")], "s2_theta");
         assert_eq!(cols[layout.router_column(0, "uy")], "r_uy");
         assert_eq!(cols[layout.tail_column("target")], "target");
-        let two = TrajectoryLayout { sensors: 1, routers: 2 }.columns();
-        assert_eq!(two[TrajectoryLayout { sensors: 1, routers: 2 }.router_column(1, "x")], "r2_x");
+        let two = TrajectoryLayout { sensors: 1, routers: 2, network: false, teams: 0 }.columns();
+        assert_eq!(two[TrajectoryLayout { sensors: 1, routers: 2, network: false, teams: 0 }.router_column(1, "x")], "r2_x");
         assert_eq!(&cols[..3], ["t", "s1_x", "s1_y"]);
         assert_eq!(cols[10], "s1_covered");
         assert_eq!(cols[11], "s2_x");
@@ -683,6 +790,7 @@ mod tests {
             min_clearance: None,
             min_separation: None,
             last: true,
+            network: None,
         };
         let mut rec = CsvRecorder::new(Vec::new());
         assert_eq!(rec.frame(&frame).unwrap(), Flow::Continue);

@@ -7,7 +7,6 @@
 
 use crate::metrics::Summary;
 use crate::output::{EVENTS_FILE, INCOMPLETE_FILE, SCENE_FILE, SUMMARY_FILE, TRAJECTORY_FILE};
-use crate::record::TrajectoryLayout;
 use crate::scene::Scene;
 use std::fs::{self, File};
 use std::io::{self, BufRead, BufReader, Read};
@@ -73,6 +72,9 @@ pub struct SensorTrack {
     pub theta: Vec<f64>,
     /// Covered by the router (Def. 3.1).
     pub covered: Vec<bool>,
+    /// A path to the base station (docs/network.md): `s{i}_connected` in a
+    /// run with a network, else equal to `covered`.
+    pub connected: Vec<bool>,
 }
 
 /// The columns of `trajectory.csv` that plots and viewers use, one entry per
@@ -83,8 +85,15 @@ pub struct Trajectory {
     pub t: Vec<f64>,
     /// One track per sensor.
     pub sensors: Vec<SensorTrack>,
-    /// Router position (m): `r_x`, `r_y`, `r_z`.
+    /// Router position (m): `r_x`, `r_y`, `r_z` (`r1_x`, ... with a
+    /// network).
     pub router: [Vec<f64>; 3],
+    /// The positions of routers 2, 3, ... (m), in a run with several.
+    pub other_routers: Vec<[Vec<f64>; 3]>,
+    /// Connected components per row (1 without a network).
+    pub components: Vec<u32>,
+    /// Algebraic connectivity per row; empty without a network.
+    pub lambda2: Vec<f64>,
     /// Network connected (Def. 3.3).
     pub connected: Vec<bool>,
     /// Router reward `Upsilon` (eq. 18).
@@ -109,6 +118,18 @@ impl Trajectory {
     pub fn router_distance(&self, i: usize, k: usize) -> f64 {
         let s = &self.sensors[i];
         (s.x[k] - self.router[0][k]).hypot(s.y[k] - self.router[1][k])
+    }
+
+    /// Every router's position track (m), router 1 first.
+    pub fn routers(&self) -> impl Iterator<Item = &[Vec<f64>; 3]> {
+        std::iter::once(&self.router).chain(&self.other_routers)
+    }
+
+    /// Router `r`'s (0-based) xy distance to sensor `i` at row `k` (m).
+    pub fn router_distance_of(&self, r: usize, i: usize, k: usize) -> f64 {
+        let q = if r == 0 { &self.router } else { &self.other_routers[r - 1] };
+        let s = &self.sensors[i];
+        (s.x[k] - q[0][k]).hypot(s.y[k] - q[1][k])
     }
 
     /// The row at or just before time `t` (s); the first row before it.
@@ -288,7 +309,7 @@ fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError
     if !next_line(&mut reader, &mut buf, path, 1)? {
         return Err(invalid(1, 1, "the file is empty, expected the header row".into()));
     }
-    let layout = TrajectoryLayout { sensors, routers: 1 };
+    let layout = scene.layout();
     let header = layout.header();
     if buf != header {
         let column = buf.chars().zip(header.chars()).take_while(|(a, b)| a == b).count() + 1;
@@ -303,10 +324,17 @@ fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError
     // are its first column plus these offsets.
     let offset = |name| layout.sensor_column(0, name) - layout.sensor_column(0, "x");
     let (y_offset, theta_offset, covered_offset) = (offset("y"), offset("theta"), offset("covered"));
-    let router_columns = ["x", "y", "z"].map(|c| layout.router_column(0, c));
+    let router_columns: Vec<[usize; 3]> =
+        (0..layout.routers).map(|r| ["x", "y", "z"].map(|c| layout.router_column(r, c))).collect();
+    let connected_offset = layout.network.then(|| offset("connected"));
+    let network_columns = layout.network.then(|| (layout.tail_column("components"), layout.tail_column("lambda2")));
     let (connected, reward, target_column) =
         (layout.tail_column("connected"), layout.tail_column("reward"), layout.tail_column("target"));
-    let mut tr = Trajectory { sensors: vec![SensorTrack::default(); sensors], ..Trajectory::default() };
+    let mut tr = Trajectory {
+        sensors: vec![SensorTrack::default(); sensors],
+        other_routers: vec![Default::default(); layout.routers.saturating_sub(1)],
+        ..Trajectory::default()
+    };
     let mut values = Vec::with_capacity(columns);
     let mut line = 1;
     while next_line(&mut reader, &mut buf, path, line + 1)? {
@@ -341,10 +369,29 @@ fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError
             s.x.push(values[base].0);
             s.y.push(values[base + y_offset].0);
             s.theta.push(values[base + theta_offset].0);
-            s.covered.push(flag(base + covered_offset)?);
+            let covered = flag(base + covered_offset)?;
+            s.covered.push(covered);
+            s.connected.push(match connected_offset {
+                Some(o) => flag(base + o)?,
+                None => covered,
+            });
         }
-        for (axis, &c) in tr.router.iter_mut().zip(&router_columns) {
-            axis.push(values[c].0);
+        for (r, columns) in router_columns.iter().enumerate() {
+            let track = if r == 0 { &mut tr.router } else { &mut tr.other_routers[r - 1] };
+            for (axis, &c) in track.iter_mut().zip(columns) {
+                axis.push(values[c].0);
+            }
+        }
+        match network_columns {
+            Some((components, lambda2)) => {
+                let (n, col) = values[components];
+                if n.fract() != 0.0 || n < 1.0 {
+                    return Err(invalid(line, col, format!("components {n}, expected a whole number >= 1")));
+                }
+                tr.components.push(n as u32);
+                tr.lambda2.push(values[lambda2].0);
+            }
+            None => tr.components.push(1),
         }
         tr.connected.push(flag(connected)?);
         tr.reward.push(values[reward].0);

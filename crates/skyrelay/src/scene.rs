@@ -56,6 +56,130 @@ pub struct Scene {
     /// or that of a controller of the user's
     /// ([`crate::router::RouterController::name`]).
     pub router_controller: String,
+    /// Everything needed to recompute every link of a run with a network
+    /// (docs/network.md, "Outputs"); absent in the paper's model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub network: Option<SceneNetwork>,
+}
+
+/// The network of a run: routers, link model, groups.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneNetwork {
+    /// Every router, in order (router `k` is `routers[k - 1]`).
+    pub routers: Vec<SceneRouter>,
+    /// `[comms] model`: `"disk"` or `"path_loss"`.
+    pub model: String,
+    /// Whether obstacle prisms block links.
+    pub line_of_sight: bool,
+    /// Height of the sensors' antennas (m).
+    pub sensor_height: f64,
+    /// Router-router range (m); null: unlimited.
+    pub router_range: Option<f64>,
+    /// `"always"` or `"range"`.
+    pub base_link: String,
+    /// Router-base range (m) with `base_link = "range"`, else null.
+    pub base_range: Option<f64>,
+    /// The path-loss parameters with `model = "path_loss"`, else null.
+    pub path_loss: Option<ScenePathLoss>,
+    /// The teams in the order of the `g{k}_target` columns and of
+    /// `summary.json`'s `groups`: the named groups, then `"ungrouped"`
+    /// when some sensors have no group.
+    pub teams: Vec<String>,
+    /// Per sensor, its team (0-based index into `teams`).
+    pub sensor_teams: Vec<usize>,
+    /// Per target, its team.
+    pub target_teams: Vec<usize>,
+    /// Number of `g{k}_target` columns in `trajectory.csv` (0 without
+    /// groups).
+    pub team_columns: usize,
+}
+
+/// One router of a network.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneRouter {
+    /// `delta_r` (m).
+    pub coverage_radius: f64,
+    /// Its controller's name.
+    pub controller: String,
+    /// The group it serves, null for none.
+    pub group: Option<String>,
+}
+
+/// `[comms.path_loss]` (docs/network.md; [`crate::network::PathLoss`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenePathLoss {
+    /// dBm.
+    pub tx_power_dbm: f64,
+    /// dB at 1 m.
+    pub ref_loss_db: f64,
+    /// Path-loss exponent.
+    pub exponent: f64,
+    /// dB per obstacle crossed.
+    pub obstacle_loss_db: f64,
+    /// dBm.
+    pub sensitivity_dbm: f64,
+    /// dB.
+    pub fade_margin_db: f64,
+}
+
+impl SceneNetwork {
+    /// The network of `scenario`, `None` in the paper's model.
+    pub fn of(scenario: &Scenario) -> Option<SceneNetwork> {
+        use crate::network::{BaseLink, LinkModel};
+        if !scenario.is_network() {
+            return None;
+        }
+        let c = scenario.comms_params();
+        let teams = scenario.teams();
+        let layout = scenario.trajectory_layout();
+        Some(SceneNetwork {
+            routers: scenario
+                .routers
+                .iter()
+                .map(|r| SceneRouter {
+                    coverage_radius: r.coverage_radius,
+                    controller: r.controller.name().to_string(),
+                    group: r.group.clone(),
+                })
+                .collect(),
+            model: c.model_name().to_string(),
+            line_of_sight: c.line_of_sight,
+            sensor_height: c.sensor_height,
+            router_range: c.router_range.is_finite().then_some(c.router_range),
+            base_link: match c.base_link {
+                BaseLink::Always => "always",
+                BaseLink::Range(_) => "range",
+            }
+            .to_string(),
+            base_range: match c.base_link {
+                BaseLink::Always => None,
+                BaseLink::Range(r) => Some(r),
+            },
+            path_loss: match c.model {
+                LinkModel::Disk => None,
+                LinkModel::PathLoss(p) => Some(ScenePathLoss {
+                    tx_power_dbm: p.tx_power_dbm,
+                    ref_loss_db: p.ref_loss_db,
+                    exponent: p.exponent,
+                    obstacle_loss_db: p.obstacle_loss_db,
+                    sensitivity_dbm: p.sensitivity_dbm,
+                    fade_margin_db: p.fade_margin_db,
+                }),
+            },
+            teams: (0..teams.count).map(|g| teams.name(g).to_string()).collect(),
+            sensor_teams: teams.sensors.clone(),
+            target_teams: teams.targets.clone(),
+            team_columns: layout.teams,
+        })
+    }
+
+    /// The columns of `trajectory.csv` for `sensors` sensors.
+    pub fn layout(&self, sensors: usize) -> crate::record::TrajectoryLayout {
+        crate::record::TrajectoryLayout { sensors, routers: self.routers.len(), network: true, teams: self.team_columns }
+    }
 }
 
 /// A vertical prism: footprint and height (m).
@@ -165,8 +289,17 @@ impl Scene {
             fov_range: scenario.sensors.fov.range,
             fov_half_angle: scenario.sensors.fov.half_angle,
             sensing_distance: scenario.sensors.sensing_distance,
-            coverage_radius: scenario.router.coverage_radius,
-            router_controller: scenario.router.controller.name().to_string(),
+            coverage_radius: scenario.router().coverage_radius,
+            router_controller: scenario.router().controller.name().to_string(),
+            network: SceneNetwork::of(scenario),
+        }
+    }
+
+    /// The columns of this run's `trajectory.csv`.
+    pub fn layout(&self) -> crate::record::TrajectoryLayout {
+        match &self.network {
+            Some(n) => n.layout(self.sensors),
+            None => crate::record::TrajectoryLayout::paper(self.sensors),
         }
     }
 
@@ -201,6 +334,20 @@ impl Scene {
         if prisms.clone().any(|p| !p.footprint.is_valid() || !p.height.is_finite() || p.height < 0.0) {
             return Err(SceneError::Prism);
         }
+        if let Some(n) = &self.network {
+            let teams = n.teams.len();
+            let radii_ok = n.routers.iter().all(|r| r.coverage_radius.is_finite() && r.coverage_radius > 0.0);
+            if n.routers.is_empty()
+                || n.routers.len() > crate::scenario::MAX_ROUTERS
+                || !radii_ok
+                || n.sensor_teams.len() != self.sensors
+                || n.target_teams.len() != self.targets.len()
+                || n.sensor_teams.iter().chain(&n.target_teams).any(|&g| g >= teams)
+                || n.team_columns > teams
+            {
+                return Err(SceneError::Network);
+            }
+        }
         Ok(())
     }
 }
@@ -233,6 +380,9 @@ pub enum SceneError {
     /// A footprint or height is invalid.
     #[error("an obstacle or target has a non-finite or empty footprint or height")]
     Prism,
+    /// The network's routers, teams or counts do not fit the scene.
+    #[error("the network's routers, teams or team indices do not fit the scene")]
+    Network,
 }
 
 #[cfg(test)]

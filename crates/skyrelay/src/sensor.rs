@@ -373,6 +373,19 @@ pub fn sensor_control(
     cx: &SensorContext<'_>,
     repeller_distances: &mut [f64],
 ) -> SensorCommand {
+    control_with(i, sensors, cx, repeller_distances, |_| cx.coverage_radius)
+}
+
+/// The controller of sensor `i` with eq. (10)'s `delta_r` toward sensor `l`
+/// given by `delta_r(l)`: the one pass of [`sensor_control`].
+#[inline(always)]
+fn control_with(
+    i: usize,
+    sensors: &[MobileSensor],
+    cx: &SensorContext<'_>,
+    repeller_distances: &mut [f64],
+    delta_r: impl Fn(usize) -> f64,
+) -> SensorCommand {
     let p = sensors[i].position;
     let prm = cx.params;
     let (e_t, g_t) = target_term(i, p, cx);
@@ -384,8 +397,9 @@ pub fn sensor_control(
         }
         let offset = p - other.position;
         let rho_s = offset.length();
-        e_c = e_c.max(connectivity_error(rho_s, cx.coverage_radius, prm.collision_distance));
-        g_c += pair_gradient(offset, rho_s, cx.coverage_radius, prm.collision_distance);
+        let delta_r = delta_r(l);
+        e_c = e_c.max(connectivity_error(rho_s, delta_r, prm.collision_distance));
+        g_c += pair_gradient(offset, rho_s, delta_r, prm.collision_distance);
     }
 
     let (mut e_o, mut g_o) = (0.0_f64, DVec2::ZERO);
@@ -399,6 +413,25 @@ pub fn sensor_control(
         }
     }
     command(&sensors[i], cx, GainErrors { target: e_t, connectivity: e_c, obstacle: e_o }, [g_t, g_c, g_o])
+}
+
+/// [`sensor_control`] in a scenario with groups (docs/network.md,
+/// "Groups"): eq. (10) in full toward the sensors of `i`'s own team
+/// (`teams[l]`, with that team's `delta_r`, `cx.coverage_radius`), and only
+/// its collision branch (`rho_s <= d_col`) toward the others, so that teams
+/// hold together by themselves and still keep clear of each other. `cx`
+/// is `i`'s team's context (its target).
+pub fn sensor_control_in_teams(
+    i: usize,
+    sensors: &[MobileSensor],
+    teams: &[usize],
+    cx: &SensorContext<'_>,
+    repeller_distances: &mut [f64],
+) -> SensorCommand {
+    // Another team's sensor: an infinite delta_r leaves the collision branch
+    // of eq. (10) alone.
+    let own = teams[i];
+    control_with(i, sensors, cx, repeller_distances, |l| if teams[l] == own { cx.coverage_radius } else { f64::INFINITY })
 }
 
 /// Eqs. (7)-(8) for sensor `i` at `p`: the target error and unscaled

@@ -10,15 +10,18 @@ use crate::comms::{CommsModel, DiskModel, NetworkView, router_distance};
 use crate::environment::{Prism, RepellerId};
 use crate::integrate::{HeldControls, IntegrateError, Integrator};
 use crate::metrics::{Summary, SummaryRecorder};
-use crate::mission::Mission;
+use crate::environment::TargetId;
+use crate::mission::Missions;
+use crate::network::stage::NetworkStage;
 use crate::record::{
-    Contact, Event, EventKind, Flow, Frame, MemoryRecorder, RecordError, Recorder, RouterFrame, RunLayout, SensorFrame,
-    TrajectoryLayout,
+    Contact, Event, EventKind, Flow, Frame, MemoryRecorder, NetworkFrame, RecordError, Recorder, RouterFrame, RunLayout,
+    SensorFrame,
 };
 use crate::reward::{Reward, connectivity_reward};
-use crate::router::{RouterContext, RouterController, StepOutcome};
+use crate::router::{RouterContext, RouterController, RouterNetwork, StepOutcome};
 use crate::scenario::Scenario;
-use crate::sensor::{Gains, SensorContext, sensor_control};
+use crate::sensor::{Gains, SensorContext, sensor_control, sensor_control_in_teams};
+use crate::network::assign::Assignment;
 use crate::world::World;
 use glam::DVec3;
 use std::any::Any;
@@ -146,24 +149,30 @@ pub struct SimulationBuilder<'a> {
 }
 
 impl SimulationBuilder<'_> {
-    /// Flies the scenario's router with `controller` instead of the one its
-    /// file names.
+    /// Flies the scenario's (first) router with `controller` instead of
+    /// the one its file names; further routers fly their own.
     pub fn router(mut self, controller: Box<dyn RouterController>) -> Self {
         self.controllers = Some(vec![controller]);
         self
     }
 
-    /// Flies the built-in router `spec` instead, with the scenario's own
-    /// gains when the scenario flies that router too
+    /// Flies the built-in router `spec` instead, on every router, with the
+    /// scenario's own gains when the scenario flies that router too
     /// ([`crate::router::registry::RouterSpec::with_gains_of`]), exploring
     /// with the scenario's seed.
-    pub fn router_spec(self, spec: &crate::router::registry::RouterSpec) -> Self {
+    pub fn router_spec(mut self, spec: &crate::router::registry::RouterSpec) -> Self {
         let scenario = self.scenario;
-        self.router(spec.with_gains_of(&scenario.router.controller).build(scenario.seed))
+        let seed = scenario.seed;
+        self.controllers =
+            Some(scenario.routers.iter().map(|r| spec.with_gains_of(&r.controller).build(seed)).collect());
+        self
     }
 
     /// Decides coverage and connectivity with `comms` instead of the disk
-    /// model of Defs. 3.1-3.3.
+    /// model of Defs. 3.1-3.3. In a run with a network (docs/network.md)
+    /// `comms` decides the `covered` flags and the row's `connected`; the
+    /// graph's columns (`s{i}_connected`, components, lambda2) still come
+    /// from the scenario's `[comms]` model.
     pub fn comms(mut self, comms: Box<dyn CommsModel>) -> Self {
         self.comms = Some(comms);
         self
@@ -172,7 +181,10 @@ impl SimulationBuilder<'_> {
     /// The simulation at `t = 0`.
     pub fn build(self) -> Simulation {
         let scenario = self.scenario;
-        let controllers = self.controllers.unwrap_or_else(|| vec![scenario.router.controller.build(scenario.seed)]);
+        let mut controllers = self.controllers.unwrap_or_default();
+        for r in &scenario.routers[controllers.len().min(scenario.routers.len())..] {
+            controllers.push(r.controller.build(scenario.seed));
+        }
         let comms = self.comms.map_or(Comms::Disk(DiskModel), Comms::Custom);
         Simulation::assemble(scenario, controllers, comms)
     }
@@ -194,7 +206,20 @@ enum Comms {
 pub struct Simulation {
     scenario: Scenario,
     world: World,
-    mission: Mission,
+    mission: Missions,
+    /// The network's stage, in a run with one (docs/network.md).
+    network: Option<Box<NetworkStage>>,
+    /// Per sensor, its team, in a scenario with several teams.
+    sensor_teams: Option<Vec<usize>>,
+    /// Per team, eq. (10)'s `delta_r` (m): from the smallest coverage
+    /// radius among the routers that may serve it.
+    team_delta_r: Vec<f64>,
+    /// Per team, its current target.
+    team_targets: Vec<Option<TargetId>>,
+    /// Scratch: the sensors a router serves, their distances and coverage.
+    served_sensors: Vec<MobileSensor>,
+    served_distances: Vec<f64>,
+    served_covered: Vec<bool>,
     controllers: Vec<Box<dyn RouterController>>,
     comms: Comms,
     integrator: Integrator,
@@ -269,6 +294,7 @@ impl Simulation {
             c.begin(scenario.dt);
         }
         let world = World::new(scenario);
+        let teams = scenario.teams();
         let (l, k, r) = (world.sensors.len(), world.routers.len(), world.repellers.len());
         let i = &scenario.integrator;
         let layout = RunLayout {
@@ -277,17 +303,31 @@ impl Simulation {
             dt: scenario.dt,
             steps: scenario.steps(),
             targets: scenario.targets.len(),
-            trajectory: TrajectoryLayout { sensors: l, routers: k },
+            trajectory: scenario.trajectory_layout(),
             controllers: controllers.iter().map(|c| c.name().to_string()).collect(),
             policies: controllers.iter().map(|c| c.policy_checksum()).collect(),
         };
         Simulation {
             integrator: Integrator::new(i.method, i.rtol, i.atol),
-            mission: Mission::new(scenario.targets.len(), l),
+            mission: Missions::new(teams.count, &teams.sensors, &teams.targets, &scenario.targets),
+            network: scenario.is_network().then(|| Box::new(NetworkStage::new(scenario))),
+            sensor_teams: (teams.count > 1).then(|| teams.sensors.clone()),
+            team_delta_r: (0..teams.count)
+                .map(|g| {
+                    let eligible = Assignment::new(&[g], &teams.routers);
+                    let radius = eligible.eligible(0).iter().map(|&r| scenario.routers[r].coverage_radius).fold(f64::INFINITY, f64::min);
+                    scenario.sensors.eq10_delta_r(radius)
+                })
+                .collect(),
+            team_targets: vec![None; if scenario.group_names().is_empty() { 0 } else { teams.count }],
+            served_sensors: Vec::with_capacity(l),
+            served_distances: Vec::with_capacity(l),
+            served_covered: Vec::with_capacity(l),
             layout,
             cancel: None,
             step: 0,
-            swarm: (l >= crate::swarm::SWARM_THRESHOLD).then(crate::swarm::Swarm::default),
+            // Teams of several groups go the direct way (docs/network.md).
+            swarm: (l >= crate::swarm::SWARM_THRESHOLD && teams.count == 1).then(crate::swarm::Swarm::default),
             swarm_separation: f64::INFINITY,
             guide: (scenario.sensors.guidance == crate::guidance::GuidanceMode::Roadmap)
                 .then(|| crate::guidance::Guide::new(scenario)),
@@ -308,7 +348,7 @@ impl Simulation {
             heading_trig: vec![(0.0, 1.0); l],
             distances: vec![0.0; r],
             router_distances: vec![0.0; k * l],
-            coverage_radii: vec![scenario.router.coverage_radius; k],
+            coverage_radii: scenario.routers.iter().map(|r| r.coverage_radius).collect(),
             router_inputs: vec![DVec3::ZERO; k],
             router_rewards: vec![0.0; k],
             frames: vec![SensorFrame::default(); l],
@@ -380,8 +420,8 @@ impl Simulation {
         self.guide.as_ref()
     }
 
-    /// Target progress.
-    pub fn mission(&self) -> &Mission {
+    /// Target progress, team by team.
+    pub fn mission(&self) -> &Missions {
         &self.mission
     }
 
@@ -434,6 +474,9 @@ impl Simulation {
             sensors.advance,
             &mut self.events,
         );
+        for (g, target) in self.team_targets.iter_mut().enumerate() {
+            *target = self.mission.team_current(g);
+        }
         let connected = self.coverage(t);
         self.sensor_controls(k, t);
         self.router_controls(k, t);
@@ -446,8 +489,9 @@ impl Simulation {
         // Eq. (18) per router, summed over the routers in order.
         let upsilon = self.router_rewards[1..].iter().fold(self.router_rewards[0], |a, b| a + b);
 
-        for ((((frame, s), u), g), c) in
-            self.frames.iter_mut().zip(&self.world.sensors).zip(&self.inputs).zip(&self.gains).zip(&self.covered_now)
+        let connected_now = self.network.as_ref().map(|n| &n.state.connected[..]).unwrap_or(&self.covered_now);
+        for (i, ((((frame, s), u), g), c)) in
+            self.frames.iter_mut().zip(&self.world.sensors).zip(&self.inputs).zip(&self.gains).zip(&self.covered_now).enumerate()
         {
             *frame = SensorFrame {
                 x: s.position.x,
@@ -460,6 +504,7 @@ impl Simulation {
                 eta_c: g.connectivity,
                 eta_o: g.obstacle,
                 covered: *c,
+                connected: connected_now[i],
             };
         }
         for ((frame, r), u) in self.router_frames.iter_mut().zip(&self.world.routers).zip(&self.router_inputs) {
@@ -481,10 +526,17 @@ impl Simulation {
             routers: &self.router_frames,
             connected,
             reward: upsilon,
-            target: self.mission.current,
+            target: self.mission.current(),
             min_clearance,
             min_separation,
             last,
+            network: self.network.as_ref().map(|n| NetworkFrame {
+                components: n.state.components,
+                lambda2: n.state.lambda2,
+                team_targets: &self.team_targets,
+                team_connected: &n.team_connected,
+                router_connected: &n.state.router_connected,
+            }),
         })?;
         for ((c, u), reward) in self.controllers.iter_mut().zip(&self.router_inputs).zip(&self.router_rewards) {
             c.observe(&StepOutcome { step: k, t, control: *u, reward: *reward, connected });
@@ -576,10 +628,26 @@ impl Simulation {
             base_station: self.world.base_station,
             obstacles,
         };
-        let connected = match &self.comms {
+        let mut connected = match &self.comms {
             Comms::Disk(disk) => disk.evaluate(&view, &mut self.covered_now),
             Comms::Custom(model) => model.evaluate(&view, &mut self.covered_now),
         };
+        let mut link_events = Vec::new();
+        if let Some(network) = &mut self.network {
+            let at = crate::network::Positions {
+                base: self.world.base_station,
+                routers: &self.world.routers,
+                coverage_radii: &self.coverage_radii,
+                sensors: &self.world.sensors,
+                obstacles,
+            };
+            network.evaluate(t, &at, &self.router_distances, &mut link_events);
+            if let Comms::Disk(_) = self.comms {
+                // The network decides; a model of one's own keeps its say.
+                self.covered_now.copy_from_slice(&network.state.covered);
+                connected = network.state.all_connected;
+            }
+        }
         for (i, (&now, before)) in self.covered_now.iter().zip(self.covered.iter_mut()).enumerate() {
             if now != *before {
                 let sensor = SensorId(i);
@@ -589,6 +657,7 @@ impl Simulation {
                 *before = now;
             }
         }
+        self.events.append(&mut link_events);
         connected
     }
 
@@ -598,14 +667,14 @@ impl Simulation {
     #[inline(always)]
     fn sensor_controls(&mut self, k: usize, t: f64) {
         let sc = &self.scenario;
-        let (sensors, targets, current) = (&self.world.sensors, &self.world.targets, self.mission.current);
+        let (sensors, targets, current) = (&self.world.sensors, &self.world.targets, self.mission.current());
         if let Some(guide) = &mut self.guide {
             guide.advance(k, t, sensors, targets, current);
         }
         let guided = self.guide.as_ref().map(|g| g.points());
         let cx = SensorContext {
             params: &sc.sensors,
-            coverage_radius: sc.sensors.eq10_delta_r(sc.router.coverage_radius),
+            coverage_radius: self.team_delta_r[0],
             target: current.map(|j| targets[j.0].points),
             guided,
             repellers: &self.world.repellers,
@@ -638,7 +707,16 @@ impl Simulation {
             if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancelled() {
                 return;
             }
-            let cmd = sensor_control(i, &self.world.sensors, &cx, &mut self.distances);
+            let cmd = match &self.sensor_teams {
+                None => sensor_control(i, &self.world.sensors, &cx, &mut self.distances),
+                Some(teams) => {
+                    // Docs/network.md, "Groups": the team's own target and delta_r.
+                    let g = teams[i];
+                    let target = self.mission.team_current(g).map(|j| targets[j.0].points);
+                    let cx = SensorContext { coverage_radius: self.team_delta_r[g], target, ..cx };
+                    sensor_control_in_teams(i, &self.world.sensors, teams, &cx, &mut self.distances)
+                }
+            };
             self.inputs[i] = cmd.input;
             self.heading_trig[i] = cmd.heading_trig;
             self.gains.push(cmd.gains);
@@ -660,8 +738,31 @@ impl Simulation {
     fn router_controls(&mut self, k: usize, t: f64) {
         let sc = &self.scenario;
         let l = self.world.sensors.len();
+        let network = self.network.as_deref().map(|n| RouterNetwork {
+            base_station: self.world.base_station,
+            comms: n.comms(),
+            all_sensors: &self.world.sensors,
+            serving: &n.assignment.serving,
+            coverage_radii: &self.coverage_radii,
+            relay: &n.relay,
+        });
         for (r, controller) in self.controllers.iter_mut().enumerate() {
-            let distances = &self.router_distances[r * l..(r + 1) * l];
+            let all = &self.router_distances[r * l..(r + 1) * l];
+            // In a network a router serves its assigned sensors
+            // (docs/network.md); eq. (15) sums over them.
+            let (sensors, distances, covered) = match &network {
+                None => (&self.world.sensors[..], all, &self.covered_now[..]),
+                Some(n) => {
+                    let served = || n.serving.iter().enumerate().filter(|(_, s)| **s == r).map(|(i, _)| i);
+                    self.served_sensors.clear();
+                    self.served_sensors.extend(served().map(|i| self.world.sensors[i]));
+                    self.served_distances.clear();
+                    self.served_distances.extend(served().map(|i| all[i]));
+                    self.served_covered.clear();
+                    self.served_covered.extend(served().map(|i| self.covered_now[i]));
+                    (&self.served_sensors[..], &self.served_distances[..], &self.served_covered[..])
+                }
+            };
             let delta_r = self.coverage_radii[r];
             let rho_c = connectivity_reward(distances.iter().copied(), delta_r, &sc.reward);
             let cx = RouterContext {
@@ -670,12 +771,13 @@ impl Simulation {
                 dt: sc.dt,
                 id: RouterId(r),
                 routers: &self.world.routers,
-                sensors: &self.world.sensors,
+                sensors,
                 distances,
-                covered: &self.covered_now,
+                covered,
                 coverage_radius: delta_r,
                 rho_c,
                 reward: &sc.reward,
+                network: network.as_ref(),
             };
             let u = controller.control(&cx);
             self.router_inputs[r] = u;

@@ -32,14 +32,13 @@ impl World {
             .iter()
             .map(|s| MobileSensor { position: s.position, heading: s.heading, speed: s.speed })
             .collect();
-        let r = &scenario.router;
         World {
             workspace: scenario.workspace,
             base_station: scenario.base_station,
             repellers: repellers(&scenario.obstacles, &scenario.workspace),
             targets: scenario.targets.clone(),
             sensors,
-            routers: vec![MobileRouter { position: r.position, velocity: r.velocity }],
+            routers: scenario.routers.iter().map(|r| MobileRouter { position: r.position, velocity: r.velocity }).collect(),
         }
     }
 }

@@ -56,7 +56,7 @@ fn a_user_router_flies_writes_and_comes_back() {
     assert_eq!(run.scene.router_controller, "hover");
     assert_eq!(run.summary, written);
     // Hovering from rest, the router never moves.
-    assert!(run.trajectory.router[0].iter().all(|x| *x == scenario.router.position.x));
+    assert!(run.trajectory.router[0].iter().all(|x| *x == scenario.router().position.x));
 }
 
 /// Covers nobody: every sensor is out of reach.
@@ -139,7 +139,7 @@ fn the_centroid_router_from_a_scenario_file() {
     let text = common::paper_text()
         .replace("controller = \"potential\"", "controller = \"centroid\"\ncentroid = { kp = 1.5, kd = 2.5 }");
     let scenario = Scenario::from_toml(&text, Path::new("centroid.toml")).unwrap();
-    let RouterSpec::Centroid(g) = scenario.router.controller else { panic!("not the centroid router") };
+    let RouterSpec::Centroid(g) = scenario.router().controller else { panic!("not the centroid router") };
     assert_eq!((g.kp, g.kd), (1.5, 2.5));
     let sim = Simulation::new(&scenario);
     assert_eq!(sim.controllers()[0].name(), "centroid");

@@ -106,7 +106,7 @@ fn lspi_tables() {
 fn lspi_table_defaults_fly_the_shipped_policy() {
     let (text, _) = mutate("controller = \"potential\"", "controller = \"lspi\"");
     let s = Scenario::from_toml(&text, Path::new("paper.toml")).unwrap();
-    let skyrelay::router::registry::RouterSpec::Lspi(l) = &s.router.controller else { panic!("not lspi") };
+    let skyrelay::router::registry::RouterSpec::Lspi(l) = &s.router().controller else { panic!("not lspi") };
     assert_eq!(l.source, skyrelay::lspi::pilot::PolicySource::Builtin);
     assert!(!l.learn);
     assert_eq!(l.theta.as_deref(), Some(&skyrelay::lspi::policy::Policy::builtin().theta[..]));
@@ -313,7 +313,7 @@ potential = { k3 = 2.0 }
     assert_eq!(s.sensors.fov.range, 0.6);
     assert_eq!(s.sensor_starts[0].speed, 0.0);
     assert!((s.sensor_starts[0].heading - (4.0 - std::f64::consts::TAU)).abs() < 1e-15);
-    let skyrelay::router::registry::RouterSpec::Potential(g) = s.router.controller else { panic!("not potential") };
+    let skyrelay::router::registry::RouterSpec::Potential(g) = s.router().controller else { panic!("not potential") };
     assert_eq!((g.eta, g.k3, g.k4), (0.425, 2.0, 0.85));
     assert_eq!((s.reward.zeta, s.reward.tau, s.reward.weights), (0.5, 0.275, [0.5; 3]));
     assert_eq!(s.integrator.method, skyrelay::integrate::Method::Exact);

@@ -192,7 +192,7 @@ fn a_frozen_policy_flies_deterministically_and_holds_actions() {
     settings.learn = false;
     settings.theta = Some(skyrelay::lspi::policy::Policy::builtin().theta.clone().into());
     settings.source = PolicySource::Builtin;
-    scenario.router.controller = RouterSpec::Lspi(Box::new(settings));
+    scenario.router_mut().controller = RouterSpec::Lspi(Box::new(settings));
     let a = skyrelay::Simulation::run_to_memory(&scenario).unwrap();
     let b = skyrelay::Simulation::run_to_memory(&scenario).unwrap();
     assert_eq!(a.rows, b.rows);
@@ -317,7 +317,7 @@ fn the_shield_never_applies_a_rejected_action() {
     let shield = settings.shield.expect("on by default when learning");
     assert_eq!(shield, Shield::DEFAULT);
     let mdp = settings.mdp.clone();
-    scenario.router.controller = RouterSpec::Lspi(Box::new(settings));
+    scenario.router_mut().controller = RouterSpec::Lspi(Box::new(settings));
     let run = skyrelay::Simulation::run_to_memory(&scenario).unwrap();
     let mut overridden = 0;
     let mut unsafe_decisions = 0;
@@ -336,7 +336,7 @@ fn the_shield_never_applies_a_rejected_action() {
             position: router.position.truncate(),
             velocity: router.velocity.truncate(),
             sensors: &sensors,
-            coverage_radius: scenario.router.coverage_radius,
+            coverage_radius: scenario.router().coverage_radius,
             hold: 10.0 * scenario.dt,
             brake: mdp.accel,
         };
@@ -369,7 +369,7 @@ fn version_2_policies_load_frozen_and_refuse_to_learn_on() {
     let frozen = LspiSettings::from_policy(&policy, PolicySource::File(path.clone()), false).unwrap();
     let mut scenario = common::load("paper.toml");
     scenario.set_duration(5.0).unwrap();
-    scenario.router.controller = RouterSpec::Lspi(Box::new(frozen));
+    scenario.router_mut().controller = RouterSpec::Lspi(Box::new(frozen));
     assert!(skyrelay::Simulation::run_to_memory(&scenario).is_ok());
     let err = LspiSettings::from_policy(&policy, PolicySource::File(path), true).unwrap_err();
     assert!(matches!(err, PolicyError::NoStatistics));

@@ -106,6 +106,7 @@ fn sampled_rows(run: &MemoryRecorder) -> String {
             min_clearance: None,
             min_separation: None,
             last: false,
+            network: None,
         };
         let _ = rec.frame(&frame).unwrap();
     }

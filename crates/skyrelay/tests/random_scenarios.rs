@@ -44,7 +44,7 @@ proptest! {
     fn scenarios_written_as_files_read_back(seed in any::<u64>(), method in 0..3usize, router in 0..3usize) {
         let mut s = random_scenario(seed, 3.0);
         s.integrator.method = [Method::Exact, Method::Rk4, Method::Dopri5][method];
-        s.router.controller = match router {
+        s.router_mut().controller = match router {
             0 => RouterSpec::Potential(PotentialGains { eta: 0.1 + seed as f64 / 1e20, k3: 1.0 / 3.0, k4: 0.85 }),
             1 => RouterSpec::Centroid(CentroidGains { kp: 1.0 / 7.0, kd: 2.0 }),
             _ => RouterSpec::Lspi(Box::new(LspiSettings::untrained())),
@@ -76,7 +76,7 @@ proptest! {
     fn flags_and_reward_agree_with_the_row(seed in any::<u64>()) {
         let s = random_scenario(seed, 3.0);
         let (mem, _) = run(&s);
-        let (delta, r) = (s.router.coverage_radius, s.reward);
+        let (delta, r) = (s.router().coverage_radius, s.reward);
         let bound = mem.sensors_per_row as f64 * r.zeta * (delta / r.tau).exp();
         for (k, row) in mem.rows.iter().enumerate() {
             let p = mem.routers_at(k)[0].position.truncate();

@@ -150,7 +150,7 @@ fn missing_incomplete_and_empty_directories_are_refused() {
     paper_run(&empty, 1.0);
     std::fs::write(
         empty.join("trajectory.csv"),
-        skyrelay::record::TrajectoryLayout { sensors: 3, routers: 1 }.header() + "\n",
+        skyrelay::record::TrajectoryLayout::paper(3).header() + "\n",
     )
     .unwrap();
     assert!(RunData::read(&empty).unwrap_err().to_string().contains("no rows"));

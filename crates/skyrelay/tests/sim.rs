@@ -24,12 +24,13 @@ use skyrelay::{Scenario, Simulation};
 fn scenario(walls: bool, poses: &[[f64; 3]], edit: impl FnOnce(&mut Scenario)) -> Scenario {
     let workspace = Workspace { min: DVec3::new(-2.0, -2.0, 0.0), max: DVec3::new(2.0, 2.0, 1.5), walls };
     let starts =
-        poses.iter().map(|p| SensorStart { position: DVec2::new(p[0], p[1]), heading: p[2], speed: 0.0 }).collect();
+        poses.iter().map(|p| SensorStart { position: DVec2::new(p[0], p[1]), heading: p[2], speed: 0.0, group: None }).collect();
     let router = RouterParams {
         position: DVec3::new(0.0, 0.0, 1.0),
         velocity: DVec3::ZERO,
         coverage_radius: 1.0,
         controller: RouterSpec::Potential(PotentialGains::PAPER),
+        group: None,
     };
     let mut s = Scenario::new("test", workspace, starts, router);
     s.duration = 2.0;
@@ -223,7 +224,7 @@ fn summary_matches_the_rows() {
             .iter()
             .map(|f| {
                 let d = (mem.routers_at(k)[0].position.truncate() - glam::DVec2::new(f.x, f.y)).length();
-                d < s.router.coverage_radius
+                d < s.router().coverage_radius
             })
             .collect();
         assert_eq!(covered, mem.sensors_at(k).iter().map(|f| f.covered).collect::<Vec<_>>());
@@ -333,8 +334,8 @@ fn cancelling_stops_a_long_step_promptly() {
     let mut s = scenario(true, &[ORIGIN], |_| {});
     s.workspace = Workspace { min: DVec3::new(-31.0, -31.0, 0.0), max: DVec3::new(31.0, 31.0, 1.5), walls: true };
     s.sensor_starts =
-        poses.iter().map(|p| SensorStart { position: DVec2::new(p[0], p[1]), heading: p[2], speed: 0.0 }).collect();
-    s.router.coverage_radius = 100.0;
+        poses.iter().map(|p| SensorStart { position: DVec2::new(p[0], p[1]), heading: p[2], speed: 0.0, group: None }).collect();
+    s.router_mut().coverage_radius = 100.0;
     let mut sim = Simulation::new(&s);
     let flag = Arc::new(AtomicBool::new(false));
     sim.set_cancel(flag.clone());
@@ -364,7 +365,7 @@ fn the_coverage_bound_is_recomputed_from_the_recorded_positions() {
     let mut s =
         skyrelay::Scenario::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper.toml"))
             .unwrap();
-    s.router.coverage_radius = 0.6;
+    s.router_mut().coverage_radius = 0.6;
     let mut mem = MemoryRecorder::default();
     let mut sum = SummaryRecorder::for_scenario(&s);
     Simulation::new(&s).run(&mut (&mut mem, &mut sum)).unwrap();
@@ -421,7 +422,7 @@ fn mec_comes_within_a_hundredth_of_the_bound_on_wide_teams() {
         let mut gaps = Vec::new();
         for s in &scenarios {
             let mut s = s.clone();
-            s.router.coverage_radius = 0.7;
+            s.router_mut().coverage_radius = 0.7;
             s.set_duration(30.0).unwrap();
             let mut sum = SummaryRecorder::for_scenario(&s);
             Simulation::builder(&s).router_spec(spec).build().run(&mut sum).unwrap();

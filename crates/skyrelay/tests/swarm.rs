@@ -130,7 +130,7 @@ fn any_number_of_threads_gives_the_same_bits() {
         let base = s.sensor_starts.clone();
         for k in 1..10 {
             for b in &base {
-                let mut b = *b;
+                let mut b = b.clone();
                 b.position += DVec2::new(0.0, 0.02 * k as f64);
                 s.sensor_starts.push(b);
             }

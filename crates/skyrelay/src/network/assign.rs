@@ -66,6 +66,11 @@ impl Assignment {
         }
     }
 
+    /// The routers that may serve sensor `i`.
+    pub fn eligible(&self, i: usize) -> &[usize] {
+        &self.eligible[i]
+    }
+
     /// The sensors router `r` serves, in order.
     pub fn served_by(&self, r: usize) -> impl Iterator<Item = usize> + '_ {
         self.serving.iter().enumerate().filter(move |(_, s)| **s == r).map(|(i, _)| i)

@@ -24,6 +24,7 @@
 pub mod assign;
 pub mod sight;
 pub mod spectral;
+pub mod stage;
 
 use crate::agent::{MobileRouter, MobileSensor};
 use crate::environment::Prism;

@@ -13,6 +13,8 @@
 //! - [`mec`]: a PD law to the centre of the sensors' minimum enclosing
 //!   circle, leading the team, with an acceleration limit: the strong
 //!   baseline;
+//! - [`lambda2`]: ascent of the network's smoothed algebraic connectivity
+//!   (Sabattini et al., IJRR 2013), for several routers and relays;
 //! - the LSPI router (Algorithm 2), [`crate::lspi::pilot::LspiPilot`].
 //!
 //! [`registry`] maps a scenario's `controller = "..."` to one of them. A
@@ -21,6 +23,7 @@
 //! `examples/custom_router.rs`).
 
 pub mod centroid;
+pub mod lambda2;
 pub mod mec;
 pub mod potential;
 pub mod registry;
@@ -58,12 +61,14 @@ pub struct RouterContext<'a> {
     pub id: RouterId,
     /// Every router's state, indexed by [`RouterId`].
     pub routers: &'a [MobileRouter],
-    /// Every sensor's state, indexed by [`crate::agent::SensorId`].
+    /// The sensors this router serves: every sensor in the paper's
+    /// single-router model; in a network, those assigned to it
+    /// ([`crate::network::assign`]), in sensor order.
     pub sensors: &'a [MobileSensor],
-    /// Each sensor's xy distance to this router (m), as eqs. (15), (16) and
-    /// (24) use it.
+    /// Each of those sensors' xy distance to this router (m), as eqs. (15),
+    /// (16) and (24) use it.
     pub distances: &'a [f64],
-    /// Whether each sensor is covered at `t_k`.
+    /// Whether each of those sensors is covered at `t_k`.
     pub covered: &'a [bool],
     /// `delta_r` (m): this router's coverage radius, the constant of eqs.
     /// (16) and (24).
@@ -72,6 +77,28 @@ pub struct RouterContext<'a> {
     pub rho_c: f64,
     /// The reward's parameters, eqs. (15)-(18).
     pub reward: &'a RewardParams,
+    /// The rest of the network, in a run with one (several routers, groups
+    /// or a `[comms]` table); `None` in the paper's model.
+    pub network: Option<&'a RouterNetwork<'a>>,
+}
+
+/// What a router sees of the network beyond the sensors it serves
+/// (docs/network.md, "Serving and relaying").
+#[derive(Debug, Clone, Copy)]
+pub struct RouterNetwork<'a> {
+    /// The base station (m).
+    pub base_station: DVec3,
+    /// The link parameters (ranges, model).
+    pub comms: &'a crate::network::CommsParams,
+    /// Every sensor's state.
+    pub all_sensors: &'a [MobileSensor],
+    /// Per sensor, the router that serves it.
+    pub serving: &'a [usize],
+    /// Each router's coverage radius (m).
+    pub coverage_radii: &'a [f64],
+    /// Per router, its neighbours in the relay tree (the links to keep to
+    /// the base); empty lists when the base link always holds.
+    pub relay: &'a [Vec<crate::network::assign::Hub>],
 }
 
 impl RouterContext<'_> {

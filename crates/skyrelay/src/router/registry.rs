@@ -10,6 +10,7 @@
 //! the registry.
 
 use super::centroid::{CentroidGains, CentroidRouter};
+use super::lambda2::{Lambda2Gains, Lambda2Router};
 use super::mec::{MecGains, MecRouter};
 use super::potential::{PotentialGains, PotentialRouter};
 use super::{Gain, RouterController};
@@ -29,11 +30,14 @@ pub enum RouterSpec {
     Lspi(Box<LspiSettings>),
     /// A PD law to the sensors' minimum enclosing circle ([`super::mec`]).
     Mec(MecGains),
+    /// Ascent of the network's smoothed algebraic connectivity
+    /// ([`super::lambda2`]).
+    Lambda2(Lambda2Gains),
 }
 
 impl RouterSpec {
     /// The names `controller` accepts, in the order of the variants.
-    pub const NAMES: [&'static str; 4] = ["potential", "centroid", "lspi", "mec"];
+    pub const NAMES: [&'static str; 5] = ["potential", "centroid", "lspi", "mec", "lambda2"];
 
     /// The controller's name, as in the scenario file.
     pub fn name(&self) -> &'static str {
@@ -42,6 +46,7 @@ impl RouterSpec {
             RouterSpec::Centroid(_) => "centroid",
             RouterSpec::Lspi(_) => "lspi",
             RouterSpec::Mec(_) => "mec",
+            RouterSpec::Lambda2(_) => "lambda2",
         }
     }
 
@@ -53,6 +58,7 @@ impl RouterSpec {
             "potential" => Some(&PotentialGains::KEYS),
             "centroid" => Some(&CentroidGains::KEYS),
             "mec" => Some(&MecGains::KEYS),
+            "lambda2" => Some(&Lambda2Gains::KEYS),
             _ => None,
         }
     }
@@ -64,6 +70,7 @@ impl RouterSpec {
             "potential" => Some(RouterSpec::Potential(PotentialGains::from_values(values.try_into().ok()?))),
             "centroid" => Some(RouterSpec::Centroid(CentroidGains::from_values(values.try_into().ok()?))),
             "mec" => Some(RouterSpec::Mec(MecGains::from_values(values.try_into().ok()?))),
+            "lambda2" => Some(RouterSpec::Lambda2(Lambda2Gains::from_values(values.try_into().ok()?))),
             _ => None,
         }
     }
@@ -81,6 +88,7 @@ impl RouterSpec {
             RouterSpec::Potential(g) => g.values().to_vec(),
             RouterSpec::Centroid(g) => g.values().to_vec(),
             RouterSpec::Mec(g) => g.values().to_vec(),
+            RouterSpec::Lambda2(g) => g.values().to_vec(),
             RouterSpec::Lspi(_) => return None,
         };
         let keys = Self::gain_keys(self.name()).expect("a router with gains has their keys");
@@ -150,6 +158,7 @@ impl RouterSpec {
             RouterSpec::Centroid(gains) => Box::new(CentroidRouter { gains: *gains }),
             RouterSpec::Lspi(settings) => Box::new(LspiPilot::new(settings, seed)),
             RouterSpec::Mec(gains) => Box::new(MecRouter::new(*gains)),
+            RouterSpec::Lambda2(gains) => Box::new(Lambda2Router::new(*gains)),
         }
     }
 }
@@ -165,6 +174,7 @@ mod tests {
             RouterSpec::Centroid(CentroidGains::DEFAULT),
             RouterSpec::Lspi(Box::new(LspiSettings::untrained())),
             RouterSpec::Mec(MecGains::DEFAULT),
+            RouterSpec::Lambda2(Lambda2Gains::DEFAULT),
         ];
         for (spec, name) in specs.iter().zip(RouterSpec::NAMES) {
             assert_eq!(spec.name(), name);
@@ -190,7 +200,7 @@ mod tests {
             matches!(RouterSpec::from_name("lspi").unwrap(), RouterSpec::Lspi(l) if !l.learn && l.shield.is_some())
         );
         let err = RouterSpec::from_name("warp").unwrap_err();
-        assert!(err.contains("unknown router `warp`, expected potential, centroid, mec, lspi[:POLICY]"), "{err}");
+        assert!(err.contains("unknown router `warp`, expected potential, centroid, mec, lambda2, lspi[:POLICY]"), "{err}");
         assert!(RouterSpec::from_name("potential:x.json").is_err(), "gain routers take no policy");
         // A scenario's own gains win for the same router only.
         let own = RouterSpec::Potential(PotentialGains { eta: 2.0, ..PotentialGains::PAPER });

@@ -29,9 +29,81 @@ pub struct ScenarioFile {
     pub sensors: S<SensorsTable>,
     #[serde(default)]
     pub sensor: Vec<S<SensorTable>>,
-    pub router: S<RouterTable>,
+    /// `[router]` (one) or `[[router]]` (1 to 16).
+    pub router: S<RouterTables>,
+    pub comms: Option<S<CommsTable>>,
     pub reward: Option<S<RewardTable>>,
     pub integrator: Option<S<IntegratorTable>>,
+}
+
+/// `[router]` or `[[router]]`: one table or an array of them.
+#[derive(Debug)]
+pub enum RouterTables {
+    /// `[router]`.
+    One(Box<RouterTable>),
+    /// `[[router]]`.
+    Many(Vec<S<RouterTable>>),
+}
+
+impl<'de> Deserialize<'de> for RouterTables {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = RouterTables;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a [router] table or [[router]] tables")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<RouterTables, A::Error> {
+                let table = RouterTable::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+                Ok(RouterTables::One(Box::new(table)))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<RouterTables, A::Error> {
+                Vec::deserialize(serde::de::value::SeqAccessDeserializer::new(seq)).map(RouterTables::Many)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// `[comms]`: links and the network graph (docs/network.md).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CommsTable {
+    pub model: Option<S<CommsModelName>>,
+    pub line_of_sight: Option<S<bool>>,
+    pub sensor_height: Option<S<f64>>,
+    pub router_range: Option<S<f64>>,
+    pub base_link: Option<S<BaseLinkName>>,
+    pub base_range: Option<S<f64>>,
+    pub path_loss: Option<S<PathLossTable>>,
+}
+
+/// `[comms] model`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CommsModelName {
+    Disk,
+    PathLoss,
+}
+
+/// `[comms] base_link`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BaseLinkName {
+    Always,
+    Range,
+}
+
+/// `[comms.path_loss]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PathLossTable {
+    pub tx_power_dbm: Option<S<f64>>,
+    pub ref_loss_db: Option<S<f64>>,
+    pub exponent: Option<S<f64>>,
+    pub obstacle_loss_db: Option<S<f64>>,
+    pub sensitivity_dbm: Option<S<f64>>,
+    pub fade_margin_db: Option<S<f64>>,
 }
 
 /// `[scenario]`.
@@ -110,6 +182,8 @@ pub struct ShapeTable {
     pub height: Option<S<f64>>,
     /// Targets only: the reference points `o1`, `o2`.
     pub points: Option<S<[[f64; 2]; 2]>>,
+    /// Targets only: the sensor group that pursues it.
+    pub group: Option<S<String>>,
 }
 
 /// `[sensors]`: parameters shared by every mobile sensor.
@@ -160,6 +234,7 @@ pub struct FovTable {
 pub struct SensorTable {
     pub pose: S<[f64; 3]>,
     pub speed: Option<S<f64>>,
+    pub group: Option<S<String>>,
 }
 
 /// A built-in router's table of gains, `{ key = value, ... }`; its keys
@@ -178,7 +253,10 @@ pub struct RouterTable {
     pub potential: Option<S<GainTable>>,
     pub centroid: Option<S<GainTable>>,
     pub mec: Option<S<GainTable>>,
+    pub lambda2: Option<S<GainTable>>,
     pub lspi: Option<S<LspiTable>>,
+    /// The sensor group it serves.
+    pub group: Option<S<String>>,
 }
 
 impl RouterTable {
@@ -188,6 +266,7 @@ impl RouterTable {
             "potential" => self.potential.as_ref(),
             "centroid" => self.centroid.as_ref(),
             "mec" => self.mec.as_ref(),
+            "lambda2" => self.lambda2.as_ref(),
             _ => None,
         }
     }

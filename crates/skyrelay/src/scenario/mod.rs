@@ -53,8 +53,12 @@ pub struct Scenario {
     pub sensors: SensorParams,
     /// Initial states of the mobile sensors `s_1..s_L` (L >= 1).
     pub sensor_starts: Vec<SensorStart>,
-    /// The mobile router.
-    pub router: RouterParams,
+    /// The mobile routers, 1 to [`MAX_ROUTERS`] (`[router]` or
+    /// `[[router]]`).
+    pub routers: Vec<RouterParams>,
+    /// The `[comms]` table (docs/network.md); `None` without one: the
+    /// paper's disk model with router-base links that always hold.
+    pub comms: Option<crate::network::CommsParams>,
     /// Router reward, eqs. (15)-(18).
     pub reward: RewardParams,
     /// Time integration of (5) and (6).
@@ -62,7 +66,7 @@ pub struct Scenario {
 }
 
 /// A mobile sensor's initial state.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SensorStart {
     /// Position (m).
     pub position: DVec2,
@@ -70,6 +74,8 @@ pub struct SensorStart {
     pub heading: f64,
     /// Speed (m/s); default 0.
     pub speed: f64,
+    /// Its group (`group = "NAME"`), `None` without one.
+    pub group: Option<String>,
 }
 
 /// The mobile router (docs/model.md §2).
@@ -83,7 +89,12 @@ pub struct RouterParams {
     pub coverage_radius: f64,
     /// Its controller and the controller's parameters.
     pub controller: RouterSpec,
+    /// The sensor group it serves (`group = "NAME"`), `None` without one.
+    pub group: Option<String>,
 }
+
+/// The most routers in one scenario.
+pub const MAX_ROUTERS: usize = 16;
 
 /// The largest scenario file read: 16 MiB. A file at the limits below
 /// (100,000 sensors, 10,000 obstacles) is about 6 MB; parsing takes about
@@ -257,7 +268,8 @@ impl Scenario {
             targets: Vec::new(),
             sensors: SensorParams::PAPER,
             sensor_starts,
-            router,
+            routers: vec![router],
+            comms: None,
             reward: RewardParams::PAPER,
             integrator: IntegratorParams::DEFAULT,
         }
@@ -268,6 +280,70 @@ impl Scenario {
     /// or the error a file would get, located in that text.
     pub fn validate(&self) -> Result<Scenario, ScenarioError> {
         Scenario::from_toml(&self.to_toml(), Path::new(&format!("{}.toml", self.name)))
+    }
+
+    /// The first router (the only one in the paper's scenarios).
+    pub fn router(&self) -> &RouterParams {
+        &self.routers[0]
+    }
+
+    /// The first router, mutably.
+    pub fn router_mut(&mut self) -> &mut RouterParams {
+        &mut self.routers[0]
+    }
+
+    /// Whether the run records the network (docs/network.md, "Outputs"):
+    /// several routers, a `[comms]` table or a group. Without any of them
+    /// every output file is exactly the paper model's.
+    pub fn is_network(&self) -> bool {
+        self.routers.len() > 1 || self.comms.is_some() || !self.group_names().is_empty()
+    }
+
+    /// The columns of this scenario's `trajectory.csv`.
+    pub fn trajectory_layout(&self) -> crate::record::TrajectoryLayout {
+        let named = !self.group_names().is_empty();
+        crate::record::TrajectoryLayout {
+            sensors: self.sensor_starts.len(),
+            routers: self.routers.len(),
+            network: self.is_network(),
+            teams: if named { self.teams().count } else { 0 },
+        }
+    }
+
+    /// The communication parameters: the `[comms]` table's, or the
+    /// defaults (the paper's model).
+    pub fn comms_params(&self) -> crate::network::CommsParams {
+        self.comms.unwrap_or(crate::network::CommsParams::DEFAULT)
+    }
+
+    /// The named groups, in order of their first sensor; empty when no
+    /// sensor has a group.
+    pub fn group_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = Vec::new();
+        for g in self.sensor_starts.iter().filter_map(|s| s.group.as_ref()) {
+            if !names.contains(g) {
+                names.push(g.clone());
+            }
+        }
+        names
+    }
+
+    /// The teams of the mission: each named group, then the sensors
+    /// without a group (when there are any) as one more team; a scenario
+    /// without groups is one team. Per sensor and per target, the index of
+    /// its team in [`Scenario::group_names`] order (the unnamed team last).
+    pub fn teams(&self) -> Teams {
+        let names = self.group_names();
+        let index = |g: &Option<String>| match g {
+            Some(name) => names.iter().position(|n| n == name).unwrap_or(names.len()),
+            None => names.len(),
+        };
+        let sensors: Vec<usize> = self.sensor_starts.iter().map(|s| index(&s.group)).collect();
+        let targets: Vec<usize> = self.targets.iter().map(|t| index(&t.group)).collect();
+        let unnamed = sensors.contains(&names.len());
+        let count = names.len() + usize::from(unnamed);
+        let routers = self.routers.iter().map(|r| r.group.as_ref().map(|g| index(&Some(g.clone())))).collect();
+        Teams { names, count, sensors, targets, routers }
     }
 
     /// Number of control steps `N = floor(duration / dt + 0.5)` (docs/model.md §9).
@@ -283,6 +359,30 @@ impl Scenario {
         check_time_grid(duration, self.dt)?;
         self.duration = duration;
         Ok(())
+    }
+}
+
+/// The teams of a scenario ([`Scenario::teams`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Teams {
+    /// The named groups, in order of their first sensor.
+    pub names: Vec<String>,
+    /// Number of teams: the named groups, plus one for sensors without a
+    /// group when there are such sensors (at least 1).
+    pub count: usize,
+    /// Per sensor, its team.
+    pub sensors: Vec<usize>,
+    /// Per target, its team.
+    pub targets: Vec<usize>,
+    /// Per router, the team it serves (`None`: no group).
+    pub routers: Vec<Option<usize>>,
+}
+
+impl Teams {
+    /// The team's name for files and messages: its group's, or
+    /// `"ungrouped"`.
+    pub fn name(&self, team: usize) -> &str {
+        self.names.get(team).map_or("ungrouped", String::as_str)
     }
 }
 
@@ -336,8 +436,8 @@ impl Scenario {
     /// What is odd about the start: a router that covers no sensor, a team
     /// no single router can cover (Def. 3.1-3.3 at `t = 0`).
     pub fn start_warnings(&self) -> Vec<StartWarning> {
-        let radius = self.router.coverage_radius;
-        let router = self.router.position.truncate();
+        let radius = self.router().coverage_radius;
+        let router = self.router().position.truncate();
         let points: Vec<DVec2> = self.sensor_starts.iter().map(|s| s.position).collect();
         let mut out = Vec::new();
         let nearest = points.iter().map(|p| p.distance(router)).fold(f64::INFINITY, f64::min);
@@ -368,16 +468,16 @@ mod start_tests {
         let paper = Scenario::from_toml(&text, Path::new("paper.toml")).unwrap();
         assert_eq!(paper.start_warnings(), vec![]);
         let mut far = paper.clone();
-        far.router.position.x += 5.0;
+        far.router_mut().position.x += 5.0;
         assert!(matches!(far.start_warnings()[..], [StartWarning::NoSensorCovered { sensors: 3, .. }]));
         let mut narrow = paper.clone();
-        narrow.router.coverage_radius = 0.05;
+        narrow.router_mut().coverage_radius = 0.05;
         let w = narrow.start_warnings();
         assert!(w.iter().any(|w| matches!(w, StartWarning::TeamWiderThanCoverage { .. })), "{w:?}");
         let mut big = paper.clone();
-        let first = big.sensor_starts[0];
+        let first = big.sensor_starts[0].clone();
         big.sensor_starts =
-            (0..13).map(|k| SensorStart { position: first.position + DVec2::X * 0.1 * k as f64, ..first }).collect();
+            (0..13).map(|k| SensorStart { position: first.position + DVec2::X * 0.1 * k as f64, ..first.clone() }).collect();
         assert!(big.start_warnings().contains(&StartWarning::LargeTeamWithoutLimits { sensors: 13 }));
         big.sensors.limits.v_max = Some(0.3);
         assert!(!big.start_warnings().contains(&StartWarning::LargeTeamWithoutLimits { sensors: 13 }));

@@ -139,6 +139,15 @@ impl Ctx<'_> {
         }
     }
 
+    /// An optional number that must be >= 0 when given.
+    fn non_negative_or(&self, v: &Option<S<f64>>, what: &str, default: f64) -> Result<f64> {
+        match v {
+            None => Ok(default),
+            Some(x) if *x.get_ref() >= 0.0 => Ok(*x.get_ref()),
+            Some(x) => Err(self.err(x.span(), format!("{what} must be >= 0, got {}", x.get_ref()))),
+        }
+    }
+
     fn positive_or(&self, v: &Option<S<f64>>, what: &str, default: f64) -> Result<f64> {
         v.as_ref().map_or(Ok(default), |v| self.positive(v, what))
     }
@@ -194,8 +203,15 @@ impl Ctx<'_> {
         let obstacles = raw.obstacle.iter().map(|o| self.prism(o, "obstacle")).collect::<Result<Vec<_>>>()?;
         let targets = raw.target.iter().map(|t| self.target(t, &workspace, &obstacles)).collect::<Result<Vec<_>>>()?;
 
-        let router_table = raw.router.get_ref();
-        let coverage_radius = self.positive(&router_table.coverage_radius, "coverage_radius (m)")?;
+        let router_tables: Vec<(&file::RouterTable, Range<usize>)> = match raw.router.get_ref() {
+            file::RouterTables::One(t) => vec![(t.as_ref(), raw.router.span())],
+            file::RouterTables::Many(ts) => ts.iter().map(|t| (t.get_ref(), t.span())).collect(),
+        };
+        if router_tables.is_empty() || router_tables.len() > MAX_ROUTERS {
+            let n = router_tables.len();
+            return Err(self.err(raw.router.span(), format!("{n} [[router]] tables, expected 1 to {MAX_ROUTERS}")));
+        }
+        let coverage_radius = self.positive(&router_tables[0].0.coverage_radius, "coverage_radius (m)")?;
         let sensors = self.sensor_params(raw.sensors.get_ref(), coverage_radius)?;
         if raw.sensor.is_empty() {
             return Err(self.err(
@@ -233,7 +249,13 @@ impl Ctx<'_> {
             sensor_starts.push(start);
         }
 
-        let router = self.router(router_table, &workspace, coverage_radius, dt)?;
+        let mut routers = Vec::with_capacity(router_tables.len());
+        for (table, _) in &router_tables {
+            let coverage_radius = self.positive(&table.coverage_radius, "coverage_radius (m)")?;
+            routers.push(self.router(table, &workspace, coverage_radius, dt)?);
+        }
+        self.groups(&raw, &sensor_starts, &targets, &router_tables, &sensors)?;
+        let comms = raw.comms.as_ref().map(|c| self.comms(c)).transpose()?;
         let reward = self.reward(raw.reward.as_ref().map(|r| r.get_ref()))?;
         let integrator = self.integrator(raw.integrator.as_ref().map(|r| r.get_ref()))?;
 
@@ -250,9 +272,135 @@ impl Ctx<'_> {
             targets,
             sensors,
             sensor_starts,
-            router,
+            routers,
+            comms,
             reward,
             integrator,
+        })
+    }
+
+    /// The names given by `group` keys are non-empty; every group a target
+    /// or a router names has sensors; when some sensors have no group, their
+    /// team needs no check, but a target without a group then belongs to
+    /// it (so it must exist); the roadmap guide serves one team.
+    fn groups(
+        &self,
+        raw: &ScenarioFile,
+        starts: &[SensorStart],
+        targets: &[Target],
+        routers: &[(&file::RouterTable, Range<usize>)],
+        sensors: &SensorParams,
+    ) -> Result<()> {
+        let name = |g: &Option<S<String>>| -> Result<()> {
+            match g {
+                Some(g) if g.get_ref().trim().is_empty() || g.get_ref().len() > MAX_NAME_BYTES => {
+                    Err(self.err(g.span(), "group must be a non-empty name of at most 256 bytes"))
+                }
+                Some(g) if g.get_ref().contains(char::is_control) => {
+                    Err(self.err(g.span(), "group holds a control character, expected printable text"))
+                }
+                _ => Ok(()),
+            }
+        };
+        for t in &raw.sensor {
+            name(&t.get_ref().group)?;
+        }
+        let has = |g: &str| starts.iter().any(|s| s.group.as_deref() == Some(g));
+        let grouped = starts.iter().any(|s| s.group.is_some());
+        let ungrouped = starts.iter().any(|s| s.group.is_none());
+        for (j, (t, target)) in raw.target.iter().zip(targets).enumerate() {
+            let key = &t.get_ref().group;
+            name(key)?;
+            match (key, &target.group) {
+                (Some(k), Some(g)) if !has(g) => {
+                    return Err(self.err(
+                        k.span(),
+                        format!("target {} is for group `{g}`, which no [[sensor]] belongs to", j + 1),
+                    ));
+                }
+                (None, _) if grouped && !ungrouped => {
+                    return Err(self.err(
+                        t.span(),
+                        format!(
+                            "target {} has no group, and every sensor has one: expected `group = \"NAME\"` naming the team that pursues it",
+                            j + 1
+                        ),
+                    ));
+                }
+                _ => {}
+            }
+        }
+        for (k, (r, _)) in routers.iter().enumerate() {
+            name(&r.group)?;
+            if let Some(g) = &r.group
+                && !has(g.get_ref())
+            {
+                return Err(self.err(
+                    g.span(),
+                    format!("router {} serves group `{}`, which no [[sensor]] belongs to", k + 1, g.get_ref()),
+                ));
+            }
+        }
+        if grouped && sensors.guidance != crate::sensor::GuidanceMode::None {
+            let span = raw.sensors.get_ref().guidance.as_ref().map_or(raw.sensors.span(), |g| g.span());
+            return Err(self.err(
+                span,
+                "guidance = \"roadmap\" guides one team, and this scenario has sensor groups: expected guidance = \"none\" (docs/network.md)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// `[comms]` (docs/network.md): its keys, their ranges and defaults.
+    fn comms(&self, c: &S<file::CommsTable>) -> Result<crate::network::CommsParams> {
+        use crate::network::{BaseLink, CommsParams, LinkModel, PathLoss};
+        let t = c.get_ref();
+        let model_name = t.model.as_ref().map_or(file::CommsModelName::Disk, |m| *m.get_ref());
+        let model = match (model_name, &t.path_loss) {
+            (file::CommsModelName::Disk, Some(p)) => {
+                return Err(self.err(p.span(), "[comms.path_loss] is only read with model = \"path_loss\""));
+            }
+            (file::CommsModelName::Disk, None) => LinkModel::Disk,
+            (file::CommsModelName::PathLoss, p) => {
+                let d = PathLoss::DEFAULT;
+                let empty = file::PathLossTable {
+                    tx_power_dbm: None,
+                    ref_loss_db: None,
+                    exponent: None,
+                    obstacle_loss_db: None,
+                    sensitivity_dbm: None,
+                    fade_margin_db: None,
+                };
+                let p = p.as_ref().map_or(&empty, |p| p.get_ref());
+                let any = |v: &Option<S<f64>>, default: f64| v.as_ref().map_or(default, |v| *v.get_ref());
+                LinkModel::PathLoss(PathLoss {
+                    tx_power_dbm: any(&p.tx_power_dbm, d.tx_power_dbm),
+                    ref_loss_db: any(&p.ref_loss_db, d.ref_loss_db),
+                    exponent: self.positive_or(&p.exponent, "path_loss exponent", d.exponent)?,
+                    obstacle_loss_db: self.non_negative_or(&p.obstacle_loss_db, "obstacle_loss_db (dB)", d.obstacle_loss_db)?,
+                    sensitivity_dbm: any(&p.sensitivity_dbm, d.sensitivity_dbm),
+                    fade_margin_db: self.positive_or(&p.fade_margin_db, "fade_margin_db (dB)", d.fade_margin_db)?,
+                })
+            }
+        };
+        let router_range = self.positive_or(&t.router_range, "router_range (m)", f64::INFINITY)?;
+        let base_link = match (t.base_link.as_ref().map(|b| *b.get_ref()), &t.base_range) {
+            (None | Some(file::BaseLinkName::Always), Some(r)) => {
+                return Err(self.err(r.span(), "base_range is only read with base_link = \"range\""));
+            }
+            (None | Some(file::BaseLinkName::Always), None) => BaseLink::Always,
+            (Some(file::BaseLinkName::Range), None) => {
+                let span = t.base_link.as_ref().map_or(c.span(), |b| b.span());
+                return Err(self.err(span, "base_link = \"range\" needs base_range (m), the router-base link's reach"));
+            }
+            (Some(file::BaseLinkName::Range), Some(r)) => BaseLink::Range(self.positive(r, "base_range (m)")?),
+        };
+        Ok(CommsParams {
+            model,
+            line_of_sight: t.line_of_sight.as_ref().is_some_and(|l| *l.get_ref()),
+            sensor_height: self.non_negative_or(&t.sensor_height, "sensor_height (m)", CommsParams::SENSOR_HEIGHT)?,
+            router_range,
+            base_link,
         })
     }
 
@@ -431,6 +579,11 @@ impl Ctx<'_> {
         {
             return Err(self.err(p.span(), "`points` is only allowed on a [[target]]"));
         }
+        if what == "obstacle"
+            && let Some(g) = &t.group
+        {
+            return Err(self.err(g.span(), "`group` is only allowed on a [[target]], [[sensor]] or [[router]]"));
+        }
         Ok(Prism { footprint, height })
     }
 
@@ -467,7 +620,8 @@ impl Ctx<'_> {
                 format!("target overlaps (or touches) obstacle {}, expected targets clear of every obstacle", k + 1),
             ));
         }
-        Ok(Target { prism, points })
+        let group = t.group.as_ref().map(|g| g.get_ref().clone());
+        Ok(Target { prism, points, group })
     }
 
     fn sensor_params(&self, s: &file::SensorsTable, coverage_radius: f64) -> Result<SensorParams> {
@@ -614,7 +768,8 @@ impl Ctx<'_> {
                 self.err(sp.span(), format!("sensor {n} starts at speed {speed} m/s, above v_max = {v_max} m/s"))
             );
         }
-        Ok(SensorStart { position, heading: wrap_angle(heading), speed })
+        let group = s.group.as_ref().map(|g| g.get_ref().clone());
+        Ok(SensorStart { position, heading: wrap_angle(heading), speed, group })
     }
 
     fn router(
@@ -664,7 +819,8 @@ impl Ctx<'_> {
                 }
             },
         };
-        Ok(RouterParams { position, velocity, coverage_radius, controller })
+        let group = r.group.as_ref().map(|g| g.get_ref().clone());
+        Ok(RouterParams { position, velocity, coverage_radius, controller, group })
     }
 
     /// The gain table `name = { ... }` of a built-in router: every key one

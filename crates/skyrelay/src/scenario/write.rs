@@ -12,6 +12,7 @@ use super::Scenario;
 use crate::environment::Prism;
 use crate::geometry::Shape;
 use crate::lspi::pilot::{LspiSettings, PolicySource};
+use crate::network::{BaseLink, CommsParams, LinkModel};
 use crate::router::registry::RouterSpec;
 use crate::sensor::AdvanceRule;
 use crate::sensor::{GuidanceMode, RoadmapParams};
@@ -115,6 +116,34 @@ fn lspi(l: &LspiSettings) -> String {
     format!("lspi = {{ {} }}", keys.join(", "))
 }
 
+/// The `[comms]` table, every key written.
+fn comms(out: &mut String, c: &CommsParams) {
+    let _ = writeln!(out, "[comms]\nmodel = \"{}\"\nline_of_sight = {}", c.model_name(), c.line_of_sight);
+    let _ = writeln!(out, "sensor_height = {}", num(c.sensor_height));
+    if c.router_range.is_finite() {
+        let _ = writeln!(out, "router_range = {}", num(c.router_range));
+    }
+    match c.base_link {
+        BaseLink::Always => out.push_str("base_link = \"always\"\n"),
+        BaseLink::Range(r) => {
+            let _ = writeln!(out, "base_link = \"range\"\nbase_range = {}", num(r));
+        }
+    }
+    if let LinkModel::PathLoss(p) = c.model {
+        let _ = writeln!(
+            out,
+            "path_loss = {{ tx_power_dbm = {}, ref_loss_db = {}, exponent = {}, obstacle_loss_db = {}, sensitivity_dbm = {}, fade_margin_db = {} }}",
+            num(p.tx_power_dbm),
+            num(p.ref_loss_db),
+            num(p.exponent),
+            num(p.obstacle_loss_db),
+            num(p.sensitivity_dbm),
+            num(p.fade_margin_db)
+        );
+    }
+    out.push('\n');
+}
+
 impl Scenario {
     /// The scenario as a scenario file that reads back to an equal
     /// [`Scenario`] (see the module documentation).
@@ -141,7 +170,11 @@ impl Scenario {
         for target in &self.targets {
             t.push_str("[[target]]\n");
             prism(&mut t, &target.prism);
-            let _ = writeln!(t, "points = [{}, {}]\n", xy(target.points[0]), xy(target.points[1]));
+            let _ = writeln!(t, "points = [{}, {}]", xy(target.points[0]), xy(target.points[1]));
+            if let Some(g) = &target.group {
+                let _ = writeln!(t, "group = {}", string(g));
+            }
+            t.push('\n');
         }
         let s = &self.sensors;
         let _ = writeln!(t, "[sensors]\nd_sens = {}\nd_col = {}", num(s.sensing_distance), num(s.collision_distance));
@@ -183,23 +216,38 @@ impl Scenario {
         t.push('\n');
         for start in &self.sensor_starts {
             let pose = list([start.position.x, start.position.y, start.heading]);
-            let _ = writeln!(t, "[[sensor]]\npose = {pose}\nspeed = {}\n", num(start.speed));
+            let _ = writeln!(t, "[[sensor]]\npose = {pose}\nspeed = {}", num(start.speed));
+            if let Some(g) = &start.group {
+                let _ = writeln!(t, "group = {}", string(g));
+            }
+            t.push('\n');
         }
-        let r = &self.router;
-        let _ = writeln!(t, "[router]\nposition = {}\nvelocity = {}", xyz(r.position), xyz(r.velocity));
-        let _ = writeln!(t, "coverage_radius = {}\ncontroller = \"{}\"", num(r.coverage_radius), r.controller.name());
-        match (&r.controller, r.controller.gains()) {
-            (RouterSpec::Lspi(l), _) => {
-                let _ = writeln!(t, "{}", lspi(l));
+        // One router without a group is the paper's `[router]` table.
+        let array = self.routers.len() > 1 || self.routers.iter().any(|r| r.group.is_some());
+        for r in &self.routers {
+            t.push_str(if array { "[[router]]\n" } else { "[router]\n" });
+            let _ = writeln!(t, "position = {}\nvelocity = {}", xyz(r.position), xyz(r.velocity));
+            let _ = writeln!(t, "coverage_radius = {}\ncontroller = \"{}\"", num(r.coverage_radius), r.controller.name());
+            if let Some(g) = &r.group {
+                let _ = writeln!(t, "group = {}", string(g));
             }
-            (spec, Some(gains)) => {
-                let pairs: Vec<String> = gains.iter().map(|(key, v)| format!("{key} = {}", num(*v))).collect();
-                let _ = writeln!(t, "{} = {{ {} }}", spec.name(), pairs.join(", "));
+            match (&r.controller, r.controller.gains()) {
+                (RouterSpec::Lspi(l), _) => {
+                    let _ = writeln!(t, "{}", lspi(l));
+                }
+                (spec, Some(gains)) => {
+                    let pairs: Vec<String> = gains.iter().map(|(key, v)| format!("{key} = {}", num(*v))).collect();
+                    let _ = writeln!(t, "{} = {{ {} }}", spec.name(), pairs.join(", "));
+                }
+                (spec, None) => unreachable!("every router but LSPI has gains: {}", spec.name()),
             }
-            (spec, None) => unreachable!("every router but LSPI has gains: {}", spec.name()),
+            t.push('\n');
+        }
+        if let Some(c) = &self.comms {
+            comms(&mut t, c);
         }
         let w = &self.reward;
-        let _ = writeln!(t, "\n[reward]\nzeta = {}\ntau = {}\nweights = {}", num(w.zeta), num(w.tau), list(w.weights));
+        let _ = writeln!(t, "[reward]\nzeta = {}\ntau = {}\nweights = {}", num(w.zeta), num(w.tau), list(w.weights));
         let i = &self.integrator;
         let _ = writeln!(t, "\n[integrator]\nmethod = \"{}\"", i.method.name());
         let _ = writeln!(t, "rtol = {}\natol = {}", num(i.rtol), num(i.atol));
