@@ -745,6 +745,7 @@ impl Simulation {
             serving: &n.assignment.serving,
             coverage_radii: &self.coverage_radii,
             relay: &n.relay,
+            relay_goals: &n.relay_goals,
         });
         for (r, controller) in self.controllers.iter_mut().enumerate() {
             let all = &self.router_distances[r * l..(r + 1) * l];
@@ -779,7 +780,23 @@ impl Simulation {
                 reward: &sc.reward,
                 network: network.as_ref(),
             };
-            let u = controller.control(&cx);
+            let u = match &network {
+                Some(n) if !controller.keeps_links() => {
+                    // Docs/network.md: a router serving nobody is flown by
+                    // the relay law; the others get the relay term.
+                    let idle = sensors.is_empty().then_some(n.relay_goals[r]);
+                    let relay = crate::network::relay::relay_command(
+                        r,
+                        &self.world.routers,
+                        n.base_station,
+                        n.comms,
+                        &n.relay[r],
+                        idle,
+                    );
+                    if idle.is_some() { relay } else { controller.control(&cx) + relay }
+                }
+                _ => controller.control(&cx),
+            };
             self.router_inputs[r] = u;
             self.router_rewards[r] = Reward::new(rho_c, u, &sc.reward).total;
         }

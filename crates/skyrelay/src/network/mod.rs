@@ -22,6 +22,7 @@
 //! under path loss.
 
 pub mod assign;
+pub mod relay;
 pub mod sight;
 pub mod spectral;
 pub mod stage;

@@ -27,6 +27,11 @@ pub struct NetworkStage {
     pub teams: Teams,
     /// Per team, whether all of its sensors have a path to the base.
     pub team_connected: Vec<bool>,
+    /// Per router, under line of sight, where it relays from while it
+    /// serves nobody ([`super::relay::relay_goal`]).
+    pub relay_goals: Vec<Option<glam::DVec2>>,
+    /// The workspace's xy box (m).
+    area: (glam::DVec2, glam::DVec2),
 }
 
 impl NetworkStage {
@@ -43,6 +48,8 @@ impl NetworkStage {
             relay: vec![Vec::new(); k],
             team_connected: vec![true; teams.count],
             teams,
+            relay_goals: vec![None; k],
+            area: (scenario.workspace.min.truncate(), scenario.workspace.max.truncate()),
         }
     }
 
@@ -74,6 +81,13 @@ impl NetworkStage {
         self.assignment.update(distances, at.coverage_radii);
         if let BaseLink::Range(_) = self.network.params.base_link {
             self.relay = relay_tree(at.base, at.routers);
+            let comms = self.network.params;
+            for (r, goal) in self.relay_goals.iter_mut().enumerate() {
+                let idle = !self.assignment.serving.contains(&r);
+                *goal = (idle && comms.line_of_sight && !at.obstacles.is_empty())
+                    .then(|| super::relay::relay_goal(r, at.routers, at.base, &comms, &self.relay[r], at.obstacles, self.area))
+                    .flatten();
+            }
         }
     }
 }

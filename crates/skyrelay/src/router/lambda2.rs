@@ -115,6 +115,10 @@ impl RouterController for Lambda2Router {
         "lambda2"
     }
 
+    fn keeps_links(&self) -> bool {
+        true
+    }
+
     fn control(&mut self, cx: &RouterContext<'_>) -> DVec3 {
         let me = cx.id.0;
         let router = cx.router();

@@ -99,6 +99,9 @@ pub struct RouterNetwork<'a> {
     /// Per router, its neighbours in the relay tree (the links to keep to
     /// the base); empty lists when the base link always holds.
     pub relay: &'a [Vec<crate::network::assign::Hub>],
+    /// Per router, under line of sight, where it relays from while it
+    /// serves nobody.
+    pub relay_goals: &'a [Option<glam::DVec2>],
 }
 
 impl RouterContext<'_> {
@@ -152,6 +155,14 @@ pub trait RouterController: Debug + Send + Any {
     /// it; a learner may learn from it.
     fn observe(&mut self, outcome: &StepOutcome) {
         let _ = outcome;
+    }
+
+    /// Whether the controller keeps its router's links to the other routers
+    /// and the base itself; if not (the default), a run with a network
+    /// adds the relay term to its command ([`crate::network::relay`]) and
+    /// flies the router itself while it serves no sensor.
+    fn keeps_links(&self) -> bool {
+        false
     }
 
     /// For a run's provenance (`summary.json`): the checksum of the
