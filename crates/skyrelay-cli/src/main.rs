@@ -189,6 +189,17 @@ Invalid files get one message FILE:LINE:COL: what is wrong, and exit code 2.")]
         /// and its targets, then --obstacles random ones around; 120 s).
         #[arg(long, default_value = "random")]
         layout: skyrelay::generate::Layout,
+        /// Routers per scenario, A..B or N (1 to 16); with --groups or
+        /// --comms, a network (docs/network.md).
+        #[arg(long, value_name = "A..B", value_parser = learning::parse_range)]
+        routers: Option<RangeInclusive<usize>>,
+        /// Sensor groups per scenario, A..B or N (1: none).
+        #[arg(long, value_name = "A..B", value_parser = learning::parse_range)]
+        groups: Option<RangeInclusive<usize>>,
+        /// The [comms] table: "disk", "los" (line of sight, base and routers
+        /// by range) or "path_loss".
+        #[arg(long, value_name = "MODEL")]
+        comms: Option<skyrelay::generate::CommsKind>,
         /// Write into a non-empty directory.
         #[arg(long)]
         force: bool,
@@ -540,7 +551,27 @@ fn main() -> ExitCode {
         Command::Animate { run_dir, out, fps, speed, force, quiet } => {
             pictures::animate(&run_dir, out, (fps, speed), force, quiet)
         }
-        Command::Generate { count, seed, out, sensors, obstacles, targets, knobs, layout, force, quiet } => {
+        Command::Generate {
+            count,
+            seed,
+            out,
+            sensors,
+            obstacles,
+            targets,
+            knobs,
+            layout,
+            routers,
+            groups,
+            comms,
+            force,
+            quiet,
+        } => {
+            let network =
+                (routers.is_some() || groups.is_some() || comms.is_some()).then(|| skyrelay::generate::NetworkKnobs {
+                    routers: routers.unwrap_or(1..=1),
+                    groups: groups.unwrap_or(1..=1),
+                    comms: comms.unwrap_or(skyrelay::generate::CommsKind::Disk),
+                });
             let knobs = Knobs {
                 coverage_radius: knobs.coverage_radius,
                 duration: knobs.duration,
@@ -548,7 +579,8 @@ fn main() -> ExitCode {
                 sensing_distance: knobs.sensing_distance,
                 v_max: knobs.v_max,
             };
-            learning::generate(count, seed, Counts { sensors, obstacles, targets, knobs, layout }, &out, force, quiet)
+            let counts = Counts { sensors, obstacles, targets, knobs, layout, network };
+            learning::generate(count, seed, counts, &out, force, quiet)
         }
         Command::Train { scenarios, episodes, out, seed, config, policy, curve, set, force, quiet } => {
             training::train(training::TrainOptions {

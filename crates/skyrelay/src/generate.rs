@@ -45,13 +45,59 @@ pub struct Counts {
     pub knobs: Knobs,
     /// How obstacles are laid out.
     pub layout: Layout,
+    /// Several routers, groups and a `[comms]` table; `None`: the paper's
+    /// model (and the files of earlier versions, seed for seed).
+    pub network: Option<NetworkKnobs>,
+}
+
+/// `generate --routers A..B --groups A..B --comms disk|los|path_loss`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NetworkKnobs {
+    /// Routers per scenario (1 to 16).
+    pub routers: RangeInclusive<usize>,
+    /// Sensor groups per scenario (1: no groups), at most the team size.
+    pub groups: RangeInclusive<usize>,
+    /// The `[comms]` table.
+    pub comms: CommsKind,
+}
+
+/// The `[comms]` table a generated network gets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommsKind {
+    /// The paper's disk model, as a `[comms]` table of defaults.
+    Disk,
+    /// Line of sight on, and the base reached by range: half the
+    /// workspace's diagonal, as the routers reach each other.
+    Los,
+    /// The path-loss model, with a -20 dBm transmitter (links up to about
+    /// 6.8 m in the open, 3 m through one obstacle).
+    PathLoss,
+}
+
+impl std::str::FromStr for CommsKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "disk" => Ok(CommsKind::Disk),
+            "los" => Ok(CommsKind::Los),
+            "path_loss" => Ok(CommsKind::PathLoss),
+            other => Err(format!("unknown comms {other:?}, expected \"disk\", \"los\" or \"path_loss\"")),
+        }
+    }
 }
 
 impl Default for Counts {
     /// 2-5 sensors, 0-6 obstacles, 1-3 targets, the default [`Knobs`], random
     /// obstacles.
     fn default() -> Self {
-        Counts { sensors: 2..=5, obstacles: 0..=6, targets: 1..=3, knobs: Knobs::default(), layout: Layout::Random }
+        Counts {
+            sensors: 2..=5,
+            obstacles: 0..=6,
+            targets: 1..=3,
+            knobs: Knobs::default(),
+            layout: Layout::Random,
+            network: None,
+        }
     }
 }
 
@@ -176,6 +222,18 @@ fn check(count: usize, counts: &Counts) -> Result<(), GenerateError> {
             )));
         }
     }
+    if let Some(n) = &counts.network {
+        let checks = [("--routers", &n.routers, crate::scenario::MAX_ROUTERS), ("--groups", &n.groups, MAX_SENSORS)];
+        for (what, r, max) in checks {
+            if r.is_empty() || *r.start() == 0 || *r.end() > max {
+                return Err(GenerateError::BadCounts(format!(
+                    "{what} {}..{}, expected a range within 1..{max}",
+                    r.start(),
+                    r.end()
+                )));
+            }
+        }
+    }
     if counts.layout == Layout::Traps && counts.knobs.workspace.is_some() {
         return Err(GenerateError::BadCounts(
             "--workspace does not apply to --layout traps, which draws its own (4-5 m square)".into(),
@@ -218,6 +276,12 @@ pub fn each(
                 Layout::Random => draw(&mut rng, &counts, &name, seed_i),
                 Layout::Traps => draw_trap(&mut rng, &counts, &name, seed_i),
             };
+            // The network is drawn from a generator of its own, so that the
+            // rest of the scenario is the one without it.
+            let drawn = match &counts.network {
+                Some(knobs) => drawn.map(|s| with_network(s, knobs, seed_i)),
+                None => drawn,
+            };
             // Never a target some sensor may be unable to reach.
             let valid = drawn.and_then(|s| s.validate().ok());
             if let Some(valid) = valid.filter(|s| crate::guidance::reachability(s).is_empty()) {
@@ -226,6 +290,56 @@ pub fn each(
         }
         Err(GenerateError::Crowded { what: "a valid scenario", tries: TRIES })
     }))
+}
+
+/// `s` with the routers, groups and `[comms]` table of `knobs`, drawn
+/// with a generator seeded from the scenario's own seed: routers 2.. near
+/// the team at router 1's altitude, radius and controller; groups `g1`,
+/// `g2`, ... dealt to sensors and targets in turn, each group with a router
+/// when there are enough (router `k` serves group `k mod G`).
+fn with_network(mut s: Scenario, knobs: &NetworkKnobs, seed: u32) -> Scenario {
+    use crate::network::{BaseLink, CommsParams, LinkModel, PathLoss};
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(u64::from(seed) ^ 0x6e65_7477_6f72_6b00);
+    let k = count(&mut rng, &knobs.routers).clamp(1, crate::scenario::MAX_ROUTERS);
+    let groups = count(&mut rng, &knobs.groups).clamp(1, s.sensor_starts.len());
+    let first = s.router().clone();
+    let (lo, hi) = (s.workspace.min.truncate() + 0.05, s.workspace.max.truncate() - 0.05);
+    let (centroid, _) = crate::agent::team_mean(&crate::world::World::new(&s).sensors);
+    for _ in 1..k {
+        let offset = DVec2::new(uniform(&mut rng, -1.0, 1.0), uniform(&mut rng, -1.0, 1.0));
+        let p = (centroid + offset).clamp(lo, hi);
+        let position = DVec2::new(r4(p.x), r4(p.y)).extend(first.position.z);
+        s.routers.push(RouterParams { position, velocity: DVec3::ZERO, ..first.clone() });
+    }
+    if groups > 1 {
+        let name = |g: usize| format!("g{}", g + 1);
+        for (i, start) in s.sensor_starts.iter_mut().enumerate() {
+            start.group = Some(name(i % groups));
+        }
+        for (j, t) in s.targets.iter_mut().enumerate() {
+            t.group = Some(name(j % groups));
+        }
+        if k >= groups {
+            for (r, router) in s.routers.iter_mut().enumerate() {
+                router.group = Some(name(r % groups));
+            }
+        }
+    }
+    let reach = r4(((s.workspace.max - s.workspace.min).truncate().length() / 2.0).max(1.0));
+    s.comms = Some(match knobs.comms {
+        CommsKind::Disk => CommsParams::DEFAULT,
+        CommsKind::Los => CommsParams {
+            line_of_sight: true,
+            router_range: reach,
+            base_link: BaseLink::Range(reach),
+            ..CommsParams::DEFAULT
+        },
+        CommsKind::PathLoss => CommsParams {
+            model: LinkModel::PathLoss(PathLoss { tx_power_dbm: -20.0, ..PathLoss::DEFAULT }),
+            ..CommsParams::DEFAULT
+        },
+    });
+    s
 }
 
 /// `count` validated scenarios, named `{prefix}-0001`... (see [`each`]).
@@ -378,7 +492,8 @@ fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) ->
     // Drawn last, after everything else, as the files have always had it.
     let heights: Vec<f64> = obstacles.iter().map(|_| r4(uniform(rng, 0.3, 1.0))).collect();
     let workspace = Workspace { min: DVec3::new(-hx, -hy, 0.0), max: DVec3::new(hx, hy, 1.5), walls: true };
-    let starts = sensors.iter().map(|(p, heading)| SensorStart { position: *p, heading: *heading, speed: 0.0, group: None });
+    let starts =
+        sensors.iter().map(|(p, heading)| SensorStart { position: *p, heading: *heading, speed: 0.0, group: None });
     let router = RouterParams {
         position: router.extend(altitude),
         velocity: DVec3::new(vx, vy, 0.0),
@@ -509,7 +624,8 @@ pub fn draw_trap(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed
     })?;
     let centroid = sensors.iter().map(|(p, _)| *p).sum::<DVec2>() / n_sensors as f64;
     let workspace = Workspace { min: DVec3::new(-h, -h, 0.0), max: DVec3::new(h, h, 1.5), walls: true };
-    let starts = sensors.iter().map(|(p, heading)| SensorStart { position: *p, heading: *heading, speed: 0.0, group: None });
+    let starts =
+        sensors.iter().map(|(p, heading)| SensorStart { position: *p, heading: *heading, speed: 0.0, group: None });
     let router = RouterParams {
         position: DVec3::new(r4(centroid.x), r4(centroid.y), 1.0),
         velocity: DVec3::ZERO,

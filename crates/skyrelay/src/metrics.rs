@@ -315,7 +315,8 @@ impl SummaryRecorder {
             steps_per_second: if wall_time > 0.0 { self.last_step as f64 / wall_time } else { 0.0 },
             provenance: self.provenance.clone(),
             network: self.network.as_ref().map(|n| {
-                let completion = |g: usize| if n.names.len() == 1 { self.completion_time } else { n.team_completion[g] };
+                let completion =
+                    |g: usize| if n.names.len() == 1 { self.completion_time } else { n.team_completion[g] };
                 NetworkSummary {
                     lambda2_mean: n.lambda2_sum / rows / SUM_SCALE,
                     lambda2_min: if self.rows == 0 { 0.0 } else { n.lambda2_min },

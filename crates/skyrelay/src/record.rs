@@ -102,7 +102,10 @@ impl TrajectoryLayout {
 
     /// Number of columns.
     pub fn width(&self) -> usize {
-        1 + self.sensor_width() * self.sensors + Self::ROUTER_COLUMNS.len() * self.routers + self.tail().len() + self.teams
+        1 + self.sensor_width() * self.sensors
+            + Self::ROUTER_COLUMNS.len() * self.routers
+            + self.tail().len()
+            + self.teams
     }
 
     /// The column names, in order.
@@ -608,8 +611,12 @@ impl<W: Write> CsvRecorder<W> {
     fn write_row(&mut self, f: &Frame<'_>) -> io::Result<()> {
         if !self.header_written {
             let teams = f.network.map_or(0, |n| n.team_targets.len());
-            let layout =
-                TrajectoryLayout { sensors: f.sensors.len(), routers: f.routers.len(), network: f.network.is_some(), teams };
+            let layout = TrajectoryLayout {
+                sensors: f.sensors.len(),
+                routers: f.routers.len(),
+                network: f.network.is_some(),
+                teams,
+            };
             self.write_header(&layout)?;
         }
         let line = &mut self.line;
@@ -750,7 +757,10 @@ mod tests {
         assert_eq!(cols[layout.router_column(0, "uy")], "r_uy");
         assert_eq!(cols[layout.tail_column("target")], "target");
         let two = TrajectoryLayout { sensors: 1, routers: 2, network: false, teams: 0 }.columns();
-        assert_eq!(two[TrajectoryLayout { sensors: 1, routers: 2, network: false, teams: 0 }.router_column(1, "x")], "r2_x");
+        assert_eq!(
+            two[TrajectoryLayout { sensors: 1, routers: 2, network: false, teams: 0 }.router_column(1, "x")],
+            "r2_x"
+        );
         assert_eq!(&cols[..3], ["t", "s1_x", "s1_y"]);
         assert_eq!(cols[10], "s1_covered");
         assert_eq!(cols[11], "s2_x");

@@ -178,7 +178,12 @@ impl SceneNetwork {
 
     /// The columns of `trajectory.csv` for `sensors` sensors.
     pub fn layout(&self, sensors: usize) -> crate::record::TrajectoryLayout {
-        crate::record::TrajectoryLayout { sensors, routers: self.routers.len(), network: true, teams: self.team_columns }
+        crate::record::TrajectoryLayout {
+            sensors,
+            routers: self.routers.len(),
+            network: true,
+            teams: self.team_columns,
+        }
     }
 }
 

@@ -431,7 +431,13 @@ pub fn sensor_control_in_teams(
     // Another team's sensor: an infinite delta_r leaves the collision branch
     // of eq. (10) alone.
     let own = teams[i];
-    control_with(i, sensors, cx, repeller_distances, |l| if teams[l] == own { cx.coverage_radius } else { f64::INFINITY })
+    control_with(
+        i,
+        sensors,
+        cx,
+        repeller_distances,
+        |l| if teams[l] == own { cx.coverage_radius } else { f64::INFINITY },
+    )
 }
 
 /// Eqs. (7)-(8) for sensor `i` at `p`: the target error and unscaled

@@ -7,21 +7,21 @@
 use crate::agent::{MobileRouter, MobileSensor, RouterId, SensorId, SensorInput};
 use crate::clock::Clock;
 use crate::comms::{CommsModel, DiskModel, NetworkView, router_distance};
+use crate::environment::TargetId;
 use crate::environment::{Prism, RepellerId};
 use crate::integrate::{HeldControls, IntegrateError, Integrator};
 use crate::metrics::{Summary, SummaryRecorder};
-use crate::environment::TargetId;
 use crate::mission::Missions;
+use crate::network::assign::Assignment;
 use crate::network::stage::NetworkStage;
 use crate::record::{
-    Contact, Event, EventKind, Flow, Frame, MemoryRecorder, NetworkFrame, RecordError, Recorder, RouterFrame, RunLayout,
-    SensorFrame,
+    Contact, Event, EventKind, Flow, Frame, MemoryRecorder, NetworkFrame, RecordError, Recorder, RouterFrame,
+    RunLayout, SensorFrame,
 };
 use crate::reward::{Reward, connectivity_reward};
 use crate::router::{RouterContext, RouterController, RouterNetwork, StepOutcome};
 use crate::scenario::Scenario;
 use crate::sensor::{Gains, SensorContext, sensor_control, sensor_control_in_teams};
-use crate::network::assign::Assignment;
 use crate::world::World;
 use glam::DVec3;
 use std::any::Any;
@@ -315,7 +315,11 @@ impl Simulation {
             team_delta_r: (0..teams.count)
                 .map(|g| {
                     let eligible = Assignment::new(&[g], &teams.routers);
-                    let radius = eligible.eligible(0).iter().map(|&r| scenario.routers[r].coverage_radius).fold(f64::INFINITY, f64::min);
+                    let radius = eligible
+                        .eligible(0)
+                        .iter()
+                        .map(|&r| scenario.routers[r].coverage_radius)
+                        .fold(f64::INFINITY, f64::min);
                     scenario.sensors.eq10_delta_r(radius)
                 })
                 .collect(),
@@ -490,8 +494,14 @@ impl Simulation {
         let upsilon = self.router_rewards[1..].iter().fold(self.router_rewards[0], |a, b| a + b);
 
         let connected_now = self.network.as_ref().map(|n| &n.state.connected[..]).unwrap_or(&self.covered_now);
-        for (i, ((((frame, s), u), g), c)) in
-            self.frames.iter_mut().zip(&self.world.sensors).zip(&self.inputs).zip(&self.gains).zip(&self.covered_now).enumerate()
+        for (i, ((((frame, s), u), g), c)) in self
+            .frames
+            .iter_mut()
+            .zip(&self.world.sensors)
+            .zip(&self.inputs)
+            .zip(&self.gains)
+            .zip(&self.covered_now)
+            .enumerate()
         {
             *frame = SensorFrame {
                 x: s.position.x,

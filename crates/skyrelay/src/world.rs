@@ -38,7 +38,11 @@ impl World {
             repellers: repellers(&scenario.obstacles, &scenario.workspace),
             targets: scenario.targets.clone(),
             sensors,
-            routers: scenario.routers.iter().map(|r| MobileRouter { position: r.position, velocity: r.velocity }).collect(),
+            routers: scenario
+                .routers
+                .iter()
+                .map(|r| MobileRouter { position: r.position, velocity: r.velocity })
+                .collect(),
         }
     }
 }

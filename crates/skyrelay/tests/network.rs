@@ -82,7 +82,10 @@ fn blocked(obstacle: &Value, a: V3, b: V3) -> bool {
 fn jacobi_eigenvalues(mut a: Vec<Vec<f64>>) -> Vec<f64> {
     let n = a.len();
     for _sweep in 0..100 {
-        let off: f64 = (0..n).flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j))).map(|(i, j)| a[i][j] * a[i][j]).sum();
+        let off: f64 = (0..n)
+            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| a[i][j] * a[i][j])
+            .sum();
         if off < 1e-30 {
             break;
         }
@@ -148,7 +151,9 @@ fn recompute_and_compare(dir: &Path) -> usize {
             return Some(1.0);
         }
         let d = norm(sub(a, b));
-        let p = get("tx_power_dbm") - get("ref_loss_db") - 10.0 * get("exponent") * d.log10()
+        let p = get("tx_power_dbm")
+            - get("ref_loss_db")
+            - 10.0 * get("exponent") * d.log10()
             - get("obstacle_loss_db") * crossed as f64;
         (p >= get("sensitivity_dbm"))
             .then(|| (10f64.powf((p - get("sensitivity_dbm") - get("fade_margin_db")) / 10.0)).min(1.0))
@@ -158,7 +163,8 @@ fn recompute_and_compare(dir: &Path) -> usize {
         rows += 1;
         let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
         let col = |name: String| v[header[name.as_str()]];
-        let q: Vec<V3> = (1..=k).map(|r| [col(format!("r{r}_x")), col(format!("r{r}_y")), col(format!("r{r}_z"))]).collect();
+        let q: Vec<V3> =
+            (1..=k).map(|r| [col(format!("r{r}_x")), col(format!("r{r}_y")), col(format!("r{r}_z"))]).collect();
         let s: Vec<V3> = (1..=l).map(|i| [col(format!("s{i}_x")), col(format!("s{i}_y")), sensor_height]).collect();
         // Nodes: base 0, routers 1..=k, sensors after.
         let n = 1 + k + l;
@@ -215,9 +221,8 @@ fn recompute_and_compare(dir: &Path) -> usize {
         let all = (0..l).all(|i| comp[1 + k + i] == comp[0]);
         assert_eq!(col("connected".into()) == 1.0, all, "row {rows}");
         assert_eq!(col("components".into()) as usize, components, "row {rows}");
-        let laplacian: Vec<Vec<f64>> = (0..n)
-            .map(|a| (0..n).map(|b| if a == b { w[a].iter().sum() } else { -w[a][b] }).collect())
-            .collect();
+        let laplacian: Vec<Vec<f64>> =
+            (0..n).map(|a| (0..n).map(|b| if a == b { w[a].iter().sum() } else { -w[a][b] }).collect()).collect();
         let lambda2 = if components > 1 { 0.0 } else { jacobi_eigenvalues(laplacian)[1] };
         let recorded = col("lambda2".into());
         assert!((recorded - lambda2).abs() <= 1e-9, "row {rows}: lambda2 {recorded} recorded, {lambda2} recomputed");
@@ -319,4 +324,45 @@ fn two_groups_complete_their_own_missions_connected() {
     assert!(times.iter().all(Option::is_some), "{times:?}");
     assert_eq!(network.router_efforts.len(), 2);
     assert!((network.router_efforts.iter().sum::<f64>() - summary.router_effort).abs() < 1e-9 * summary.router_effort);
+}
+
+#[test]
+fn network_keys_are_checked_with_their_place_in_the_file() {
+    let relay = std::fs::read_to_string(common::scenario_path("relay-chain.toml")).unwrap();
+    let groups = std::fs::read_to_string(common::scenario_path("two-groups.toml")).unwrap();
+    let cases = [
+        (
+            groups.replace("group = \"west\"\n\n[reward]", "group = \"north\"\n\n[reward]"),
+            "serves group `north`, which no [[sensor]] belongs to",
+        ),
+        (relay.replace("base_range = 2.5\n", ""), "base_link = \"range\" needs base_range"),
+        (
+            relay.replace("base_link = \"range\"", "base_link = \"always\""),
+            "base_range is only read with base_link = \"range\"",
+        ),
+        (
+            relay.replace("model = \"disk\"", "model = \"disk\"\npath_loss = { exponent = 2.0 }"),
+            "only read with model = \"path_loss\"",
+        ),
+        (relay.replace("router_range = 2.5", "router_range = -1.0"), "router_range (m) must be > 0, got -1"),
+        (
+            relay.replace(
+                "[comms]",
+                &("[[router]]\nposition = [-3.5, 0.3, 1.0]\ncoverage_radius = 1.0\n\n".repeat(15) + "[comms]"),
+            ),
+            "17 [[router]] tables, expected 1 to 16",
+        ),
+        (relay.replace("model = \"disk\"", "model = \"disk\"\nsensor_height = -0.5"), "sensor_height (m) must be >= 0"),
+    ];
+    for (text, expected) in cases {
+        let err = Scenario::from_toml(&text, Path::new("bad.toml")).unwrap_err().to_string();
+        assert!(err.contains(expected), "{err}");
+        // file:line:column: message
+        let mut parts = err.splitn(4, ':');
+        assert_eq!(parts.next(), Some("bad.toml"), "{err}");
+        assert!(
+            parts.next().unwrap().parse::<usize>().is_ok() && parts.next().unwrap().parse::<usize>().is_ok(),
+            "{err}"
+        );
+    }
 }

@@ -148,11 +148,7 @@ fn missing_incomplete_and_empty_directories_are_refused() {
     assert!(e.to_string().contains("incomplete") && e.to_string().contains("disk full"), "{e}");
     let empty = tmp.path().join("empty");
     paper_run(&empty, 1.0);
-    std::fs::write(
-        empty.join("trajectory.csv"),
-        skyrelay::record::TrajectoryLayout::paper(3).header() + "\n",
-    )
-    .unwrap();
+    std::fs::write(empty.join("trajectory.csv"), skyrelay::record::TrajectoryLayout::paper(3).header() + "\n").unwrap();
     assert!(RunData::read(&empty).unwrap_err().to_string().contains("no rows"));
 }
 

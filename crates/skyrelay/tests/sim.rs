@@ -23,8 +23,10 @@ use skyrelay::{Scenario, Simulation};
 /// changes anything else before the scenario is validated like a file.
 fn scenario(walls: bool, poses: &[[f64; 3]], edit: impl FnOnce(&mut Scenario)) -> Scenario {
     let workspace = Workspace { min: DVec3::new(-2.0, -2.0, 0.0), max: DVec3::new(2.0, 2.0, 1.5), walls };
-    let starts =
-        poses.iter().map(|p| SensorStart { position: DVec2::new(p[0], p[1]), heading: p[2], speed: 0.0, group: None }).collect();
+    let starts = poses
+        .iter()
+        .map(|p| SensorStart { position: DVec2::new(p[0], p[1]), heading: p[2], speed: 0.0, group: None })
+        .collect();
     let router = RouterParams {
         position: DVec3::new(0.0, 0.0, 1.0),
         velocity: DVec3::ZERO,
@@ -333,8 +335,10 @@ fn cancelling_stops_a_long_step_promptly() {
     // quadratic part this test is not about.
     let mut s = scenario(true, &[ORIGIN], |_| {});
     s.workspace = Workspace { min: DVec3::new(-31.0, -31.0, 0.0), max: DVec3::new(31.0, 31.0, 1.5), walls: true };
-    s.sensor_starts =
-        poses.iter().map(|p| SensorStart { position: DVec2::new(p[0], p[1]), heading: p[2], speed: 0.0, group: None }).collect();
+    s.sensor_starts = poses
+        .iter()
+        .map(|p| SensorStart { position: DVec2::new(p[0], p[1]), heading: p[2], speed: 0.0, group: None })
+        .collect();
     s.router_mut().coverage_radius = 100.0;
     let mut sim = Simulation::new(&s);
     let flag = Arc::new(AtomicBool::new(false));

@@ -160,13 +160,33 @@ mod tests {
         // A tall wall at x = 0 from y = -1 up; base at (-1, 0.5), router 1
         // at (1, 0.5): the mean (0, 0.5) is inside the wall's shadow; the
         // goal must see both ends, through the open side y < -1.
-        let wall = Prism { footprint: Shape::Box(OrientedBox::new(DVec2::new(0.0, 1.0), DVec2::new(0.1, 4.0), 0.0)), height: 3.0 };
-        let comms = CommsParams { line_of_sight: true, router_range: 3.0, base_link: BaseLink::Range(3.0), ..CommsParams::DEFAULT };
+        let wall = Prism {
+            footprint: Shape::Box(OrientedBox::new(DVec2::new(0.0, 1.0), DVec2::new(0.1, 4.0), 0.0)),
+            height: 3.0,
+        };
+        let comms = CommsParams {
+            line_of_sight: true,
+            router_range: 3.0,
+            base_link: BaseLink::Range(3.0),
+            ..CommsParams::DEFAULT
+        };
         let routers = [at(0.0, 0.0), MobileRouter { position: DVec3::new(1.0, 0.5, 1.0), velocity: DVec3::ZERO }];
         let base = DVec3::new(-1.0, 0.5, 1.0);
-        let goal = relay_goal(0, &routers, base, &comms, &[Hub::Base, Hub::Router(1)], &[wall.clone()], (DVec2::splat(-2.0), DVec2::splat(2.0))).unwrap();
+        let goal = relay_goal(
+            0,
+            &routers,
+            base,
+            &comms,
+            &[Hub::Base, Hub::Router(1)],
+            &[wall.clone()],
+            (DVec2::splat(-2.0), DVec2::splat(2.0)),
+        )
+        .unwrap();
         assert!(goal.y < -1.0, "{goal}");
         let g3 = goal.extend(1.0);
-        assert!(!super::super::sight::blocks(&wall, g3, base) && !super::super::sight::blocks(&wall, g3, routers[1].position));
+        assert!(
+            !super::super::sight::blocks(&wall, g3, base)
+                && !super::super::sight::blocks(&wall, g3, routers[1].position)
+        );
     }
 }

@@ -85,7 +85,17 @@ impl NetworkStage {
             for (r, goal) in self.relay_goals.iter_mut().enumerate() {
                 let idle = !self.assignment.serving.contains(&r);
                 *goal = (idle && comms.line_of_sight && !at.obstacles.is_empty())
-                    .then(|| super::relay::relay_goal(r, at.routers, at.base, &comms, &self.relay[r], at.obstacles, self.area))
+                    .then(|| {
+                        super::relay::relay_goal(
+                            r,
+                            at.routers,
+                            at.base,
+                            &comms,
+                            &self.relay[r],
+                            at.obstacles,
+                            self.area,
+                        )
+                    })
                     .flatten();
             }
         }

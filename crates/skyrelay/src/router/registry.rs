@@ -200,7 +200,10 @@ mod tests {
             matches!(RouterSpec::from_name("lspi").unwrap(), RouterSpec::Lspi(l) if !l.learn && l.shield.is_some())
         );
         let err = RouterSpec::from_name("warp").unwrap_err();
-        assert!(err.contains("unknown router `warp`, expected potential, centroid, mec, lambda2, lspi[:POLICY]"), "{err}");
+        assert!(
+            err.contains("unknown router `warp`, expected potential, centroid, mec, lambda2, lspi[:POLICY]"),
+            "{err}"
+        );
         assert!(RouterSpec::from_name("potential:x.json").is_err(), "gain routers take no policy");
         // A scenario's own gains win for the same router only.
         let own = RouterSpec::Potential(PotentialGains { eta: 2.0, ..PotentialGains::PAPER });

@@ -476,8 +476,9 @@ mod start_tests {
         assert!(w.iter().any(|w| matches!(w, StartWarning::TeamWiderThanCoverage { .. })), "{w:?}");
         let mut big = paper.clone();
         let first = big.sensor_starts[0].clone();
-        big.sensor_starts =
-            (0..13).map(|k| SensorStart { position: first.position + DVec2::X * 0.1 * k as f64, ..first.clone() }).collect();
+        big.sensor_starts = (0..13)
+            .map(|k| SensorStart { position: first.position + DVec2::X * 0.1 * k as f64, ..first.clone() })
+            .collect();
         assert!(big.start_warnings().contains(&StartWarning::LargeTeamWithoutLimits { sensors: 13 }));
         big.sensors.limits.v_max = Some(0.3);
         assert!(!big.start_warnings().contains(&StartWarning::LargeTeamWithoutLimits { sensors: 13 }));

@@ -377,7 +377,11 @@ impl Ctx<'_> {
                     tx_power_dbm: any(&p.tx_power_dbm, d.tx_power_dbm),
                     ref_loss_db: any(&p.ref_loss_db, d.ref_loss_db),
                     exponent: self.positive_or(&p.exponent, "path_loss exponent", d.exponent)?,
-                    obstacle_loss_db: self.non_negative_or(&p.obstacle_loss_db, "obstacle_loss_db (dB)", d.obstacle_loss_db)?,
+                    obstacle_loss_db: self.non_negative_or(
+                        &p.obstacle_loss_db,
+                        "obstacle_loss_db (dB)",
+                        d.obstacle_loss_db,
+                    )?,
                     sensitivity_dbm: any(&p.sensitivity_dbm, d.sensitivity_dbm),
                     fade_margin_db: self.positive_or(&p.fade_margin_db, "fade_margin_db (dB)", d.fade_margin_db)?,
                 })

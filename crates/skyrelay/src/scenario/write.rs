@@ -227,7 +227,8 @@ impl Scenario {
         for r in &self.routers {
             t.push_str(if array { "[[router]]\n" } else { "[router]\n" });
             let _ = writeln!(t, "position = {}\nvelocity = {}", xyz(r.position), xyz(r.velocity));
-            let _ = writeln!(t, "coverage_radius = {}\ncontroller = \"{}\"", num(r.coverage_radius), r.controller.name());
+            let _ =
+                writeln!(t, "coverage_radius = {}\ncontroller = \"{}\"", num(r.coverage_radius), r.controller.name());
             if let Some(g) = &r.group {
                 let _ = writeln!(t, "group = {}", string(g));
             }

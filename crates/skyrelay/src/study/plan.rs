@@ -433,6 +433,8 @@ impl Cx<'_> {
                 None => generate::Layout::default(),
                 Some(l) => l.get_ref().parse().map_err(|m: String| self.err(l.span(), m))?,
             },
+            // Study sweeps over generated networks are not read yet.
+            network: None,
         };
         Ok((count, counts, seed))
     }
