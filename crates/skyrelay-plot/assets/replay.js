@@ -170,28 +170,71 @@
 
   // The router: a cross with four rotors, its coverage disk on the ground,
   // a drop line to it, and the link to the base.
-  const router = new T.Group();
   const arm = Math.max(0.12, span * 0.03);
   const dark = new T.MeshLambertMaterial({ color: COLORS.router });
-  for (const a of [Math.PI / 4, -Math.PI / 4]) {
-    const bar = new T.Mesh(new T.BoxGeometry(2.2 * arm, arm * 0.12, arm * 0.08), dark);
-    bar.rotation.z = a;
-    router.add(bar);
+  function makeRouter(radius) {
+    const body = new T.Group();
+    for (const a of [Math.PI / 4, -Math.PI / 4]) {
+      const bar = new T.Mesh(new T.BoxGeometry(2.2 * arm, arm * 0.12, arm * 0.08), dark);
+      bar.rotation.z = a;
+      body.add(bar);
+    }
+    for (const [sx, sy] of [[1, 1], [1, -1], [-1, 1], [-1, -1]]) {
+      const rotor = new T.Mesh(new T.RingGeometry(arm * 0.28, arm * 0.38, 24), new T.MeshBasicMaterial({ color: COLORS.router, side: T.DoubleSide }));
+      rotor.position.set(sx * arm * 0.78, sy * arm * 0.78, arm * 0.05);
+      body.add(rotor);
+    }
+    world.add(body);
+    const disk = new T.Mesh(new T.CircleGeometry(radius, 96),
+      new T.MeshBasicMaterial({ color: 0x141414, transparent: true, opacity: 0.08, side: T.DoubleSide, depthWrite: false }));
+    disk.position.z = ground + lift;
+    world.add(disk);
+    const edge = new T.Mesh(new T.RingGeometry(radius * 0.995, radius, 96),
+      new T.MeshBasicMaterial({ color: 0x555555, side: T.DoubleSide }));
+    edge.position.z = ground + 1.5 * lift;
+    world.add(edge);
+    return { body, disk, edge };
   }
-  for (const [sx, sy] of [[1, 1], [1, -1], [-1, 1], [-1, -1]]) {
-    const rotor = new T.Mesh(new T.RingGeometry(arm * 0.28, arm * 0.38, 24), new T.MeshBasicMaterial({ color: COLORS.router, side: T.DoubleSide }));
-    rotor.position.set(sx * arm * 0.78, sy * arm * 0.78, arm * 0.05);
-    router.add(rotor);
+  const net = scene.network || null;
+  const routerParts = (net ? net.routers.map((r) => r.coverage_radius) : [scene.coverage_radius]).map(makeRouter);
+  const router = routerParts[0].body, disk = routerParts[0].disk, diskEdge = routerParts[0].edge;
+  // A network's links: one segment list redrawn each frame, coloured by
+  // quality; blocked ones (line of sight) red.
+  let linkLines = null;
+  if (net) {
+    const most = Math.max(1, ...f.links.map((ls) => ls.length));
+    const geometry = new T.BufferGeometry();
+    geometry.setAttribute("position", new T.BufferAttribute(new Float32Array(6 * most), 3));
+    geometry.setAttribute("color", new T.BufferAttribute(new Float32Array(6 * most), 3));
+    linkLines = new T.LineSegments(geometry, new T.LineBasicMaterial({ vertexColors: true }));
+    world.add(linkLines);
+    sensors.forEach((s) => (s.link.visible = false));
+    for (let r = 1; r < f.routers.length; r++) trails.push(trail(f.routers[r][0], f.routers[r][1], f.routers[r][2], COLORS.router, 0.6));
   }
-  world.add(router);
-  const disk = new T.Mesh(new T.CircleGeometry(scene.coverage_radius, 96),
-    new T.MeshBasicMaterial({ color: 0x141414, transparent: true, opacity: 0.08, side: T.DoubleSide, depthWrite: false }));
-  disk.position.z = ground + lift;
-  world.add(disk);
-  const diskEdge = new T.Mesh(new T.RingGeometry(scene.coverage_radius * 0.995, scene.coverage_radius, 96),
-    new T.MeshBasicMaterial({ color: 0x555555, side: T.DoubleSide }));
-  diskEdge.position.z = ground + 1.5 * lift;
-  world.add(diskEdge);
+  function nodePosition(n, k) {
+    if (n === 0) return baseTop;
+    const K = f.routers.length;
+    if (n <= K) return new T.Vector3(f.routers[n - 1][0][k], f.routers[n - 1][1][k], f.routers[n - 1][2][k]);
+    const d = f.sensors[n - 1 - K];
+    return new T.Vector3(d.x[k], d.y[k], ground + body);
+  }
+  function setLinks(k) {
+    if (!linkLines) return;
+    const pos = linkLines.geometry.attributes.position, col = linkLines.geometry.attributes.color;
+    const links = f.links[k];
+    const weak = new T.Color(0xd73c28), strong = new T.Color(0x14963c), blocked = new T.Color(0xdc1414);
+    links.forEach(([a, b, w, cut], n) => {
+      const pa = nodePosition(a, k), pb = nodePosition(b, k);
+      pos.setXYZ(2 * n, pa.x, pa.y, pa.z);
+      pos.setXYZ(2 * n + 1, pb.x, pb.y, pb.z);
+      const c = cut ? blocked : net.path_loss ? weak.clone().lerp(strong, w) : new T.Color(COLORS.link);
+      col.setXYZ(2 * n, c.r, c.g, c.b);
+      col.setXYZ(2 * n + 1, c.r, c.g, c.b);
+    });
+    pos.needsUpdate = col.needsUpdate = true;
+    linkLines.geometry.setDrawRange(0, 2 * links.length);
+    linkLines.geometry.computeBoundingSphere();
+  }
   function segment(color, dashed) {
     const geometry = new T.BufferGeometry();
     geometry.setAttribute("position", new T.BufferAttribute(new Float32Array(6), 3));
@@ -261,14 +304,24 @@
     disk.position.x = diskEdge.position.x = r.x;
     disk.position.y = diskEdge.position.y = r.y;
     setSegment(baseLink, r, baseTop);
+    baseLink.visible = !net;
     setSegment(drop, r, new T.Vector3(r.x, r.y, ground));
+    if (net) {
+      routerParts.forEach((p, n) => {
+        const q = f.routers[n];
+        p.body.position.set(q[0][k], q[1][k], q[2][k]);
+        p.disk.position.x = p.edge.position.x = q[0][k];
+        p.disk.position.y = p.edge.position.y = q[1][k];
+      });
+      setLinks(k);
+    }
     const uncovered = [];
     for (let i = 0; i < L; i++) {
       const s = sensors[i], d = f.sensors[i];
       s.group.position.set(d.x[k], d.y[k], ground);
       s.group.rotation.z = d.theta[k];
       const covered = d.covered[k] === 1;
-      s.ring.visible = !covered;
+      s.ring.visible = !covered || (net !== null && f.sensor_connected[i][k] !== 1);
       s.linkMaterial.color.setHex(covered ? COLORS.covered : COLORS.uncovered);
       setSegment(s.link, new T.Vector3(d.x[k], d.y[k], ground + body), r);
       if (!covered) uncovered.push(i + 1);

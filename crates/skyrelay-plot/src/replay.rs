@@ -131,7 +131,54 @@ fn data_json(run: &RunData) -> String {
         }
         push_array(&mut out, &rows, 4, |k| values[k]);
     }
-    out.push_str("],\"connected\":");
+    out.push(']');
+    if run.scene.network.is_some() {
+        // Every router's track, and each frame's links as node numbers
+        // (0 base, 1..K routers, K+1.. sensors), weight and whether line
+        // of sight blocks it.
+        out.push_str(",\"routers\":[");
+        for (r, q) in tr.routers().enumerate() {
+            if r > 0 {
+                out.push(',');
+            }
+            out.push('[');
+            for (axis, values) in q.iter().enumerate() {
+                if axis > 0 {
+                    out.push(',');
+                }
+                push_array(&mut out, &rows, 4, |k| values[k]);
+            }
+            out.push(']');
+        }
+        let k_routers = tr.routers().count();
+        let node = |n: skyrelay::network::Node| match n {
+            skyrelay::network::Node::Base => 0,
+            skyrelay::network::Node::Router(r) => 1 + r,
+            skyrelay::network::Node::Sensor(i) => 1 + k_routers + i,
+        };
+        out.push_str("],\"links\":[");
+        for (n, &k) in rows.iter().enumerate() {
+            if n > 0 {
+                out.push(',');
+            }
+            let (state, blocked) = run.links_at(k).expect("a run with a network");
+            let held = state.links.iter().map(|l| (l, 0));
+            let all: Vec<String> = held
+                .chain(blocked.iter().map(|l| (l, 1)))
+                .map(|(l, b)| format!("[{},{},{:.3},{b}]", node(l.a), node(l.b), l.weight))
+                .collect();
+            let _ = write!(out, "[{}]", all.join(","));
+        }
+        out.push_str("],\"sensor_connected\":[");
+        for (i, s) in tr.sensors.iter().enumerate() {
+            if i > 0 {
+                out.push(',');
+            }
+            push_array(&mut out, &rows, 0, |k| f64::from(u8::from(s.connected[k])));
+        }
+        out.push(']');
+    }
+    out.push_str(",\"connected\":");
     push_array(&mut out, &rows, 0, |k| f64::from(u8::from(tr.connected[k])));
     out.push_str(",\"reward\":");
     push_array(&mut out, &rows, 4, |k| tr.reward[k]);
@@ -175,6 +222,12 @@ pub fn describe(e: &EventLine) -> String {
         "mission_complete" => "mission complete".into(),
         "coverage_lost" => format!("sensor {sensor} left the coverage disk"),
         "coverage_regained" => format!("sensor {sensor} is covered again"),
+        "link_lost" | "link_regained" => {
+            let who = field("router").map(|r| format!("router {r}")).unwrap_or(format!("sensor {sensor}"));
+            let what = if e.kind == "link_lost" { "lost its path to the base" } else { "reaches the base again" };
+            format!("{who} {what}")
+        }
+        "group_complete" => format!("group {} done with its targets", field("group").unwrap_or_default()),
         "collision" => {
             let with = field("obstacle")
                 .map(|o| format!("obstacle {o}"))

@@ -294,7 +294,15 @@ pub fn legend_rows(name: &str, runs: &[RunData]) -> usize {
     });
     match (name, runs) {
         ("reward", [_]) => 3 + targets,
-        (_, [run]) => style::sensor_entries(run.trajectory.sensors.len(), DISTANCE_SENSORS, "").len() + 2 + targets,
+        (_, [run]) => {
+            let radii = run.scene.network.as_ref().map_or(1, |n| {
+                let mut r: Vec<f64> = n.routers.iter().map(|r| r.coverage_radius).collect();
+                r.sort_by(f64::total_cmp);
+                r.dedup();
+                r.len() + 1
+            });
+            style::sensor_entries(run.trajectory.sensors.len(), DISTANCE_SENSORS, "").len() + 1 + radii + targets
+        }
         ("reward", _) => runs.len() + targets,
         _ => {
             let mut radii: Vec<f64> = runs.iter().map(|r| r.scene.coverage_radius).collect();
@@ -334,25 +342,65 @@ pub fn draw_reward<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunD
 }
 
 /// Draws `distances`: the distance in the plane from the router to each
-/// sensor (`rho_r`, Def. 3.1) against time, with the coverage radius.
+/// sensor (`rho_r`, Def. 3.1) against time, with the coverage radius. In a
+/// run with a network: each sensor's distance to its nearest router, every
+/// router's radius, and a second panel with the graph's algebraic
+/// connectivity `lambda2` (docs/network.md).
 pub fn draw_distances<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData, layout: Layout) -> Drawn {
     let tr = &run.trajectory;
-    let radius = run.scene.coverage_radius;
+    let net = run.scene.network.as_ref();
+    let mut radii: Vec<f64> = match net {
+        Some(n) => n.routers.iter().map(|r| r.coverage_radius).collect(),
+        None => vec![run.scene.coverage_radius],
+    };
+    radii.sort_by(f64::total_cmp);
+    radii.dedup();
+    let routers = net.map_or(1, |n| n.routers.len());
+    let distance =
+        |i: usize, k: usize| (0..routers).map(|r| tr.router_distance_of(r, i, k)).fold(f64::INFINITY, f64::min);
     let hi = (0..tr.sensors.len())
         .flat_map(|i| (0..tr.len()).map(move |k| (i, k)))
-        .map(|(i, k)| tr.router_distance(i, k))
-        .fold(radius, f64::max);
-    let title = format!("Distance from the router to each sensor \u{2014} run \"{}\"", run.scene.scenario);
+        .map(|(i, k)| distance(i, k))
+        .fold(radii[radii.len() - 1], f64::max);
+    let (title, ylabel) = match net {
+        None => (
+            format!("Distance from the router to each sensor \u{2014} run \"{}\"", run.scene.scenario),
+            "router-sensor distance \u{3c1}\u{1d63} (m)",
+        ),
+        Some(_) => (
+            format!("Distance to the nearest router, and \u{3bb}\u{2082} \u{2014} run \"{}\"", run.scene.scenario),
+            "nearest router \u{3c1}\u{1d63} (m)",
+        ),
+    };
     let (plot, legend_area) = split(root, layout, legend_rows("distances", std::slice::from_ref(run)))?;
+    let (plot, lambda_area) = match net {
+        Some(_) => {
+            let h = plot.dim_in_pixel().1;
+            let (a, b) = plot.split_vertically(h * 62 / 100);
+            (a, Some(b))
+        }
+        None => (plot, None),
+    };
     let mut legend = style::sensor_entries(tr.sensors.len(), DISTANCE_SENSORS, "");
-    let axes = (title.as_str(), "router-sensor distance \u{3c1}\u{1d63} (m)");
-    let mut chart = time_chart(&plot, run, axes, 0.0..1.08 * hi, &mut legend)?;
+    let mut chart = time_chart(&plot, run, (&title, ylabel), 0.0..1.08 * hi, &mut legend)?;
     for i in 0..tr.sensors.len() {
         let line = sensor(i).stroke_width(2);
-        chart.draw_series(LineSeries::new(envelope(&tr.t, |k| tr.router_distance(i, k)), line)).or_text()?;
+        chart.draw_series(LineSeries::new(envelope(&tr.t, |k| distance(i, k)), line)).or_text()?;
     }
-    chart.draw_series(dashes((tr.t[0], tr.t[tr.len() - 1]), radius)).or_text()?;
-    legend.push((Swatch::Line(style::INK, 2), format!("coverage radius \u{3b4}\u{1d63} = {radius} m")));
+    for radius in &radii {
+        chart.draw_series(dashes((tr.t[0], tr.t[tr.len() - 1]), *radius)).or_text()?;
+        legend.push((Swatch::Line(style::INK, 2), format!("coverage radius \u{3b4}\u{1d63} = {radius} m")));
+    }
+    if let Some(area) = lambda_area {
+        let top = tr.lambda2.iter().copied().fold(0.0, f64::max).max(1e-3);
+        let mut unused = Vec::new();
+        let axes = ("", "\u{3bb}\u{2082}");
+        let mut chart = time_chart(&area, run, axes, 0.0..1.1 * top, &mut unused)?;
+        chart
+            .draw_series(LineSeries::new(envelope(&tr.t, |k| tr.lambda2[k]), style::ROUTER.stroke_width(2)))
+            .or_text()?;
+        legend.push((Swatch::Line(style::ROUTER, 2), "algebraic connectivity \u{3bb}\u{2082}".into()));
+    }
     style::legend_in(&legend_area, "Legend", &legend, layout)
 }
 

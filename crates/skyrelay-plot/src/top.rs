@@ -4,6 +4,11 @@
 //! sensor's trajectory so far and its pose with its field of view, the
 //! router's trajectory, its coverage disk of radius `delta_r` and its link
 //! to the base. Axes in metres, equal aspect.
+//!
+//! A run with a network (docs/network.md) draws every router with its disk
+//! and number, every link that holds at the instant (coloured by quality
+//! under path loss), the links line of sight blocks (dashed), and a ring in
+//! its group's colour round each sensor when there are groups.
 
 use crate::place;
 use crate::style::{self, HEADER_H, LEGEND_W, Layout, Swatch, sensor, text};
@@ -13,6 +18,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::coord::{CoordTranslate, Shift};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
+use skyrelay::network::Node;
 use skyrelay::rundir::RunData;
 use skyrelay::scene::{Footprint, Scene};
 
@@ -77,9 +83,42 @@ fn legend_entries(run: &RunData) -> Vec<(Swatch, String)> {
     e.extend([
         (Swatch::Ring(style::UNCOVERED), "sensor not covered".to_string()),
         (Swatch::Line(style::ROUTER, 1), "router trajectory".into()),
-        (Swatch::Ring(style::ROUTER), format!("router, coverage disk (\u{3b4}\u{1d63} = {} m)", scene.coverage_radius)),
-        (Swatch::Line(style::LINK, 2), "router-base link".into()),
     ]);
+    match &scene.network {
+        None => e.extend([
+            (
+                Swatch::Ring(style::ROUTER),
+                format!("router, coverage disk (\u{3b4}\u{1d63} = {} m)", scene.coverage_radius),
+            ),
+            (Swatch::Line(style::LINK, 2), "router-base link".into()),
+        ]),
+        Some(net) => {
+            let mut radii: Vec<f64> = net.routers.iter().map(|r| r.coverage_radius).collect();
+            radii.dedup();
+            let radii: Vec<String> = radii.iter().map(|r| format!("{r}")).collect();
+            e.push((
+                Swatch::Ring(style::ROUTER),
+                format!("routers R1-R{}, disks (\u{3b4}\u{1d63} = {} m)", net.routers.len(), radii.join(", ")),
+            ));
+            if net.path_loss.is_some() {
+                e.push((Swatch::Line(link_color(1.0), 2), "link, quality 1".into()));
+                e.push((Swatch::Line(link_color(0.1), 2), "link, quality 0.1".into()));
+            } else {
+                e.push((Swatch::Line(style::LINK, 2), "link (router-base, -router, -sensor)".into()));
+            }
+            if net.line_of_sight {
+                e.push((Swatch::Line(style::UNCOVERED, 1), "link blocked (line of sight, dashed)".into()));
+            }
+            if net.teams.len() > 1 {
+                e.extend(
+                    net.teams
+                        .iter()
+                        .enumerate()
+                        .map(|(g, name)| (Swatch::Ring(group_color(g)), format!("group {name}"))),
+                );
+            }
+        }
+    }
     if run.guidance.is_some() {
         e.extend([
             (Swatch::Line(style::GUIDE, 2), "planned path (guidance)".to_string()),
@@ -271,11 +310,47 @@ fn panel<DB: DrawingBackend>(
     let (wlo, whi) = (DVec2::new(lo[0], lo[1]), DVec2::new(hi[0], hi[1]));
     let clipped = |shape: Vec<DVec2>| points(&place::clip_to_rect(&shape, wlo, whi));
     let router = DVec2::new(tr.router[0][k], tr.router[1][k]);
-    let disk = clipped(disc(router, scene.coverage_radius));
-    chart.draw_series([Polygon::new(disk.clone(), style::ROUTER.mix(0.06).filled())]).or_text()?;
-    chart.draw_series([PathElement::new(closed(disk), style::ROUTER.mix(0.6).stroke_width(1))]).or_text()?;
     let base = (scene.base_station[0], scene.base_station[1]);
-    chart.draw_series([PathElement::new(vec![(router.x, router.y), base], style::LINK.stroke_width(2))]).or_text()?;
+    let routers: Vec<DVec2> = tr.routers().map(|q| DVec2::new(q[0][k], q[1][k])).collect();
+    let radii: Vec<f64> = match &scene.network {
+        Some(net) => net.routers.iter().map(|r| r.coverage_radius).collect(),
+        None => vec![scene.coverage_radius],
+    };
+    for (q, radius) in routers.iter().zip(&radii) {
+        let disk = clipped(disc(*q, *radius));
+        chart.draw_series([Polygon::new(disk.clone(), style::ROUTER.mix(0.06).filled())]).or_text()?;
+        chart.draw_series([PathElement::new(closed(disk), style::ROUTER.mix(0.6).stroke_width(1))]).or_text()?;
+    }
+    match run.links_at(k) {
+        None => {
+            chart
+                .draw_series([PathElement::new(vec![(router.x, router.y), base], style::LINK.stroke_width(2))])
+                .or_text()?;
+        }
+        Some((state, blocked)) => {
+            let weighted = scene.network.as_ref().is_some_and(|n| n.path_loss.is_some());
+            let at = |node: Node| match node {
+                Node::Base => base,
+                Node::Router(r) => (routers[r].x, routers[r].y),
+                Node::Sensor(i) => (tr.sensors[i].x[k], tr.sensors[i].y[k]),
+            };
+            for l in &blocked {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        [at(l.a), at(l.b)],
+                        6,
+                        5,
+                        style::UNCOVERED.mix(0.8).stroke_width(1),
+                    ))
+                    .or_text()?;
+            }
+            for l in &state.links {
+                let width = if matches!(l.b, Node::Sensor(_)) { 1 } else { 3 };
+                let color = if weighted { link_color(l.weight) } else { style::LINK };
+                chart.draw_series([PathElement::new(vec![at(l.a), at(l.b)], color.stroke_width(width))]).or_text()?;
+            }
+        }
+    }
 
     // The guide's path planned last before the instant and its carrot.
     if let Some(log) = &run.guidance {
@@ -292,12 +367,14 @@ fn panel<DB: DrawingBackend>(
     }
 
     // Trajectories up to the instant.
-    chart
-        .draw_series([PathElement::new(
-            track_rows(k).map(|r| (tr.router[0][r], tr.router[1][r])).collect::<Vec<_>>(),
-            style::ROUTER.mix(0.75).stroke_width(1),
-        )])
-        .or_text()?;
+    for q in tr.routers() {
+        chart
+            .draw_series([PathElement::new(
+                track_rows(k).map(|r| (q[0][r], q[1][r])).collect::<Vec<_>>(),
+                style::ROUTER.mix(0.75).stroke_width(1),
+            )])
+            .or_text()?;
+    }
     for (i, s) in tr.sensors.iter().enumerate() {
         let path: Vec<_> = track_rows(k).map(|r| (s.x[r], s.y[r])).collect();
         chart.draw_series([PathElement::new(path, sensor(i).stroke_width(2))]).or_text()?;
@@ -322,7 +399,14 @@ fn panel<DB: DrawingBackend>(
             + Rectangle::new([(-7, -7), (7, 7)], style::BASE.filled())
             + Text::new("base", (10, label_dy), text(style::NOTE, style::INK))])
         .or_text()?;
-    router_marker(chart.plotting_area(), (router.x, router.y), 0.55)?;
+    for (r, q) in routers.iter().enumerate() {
+        router_marker(chart.plotting_area(), (q.x, q.y), 0.55)?;
+        if routers.len() > 1 {
+            let label = Text::new(format!("R{}", r + 1), (18, -30), text(style::NOTE, style::INK));
+            chart.draw_series([EmptyElement::at((q.x, q.y)) + label]).or_text()?;
+        }
+    }
+    let teams = scene.network.as_ref().filter(|n| n.teams.len() > 1).map(|n| &n.sensor_teams);
 
     // Poses: body, heading and the not-covered ring.
     for (i, s) in tr.sensors.iter().enumerate() {
@@ -333,6 +417,16 @@ fn panel<DB: DrawingBackend>(
             .or_text()?;
         chart.draw_series([Circle::new((p.x, p.y), body_px as i32, sensor(i).filled())]).or_text()?;
         chart.draw_series([Circle::new((p.x, p.y), body_px as i32, style::INK.stroke_width(1))]).or_text()?;
+        if let Some(teams) = teams {
+            let ring = group_color(teams[i]).stroke_width(3);
+            chart.draw_series([Circle::new((p.x, p.y), body_px as i32 + 3, ring)]).or_text()?;
+        }
+        if !s.connected[k] && s.covered[k] {
+            // Linked to a router that does not reach the base.
+            chart
+                .draw_series([Circle::new((p.x, p.y), body_px as i32 + 6, style::UNCOVERED.mix(0.5).stroke_width(2))])
+                .or_text()?;
+        }
         if !s.covered[k] {
             chart
                 .draw_series([Circle::new((p.x, p.y), body_px as i32 + 6, style::UNCOVERED.stroke_width(3))])
@@ -380,6 +474,18 @@ fn sensor_labels<DB: DrawingBackend>(
     };
     // Drawn in pixels from the plotting area's corner.
     place::number_sensors(&area.strip_coord_spec(), frame.min, &bodies, &keep_clear, frame)
+}
+
+/// A link's colour by its quality in `(0, 1]`: from red (weak) to green.
+pub(crate) fn link_color(quality: f64) -> RGBColor {
+    let q = quality.clamp(0.0, 1.0);
+    let mix = |a: u8, b: u8| (f64::from(a) + (f64::from(b) - f64::from(a)) * q).round() as u8;
+    RGBColor(mix(215, 20), mix(60, 150), mix(40, 60))
+}
+
+/// Group `g`'s colour.
+pub(crate) fn group_color(g: usize) -> RGBColor {
+    style::run_color(g + 2)
 }
 
 /// The router as the paper draws it: a cross with a rotor circle at the end

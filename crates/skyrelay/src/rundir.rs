@@ -167,6 +167,53 @@ pub struct RunData {
 }
 
 impl RunData {
+    /// In a run with a network, the network at row `k`, recomputed from the
+    /// positions ([`crate::network::Network::evaluate`]), and the links that
+    /// line of sight blocked (they would hold without it).
+    pub fn links_at(&self, k: usize) -> Option<(crate::network::NetworkState, Vec<crate::network::Link>)> {
+        use crate::agent::{MobileRouter, MobileSensor};
+        use crate::environment::Prism;
+        use crate::network::{CommsParams, Network, NetworkState, Positions};
+        let (scene, trajectory) = (&self.scene, &self.trajectory);
+        let net = scene.network.as_ref()?;
+        let routers: Vec<MobileRouter> = trajectory
+            .routers()
+            .map(|q| MobileRouter {
+                position: glam::DVec3::new(q[0][k], q[1][k], q[2][k]),
+                velocity: glam::DVec3::ZERO,
+            })
+            .collect();
+        let sensors: Vec<MobileSensor> = trajectory
+            .sensors
+            .iter()
+            .map(|s| MobileSensor { position: glam::DVec2::new(s.x[k], s.y[k]), heading: s.theta[k], speed: 0.0 })
+            .collect();
+        let obstacles: Vec<Prism> = scene
+            .obstacles
+            .iter()
+            .filter_map(|o| Some(Prism { footprint: o.footprint.shape()?, height: o.height }))
+            .collect();
+        let radii: Vec<f64> = net.routers.iter().map(|r| r.coverage_radius).collect();
+        let at = Positions {
+            base: glam::DVec3::from_array(scene.base_station),
+            routers: &routers,
+            coverage_radii: &radii,
+            sensors: &sensors,
+            obstacles: &obstacles,
+        };
+        let params = net.comms_params();
+        let mut state = NetworkState::default();
+        Network::new(params).evaluate(&at, &mut state);
+        let mut blocked = Vec::new();
+        if params.line_of_sight {
+            let mut open = NetworkState::default();
+            Network::new(CommsParams { line_of_sight: false, ..params }).evaluate(&at, &mut open);
+            blocked =
+                open.links.into_iter().filter(|l| !state.links.iter().any(|m| m.a == l.a && m.b == l.b)).collect();
+        }
+        Some((state, blocked))
+    }
+
     /// Reads the run directory `dir`.
     pub fn read(dir: &Path) -> Result<RunData, RunDirError> {
         match fs::metadata(dir) {

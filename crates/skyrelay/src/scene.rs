@@ -176,6 +176,29 @@ impl SceneNetwork {
         })
     }
 
+    /// The link parameters, as the run used them.
+    pub fn comms_params(&self) -> crate::network::CommsParams {
+        use crate::network::{BaseLink, CommsParams, LinkModel, PathLoss};
+        let model = match &self.path_loss {
+            Some(p) => LinkModel::PathLoss(PathLoss {
+                tx_power_dbm: p.tx_power_dbm,
+                ref_loss_db: p.ref_loss_db,
+                exponent: p.exponent,
+                obstacle_loss_db: p.obstacle_loss_db,
+                sensitivity_dbm: p.sensitivity_dbm,
+                fade_margin_db: p.fade_margin_db,
+            }),
+            None => LinkModel::Disk,
+        };
+        CommsParams {
+            model,
+            line_of_sight: self.line_of_sight,
+            sensor_height: self.sensor_height,
+            router_range: self.router_range.unwrap_or(f64::INFINITY),
+            base_link: self.base_range.map_or(BaseLink::Always, BaseLink::Range),
+        }
+    }
+
     /// The columns of `trajectory.csv` for `sensors` sensors.
     pub fn layout(&self, sensors: usize) -> crate::record::TrajectoryLayout {
         crate::record::TrajectoryLayout {
@@ -225,6 +248,22 @@ pub enum Footprint {
 }
 
 impl Footprint {
+    /// The footprint as a shape; `None` for a polygon that is not strictly
+    /// convex (a scene written by hand).
+    pub fn shape(&self) -> Option<Shape> {
+        Some(match self {
+            Footprint::Box { center, size, yaw } => {
+                Shape::Box(OrientedBox::new(DVec2::from_array(*center), DVec2::from_array(*size), *yaw))
+            }
+            Footprint::Circle { center, radius } => {
+                Shape::Circle { center: DVec2::from_array(*center), radius: *radius }
+            }
+            Footprint::Polygon { vertices } => Shape::Polygon(
+                crate::geometry::ConvexPolygon::new(vertices.iter().map(|v| DVec2::from_array(*v)).collect()).ok()?,
+            ),
+        })
+    }
+
     fn of(shape: &Shape) -> Footprint {
         match shape {
             Shape::Box(b) => Footprint::Box { center: b.center.into(), size: (2.0 * b.half).into(), yaw: b.yaw },
