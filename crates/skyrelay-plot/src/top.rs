@@ -296,7 +296,7 @@ fn panel<DB: DrawingBackend>(
     for (j, t) in scene.targets.iter().enumerate() {
         let outline = t.footprint.outline(64);
         let pts = points(&outline);
-        let color = style::target_color(j + 1, tr.target[k]);
+        let color = style::target_color(j + 1, run.current_target_for(j, k));
         chart.draw_series([Polygon::new(pts.clone(), color.filled())]).or_text()?;
         chart.draw_series([PathElement::new(closed(pts), style::INK.stroke_width(1))]).or_text()?;
         let c = outline.iter().copied().sum::<DVec2>() / outline.len() as f64;

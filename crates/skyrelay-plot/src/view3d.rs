@@ -245,13 +245,20 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
     let on_floor = |shape: Vec<DVec2>| -> Vec<(i32, i32)> {
         crate::place::clip_to_rect(&shape, lo.truncate(), hi.truncate()).iter().map(|p| at(p.x, p.y, ground)).collect()
     };
-    let disk = on_floor(disc(DVec2::new(router.x, router.y), scene.coverage_radius));
-    area.draw(&Polygon::new(disk.clone(), style::ROUTER.mix(0.07).filled())).or_text()?;
-    let mut ring = disk;
-    if let Some(&first) = ring.first() {
-        ring.push(first);
+    let routers: Vec<DVec3> = tr.routers().map(|q| DVec3::new(q[0][k], q[1][k], q[2][k])).collect();
+    let radii: Vec<f64> = match &scene.network {
+        Some(net) => net.routers.iter().map(|r| r.coverage_radius).collect(),
+        None => vec![scene.coverage_radius],
+    };
+    for (q, radius) in routers.iter().zip(&radii) {
+        let disk = on_floor(disc(q.truncate(), *radius));
+        area.draw(&Polygon::new(disk.clone(), style::ROUTER.mix(0.07).filled())).or_text()?;
+        let mut ring = disk;
+        if let Some(&first) = ring.first() {
+            ring.push(first);
+        }
+        area.draw(&PathElement::new(ring, style::ROUTER.mix(0.5).stroke_width(1))).or_text()?;
     }
-    area.draw(&PathElement::new(ring, style::ROUTER.mix(0.5).stroke_width(1))).or_text()?;
     for (i, s) in tr.sensors.iter().enumerate() {
         let path: Vec<_> = track_rows(k).map(|r| at(s.x[r], s.y[r], ground)).collect();
         area.draw(&PathElement::new(path, sensor(i).mix(0.8).stroke_width(2))).or_text()?;
@@ -271,7 +278,10 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
         items.push((prism_depth(&cam, o, ground), Item::Prism(o, style::OBSTACLE)));
     }
     for (j, t) in scene.targets.iter().enumerate() {
-        items.push((prism_depth(&cam, t, ground), Item::Prism(t, style::target_color(j + 1, tr.target[k]))));
+        items.push((
+            prism_depth(&cam, t, ground),
+            Item::Prism(t, style::target_color(j + 1, run.current_target_for(j, k))),
+        ));
     }
     for (i, s) in tr.sensors.iter().enumerate() {
         items.push((cam.depth(DVec3::new(s.x[k], s.y[k], ground)), Item::Sensor(i)));
@@ -310,19 +320,44 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, run: &RunData, k: us
         area.draw(&Circle::new(at(s.x[k], s.y[k], ground), body_px, sensor(i).mix(0.8).stroke_width(2))).or_text()?;
     }
 
-    // Above everything: the router's trajectory, its drop line to the disk
-    // centre, its link to the base, and the router.
-    let path: Vec<_> = track_rows(k).map(|r| at(tr.router[0][r], tr.router[1][r], tr.router[2][r])).collect();
-    area.draw(&PathElement::new(path, style::ROUTER.mix(0.7).stroke_width(1))).or_text()?;
-    let (r_px, foot) = (cam.px(router), at(router.x, router.y, ground));
-    for n in 0..12 {
-        let (a, b) = (f64::from(n) / 12.0, (f64::from(n) + 0.5) / 12.0);
-        let lerp =
-            |f: f64| (r_px.0 + ((foot.0 - r_px.0) as f64 * f) as i32, r_px.1 + ((foot.1 - r_px.1) as f64 * f) as i32);
-        area.draw(&PathElement::new(vec![lerp(a), lerp(b)], RGBColor(110, 110, 110).stroke_width(1))).or_text()?;
+    // Above everything: each router's trajectory, its drop line to the disk
+    // centre, its links (to the base; in a network every link that holds
+    // between routers and the base), and the router.
+    for q in tr.routers() {
+        let path: Vec<_> = track_rows(k).map(|r| at(q[0][r], q[1][r], q[2][r])).collect();
+        area.draw(&PathElement::new(path, style::ROUTER.mix(0.7).stroke_width(1))).or_text()?;
     }
-    area.draw(&PathElement::new(vec![r_px, cam.px(base)], style::LINK.stroke_width(3))).or_text()?;
-    router_marker(area, r_px, 0.75)?;
+    for q in &routers {
+        let (r_px, foot) = (cam.px(*q), at(q.x, q.y, ground));
+        for n in 0..12 {
+            let (a, b) = (f64::from(n) / 12.0, (f64::from(n) + 0.5) / 12.0);
+            let lerp = |f: f64| {
+                (r_px.0 + ((foot.0 - r_px.0) as f64 * f) as i32, r_px.1 + ((foot.1 - r_px.1) as f64 * f) as i32)
+            };
+            area.draw(&PathElement::new(vec![lerp(a), lerp(b)], RGBColor(110, 110, 110).stroke_width(1))).or_text()?;
+        }
+    }
+    match run.links_at(k) {
+        None => {
+            area.draw(&PathElement::new(vec![cam.px(router), cam.px(base)], style::LINK.stroke_width(3))).or_text()?
+        }
+        Some((state, _)) => {
+            use skyrelay::network::Node;
+            let node = |n: Node| match n {
+                Node::Base => cam.px(base),
+                Node::Router(r) => cam.px(routers[r]),
+                Node::Sensor(i) => at(tr.sensors[i].x[k], tr.sensors[i].y[k], ground),
+            };
+            for l in &state.links {
+                let width = if matches!(l.b, Node::Sensor(_)) { 1 } else { 3 };
+                area.draw(&PathElement::new(vec![node(l.a), node(l.b)], style::LINK.stroke_width(width))).or_text()?;
+            }
+        }
+    }
+    for q in &routers {
+        router_marker(area, cam.px(*q), 0.75)?;
+    }
+    let r_px = cam.px(router);
 
     // The sensors' numbers, clear of each other, the sensors and the router.
     let px = |p: (i32, i32)| DVec2::new(f64::from(p.0), f64::from(p.1));

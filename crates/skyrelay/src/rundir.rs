@@ -94,6 +94,9 @@ pub struct Trajectory {
     pub components: Vec<u32>,
     /// Algebraic connectivity per row; empty without a network.
     pub lambda2: Vec<f64>,
+    /// Per team, its current target per row (`g{k}_target`, 1-based, 0
+    /// once done); empty without groups.
+    pub team_targets: Vec<Vec<u32>>,
     /// Network connected (Def. 3.3).
     pub connected: Vec<bool>,
     /// Router reward `Upsilon` (eq. 18).
@@ -167,6 +170,17 @@ pub struct RunData {
 }
 
 impl RunData {
+    /// The current target (1-based, 0 once done) at row `k` of the team
+    /// that pursues target `j` (0-based): the `target` column without
+    /// groups.
+    pub fn current_target_for(&self, j: usize, k: usize) -> u32 {
+        let team = self.scene.network.as_ref().map(|n| n.target_teams[j]);
+        match team.and_then(|g| self.trajectory.team_targets.get(g)) {
+            Some(track) => track[k],
+            None => self.trajectory.target[k],
+        }
+    }
+
     /// In a run with a network, the network at row `k`, recomputed from the
     /// positions ([`crate::network::Network::evaluate`]), and the links that
     /// line of sight blocked (they would hold without it).
@@ -375,11 +389,13 @@ fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError
         (0..layout.routers).map(|r| ["x", "y", "z"].map(|c| layout.router_column(r, c))).collect();
     let connected_offset = layout.network.then(|| offset("connected"));
     let network_columns = layout.network.then(|| (layout.tail_column("components"), layout.tail_column("lambda2")));
+    let team_columns: Vec<usize> = (0..layout.teams).map(|g| layout.team_target_column(g)).collect();
     let (connected, reward, target_column) =
         (layout.tail_column("connected"), layout.tail_column("reward"), layout.tail_column("target"));
     let mut tr = Trajectory {
         sensors: vec![SensorTrack::default(); sensors],
         other_routers: vec![Default::default(); layout.routers.saturating_sub(1)],
+        team_targets: vec![Vec::new(); layout.teams],
         ..Trajectory::default()
     };
     let mut values = Vec::with_capacity(columns);
@@ -447,6 +463,13 @@ fn read_trajectory(path: &Path, scene: &Scene) -> Result<Trajectory, RunDirError
             return Err(invalid(line, col, format!("target {target}, expected 0 to {}", scene.targets.len())));
         }
         tr.target.push(target as u32);
+        for (track, &c) in tr.team_targets.iter_mut().zip(&team_columns) {
+            let (target, col) = values[c];
+            if target.fract() != 0.0 || target < 0.0 || target > scene.targets.len() as f64 {
+                return Err(invalid(line, col, format!("target {target}, expected 0 to {}", scene.targets.len())));
+            }
+            track.push(target as u32);
+        }
     }
     if tr.is_empty() {
         return Err(invalid(line + 1, 1, "no rows after the header, expected at least one".into()));
