@@ -302,7 +302,7 @@ router's level on the same missions) and, with --learn, the policy and its stati
     /// connectivity, reward and effort per router.
     #[command(
         after_help = "Example:  skyrelay compare scenarios/eval --router potential --router lspi --out runs/compare
-Routers: potential; centroid; mec; lspi (the shipped policy, frozen, shielded); lspi:POLICY;
+Routers: potential; centroid; mec; lambda2; lspi (the shipped policy, frozen, shielded); lspi:POLICY;
 lspi-bare[:POLICY] (frozen, no shield); lspi-online (learning from scratch during each run,
 shielded); lspi-online:POLICY (learning on from POLICY's statistics, shielded);
 lspi-online-bare[:POLICY] (the same without the shield). Every table reports the coverage

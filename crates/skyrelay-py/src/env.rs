@@ -242,7 +242,7 @@ impl Env {
             |px: usize, py: usize| DVec2::new(x0 + (px as f64 + 0.5) / scale, y0 + h - (py as f64 + 0.5) / scale);
         let router = sim.routers()[0].position.truncate();
         let delta_r = scenario.router().coverage_radius;
-        let current = sim.mission().current;
+        let current = sim.mission().current();
         let mut img = vec![255u8; width * height * 3];
         for py in 0..height {
             for px in 0..width {

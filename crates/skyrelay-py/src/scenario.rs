@@ -136,13 +136,13 @@ impl PyScenario {
     /// The router's coverage radius `delta_r` (m).
     #[getter]
     fn coverage_radius(&self) -> f64 {
-        self.inner.router.coverage_radius
+        self.inner.router().coverage_radius
     }
 
     /// The router controller the file names.
     #[getter]
     fn controller(&self) -> &str {
-        self.inner.router.controller.name()
+        self.inner.router().controller.name()
     }
 
     fn __eq__(&self, other: &Self) -> bool {
@@ -156,7 +156,7 @@ impl PyScenario {
             self.inner.sensor_starts.len(),
             self.inner.duration,
             self.inner.dt,
-            self.inner.router.controller.name()
+            self.inner.router().controller.name()
         )
     }
 

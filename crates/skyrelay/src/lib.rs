@@ -16,8 +16,9 @@
 //!
 //! ```text
 //! scenario file --[scenario]--> Scenario --[world]--> World (agents, repellers, targets)
-//!   each step [sim]: [mission] targets -> [comms] coverage -> [sensor] controls,
-//!                    [router] controllers -> [reward] -> Recorder -> [integrate]
+//!   each step [sim]: [mission] targets -> [comms] coverage ([network] with one)
+//!                    -> [sensor] controls, [router] controllers -> [reward]
+//!                    -> Recorder -> [integrate]
 //!   each row  --> [record::Recorder] sinks: CSV, events, [metrics] summary, memory
 //! ```
 //!
@@ -32,6 +33,10 @@
 //!   [`router::registry`].
 //! - [`comms`]: the [`comms::CommsModel`] seam, the disk model of Defs.
 //!   3.1-3.3 by default.
+//! - [`network`]: several routers, groups and a `[comms]` table
+//!   (docs/network.md): links (disk, path loss, line of sight), the graph's
+//!   components and `lambda2`, which router serves which sensor, the relay
+//!   term; [`mission::Missions`] gives each group its mission.
 //! - [`reward`]: eqs. (15)-(18).
 //! - [`integrate`]: `exact`, `rk4`, `dopri5`.
 //! - [`scenario`]: the TOML format, validation, defaults ([`Scenario`]),

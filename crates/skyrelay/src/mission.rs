@@ -33,7 +33,7 @@ impl Mission {
     /// the team advances under `rule`, clearing every `measured` flag, and
     /// tests the next target from the same state. Pushes the step's
     /// `target_measured`, `target_advanced` and `mission_complete` events.
-    #[inline]
+    #[inline(always)]
     pub fn update(
         &mut self,
         t: f64,
@@ -134,11 +134,17 @@ impl Missions {
 
     /// The first unfinished team's current target (the `target` column),
     /// `None` once every team is done; with one team, its current target.
+    #[inline]
     pub fn current(&self) -> Option<TargetId> {
+        if let [team] = &self.teams[..] {
+            // One team pursues every target: its indices are the scenario's.
+            return team.mission.current;
+        }
         (0..self.teams.len()).find_map(|g| self.team_current(g))
     }
 
     /// Whether every team is done.
+    #[inline]
     pub fn is_complete(&self) -> bool {
         self.teams.iter().all(|t| t.mission.is_complete())
     }
@@ -146,6 +152,7 @@ impl Missions {
     /// Stage 1 of a step: [`Mission::update`] for each team, its events in
     /// the scenario's indices, team by team; `group_complete` when a team
     /// of several finishes, `mission_complete` when the last does.
+    #[inline(always)]
     pub fn update(
         &mut self,
         t: f64,
@@ -158,8 +165,21 @@ impl Missions {
         if let [team] = &mut self.teams[..] {
             // One team: the paper's mission on the whole team, as it was.
             team.mission.update(t, sensors, targets, d_sens, rule, events);
-            return;
+        } else {
+            self.update_teams(t, sensors, d_sens, rule, events);
         }
+    }
+
+    /// [`Missions::update`] with several teams.
+    #[inline(never)]
+    fn update_teams(
+        &mut self,
+        t: f64,
+        sensors: &[MobileSensor],
+        d_sens: f64,
+        rule: AdvanceRule,
+        events: &mut Vec<Event>,
+    ) {
         for (g, team) in self.teams.iter_mut().enumerate() {
             let was_complete = team.mission.is_complete();
             team.scratch.clear();

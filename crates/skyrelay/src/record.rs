@@ -503,9 +503,6 @@ pub struct RowRecord {
     pub reward: f64,
     /// Current target.
     pub target: Option<TargetId>,
-    /// Connected components and algebraic connectivity, in a run with a
-    /// network.
-    pub network: Option<(usize, f64)>,
 }
 
 /// Keeps the whole run in memory (tests, benchmarks, library users).
@@ -522,6 +519,9 @@ pub struct MemoryRecorder {
     pub routers: Vec<RouterFrame>,
     /// Routers per row.
     pub routers_per_row: usize,
+    /// In a run with a network, each row's connected components and
+    /// algebraic connectivity; empty otherwise.
+    pub network: Vec<(usize, f64)>,
     /// Every event in order.
     pub events: Vec<Event>,
 }
@@ -536,6 +536,7 @@ impl MemoryRecorder {
             sensors_per_row: sensors,
             routers: Vec::with_capacity(rows),
             routers_per_row: 1,
+            network: Vec::new(),
             events: Vec::new(),
         }
     }
@@ -546,6 +547,7 @@ impl MemoryRecorder {
         self.rows.clear();
         self.sensors.clear();
         self.routers.clear();
+        self.network.clear();
         self.events.clear();
     }
 
@@ -569,8 +571,10 @@ impl Recorder for MemoryRecorder {
     fn frame(&mut self, f: &Frame<'_>) -> Result<Flow, RecordError> {
         self.sensors_per_row = f.sensors.len();
         self.routers_per_row = f.routers.len();
-        let network = f.network.map(|n| (n.components, n.lambda2));
-        self.rows.push(RowRecord { t: f.t, connected: f.connected, reward: f.reward, target: f.target, network });
+        self.rows.push(RowRecord { t: f.t, connected: f.connected, reward: f.reward, target: f.target });
+        if let Some(n) = &f.network {
+            self.network.push((n.components, n.lambda2));
+        }
         self.sensors.extend_from_slice(f.sensors);
         // Usually one router: a push is cheaper than a memcpy call.
         for r in f.routers {

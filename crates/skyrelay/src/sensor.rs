@@ -373,7 +373,32 @@ pub fn sensor_control(
     cx: &SensorContext<'_>,
     repeller_distances: &mut [f64],
 ) -> SensorCommand {
-    control_with(i, sensors, cx, repeller_distances, |_| cx.coverage_radius)
+    let p = sensors[i].position;
+    let prm = cx.params;
+    let (e_t, g_t) = target_term(i, p, cx);
+
+    let (mut e_c, mut g_c) = (0.0_f64, DVec2::ZERO);
+    for (l, other) in sensors.iter().enumerate() {
+        if l == i {
+            continue;
+        }
+        let offset = p - other.position;
+        let rho_s = offset.length();
+        e_c = e_c.max(connectivity_error(rho_s, cx.coverage_radius, prm.collision_distance));
+        g_c += pair_gradient(offset, rho_s, cx.coverage_radius, prm.collision_distance);
+    }
+
+    let (mut e_o, mut g_o) = (0.0_f64, DVec2::ZERO);
+    for (k, rep) in cx.repellers.iter().enumerate() {
+        let prox = rep.shape.proximity(p);
+        repeller_distances[k] = prox.distance;
+        // Beyond d_obj both the error and the gradient of eq. (12) are zero.
+        if prox.distance <= prm.obstacle_distance {
+            e_o = e_o.max(obstacle_error(prox.distance, prm.obstacle_distance));
+            g_o += obstacle_gradient(p, rep, prox.distance, prox.closest, prm.obstacle_distance);
+        }
+    }
+    command(&sensors[i], cx, GainErrors { target: e_t, connectivity: e_c, obstacle: e_o }, [g_t, g_c, g_o])
 }
 
 /// The controller of sensor `i` with eq. (10)'s `delta_r` toward sensor `l`
@@ -462,7 +487,7 @@ pub fn target_term(i: usize, p: DVec2, cx: &SensorContext<'_>) -> (f64, DVec2) {
 /// Algorithm 1's gains from the `errors`, the field of eq. (9) from the
 /// unscaled gradients `[target, connectivity, obstacle]`, and the controls
 /// of eqs. (13)-(14) with the actuator limits.
-#[inline]
+#[inline(always)]
 pub fn command(sensor: &MobileSensor, cx: &SensorContext<'_>, errors: GainErrors, g: [DVec2; 3]) -> SensorCommand {
     let prm = cx.params;
     let gains = adaptive_gains(errors, prm.beta);

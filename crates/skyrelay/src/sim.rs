@@ -494,14 +494,14 @@ impl Simulation {
         let upsilon = self.router_rewards[1..].iter().fold(self.router_rewards[0], |a, b| a + b);
 
         let connected_now = self.network.as_ref().map(|n| &n.state.connected[..]).unwrap_or(&self.covered_now);
-        for (i, ((((frame, s), u), g), c)) in self
+        for (((((frame, s), u), g), c), connected) in self
             .frames
             .iter_mut()
             .zip(&self.world.sensors)
             .zip(&self.inputs)
             .zip(&self.gains)
             .zip(&self.covered_now)
-            .enumerate()
+            .zip(connected_now)
         {
             *frame = SensorFrame {
                 x: s.position.x,
@@ -514,7 +514,7 @@ impl Simulation {
                 eta_c: g.connectivity,
                 eta_o: g.obstacle,
                 covered: *c,
-                connected: connected_now[i],
+                connected: *connected,
             };
         }
         for ((frame, r), u) in self.router_frames.iter_mut().zip(&self.world.routers).zip(&self.router_inputs) {
@@ -667,7 +667,9 @@ impl Simulation {
                 *before = now;
             }
         }
-        self.events.append(&mut link_events);
+        if !link_events.is_empty() {
+            self.events.append(&mut link_events);
+        }
         connected
     }
 
@@ -713,30 +715,42 @@ impl Simulation {
         }
         // Kept in a local: a field would be stored on every comparison.
         let mut min_distance = f64::INFINITY;
-        for i in 0..self.world.sensors.len() {
-            if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancelled() {
-                return;
+        // Sensor i's command, its contacts with repellers and the smallest
+        // rho_o so far.
+        macro_rules! record {
+            ($i:expr, $cmd:expr) => {{
+                let (i, cmd) = ($i, $cmd);
+                self.inputs[i] = cmd.input;
+                self.heading_trig[i] = cmd.heading_trig;
+                self.gains.push(cmd.gains);
+                for (k, &rho_o) in self.distances.iter().enumerate() {
+                    if rho_o < min_distance {
+                        min_distance = rho_o;
+                    }
+                    if rho_o < body {
+                        self.repeller_contact_now.push((i, k));
+                    }
+                }
+            }};
+        }
+        if let Some(teams) = &self.sensor_teams {
+            // Docs/network.md, "Groups": each sensor toward its team's
+            // target, eq. (10) within its team.
+            for (i, &g) in teams.iter().enumerate() {
+                if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed))
+                {
+                    return;
+                }
+                let target = self.mission.team_current(g).map(|j| targets[j.0].points);
+                let cx = SensorContext { coverage_radius: self.team_delta_r[g], target, ..cx };
+                record!(i, sensor_control_in_teams(i, &self.world.sensors, teams, &cx, &mut self.distances));
             }
-            let cmd = match &self.sensor_teams {
-                None => sensor_control(i, &self.world.sensors, &cx, &mut self.distances),
-                Some(teams) => {
-                    // Docs/network.md, "Groups": the team's own target and delta_r.
-                    let g = teams[i];
-                    let target = self.mission.team_current(g).map(|j| targets[j.0].points);
-                    let cx = SensorContext { coverage_radius: self.team_delta_r[g], target, ..cx };
-                    sensor_control_in_teams(i, &self.world.sensors, teams, &cx, &mut self.distances)
+        } else {
+            for i in 0..self.world.sensors.len() {
+                if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancelled() {
+                    return;
                 }
-            };
-            self.inputs[i] = cmd.input;
-            self.heading_trig[i] = cmd.heading_trig;
-            self.gains.push(cmd.gains);
-            for (k, &rho_o) in self.distances.iter().enumerate() {
-                if rho_o < min_distance {
-                    min_distance = rho_o;
-                }
-                if rho_o < body {
-                    self.repeller_contact_now.push((i, k));
-                }
+                record!(i, sensor_control(i, &self.world.sensors, &cx, &mut self.distances));
             }
         }
         self.min_repeller_distance = min_distance;

@@ -4,6 +4,9 @@
 //! library's solver), row by row; and what several routers, groups and
 //! relays achieve on the shipped scenarios.
 
+// Index loops read as the matrix algebra they implement.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use serde_json::Value;

@@ -58,9 +58,8 @@ impl Assignment {
             let d = |r: usize| distances[r * l + i];
             // The nearest eligible router, the lower index on a tie.
             let nearest = eligible.iter().copied().fold(eligible[0], |best, r| if d(r) < d(best) { r } else { best });
-            if *serving == usize::MAX {
-                *serving = nearest;
-            } else if d(nearest) < d(*serving) - Self::HYSTERESIS * coverage_radii[*serving] {
+            // Unassigned (the start), or another clearly nearer.
+            if *serving == usize::MAX || d(nearest) < d(*serving) - Self::HYSTERESIS * coverage_radii[*serving] {
                 *serving = nearest;
             }
         }

@@ -178,7 +178,7 @@ mod tests {
             base,
             &comms,
             &[Hub::Base, Hub::Router(1)],
-            &[wall.clone()],
+            std::slice::from_ref(&wall),
             (DVec2::splat(-2.0), DVec2::splat(2.0)),
         )
         .unwrap();
