@@ -6,6 +6,8 @@
 #   overlay-{top,reward,distances}.png        three routers on the paper scenario
 #   paper-animation.gif                       `skyrelay animate` (5 fps, 2x)
 #   trap-pocket-guided-top.png                a trap with roadmap guidance
+#   network-occluded-{top,distances}.png      two routers relaying round a wall
+#                                             under line of sight (docs/network.md)
 #   compare.png, sweep.png                    `compare` and `sweep` figures
 #   lspi-learning-curve.png                   the shipped policy's training
 #                                             (scripts/train-policy.sh's run,
@@ -36,6 +38,10 @@ for f in top reward distances; do cp "$work/overlay/$f.png" "$fig/overlay-$f.png
 
 "$bin" run scenarios/trap-pocket.toml --set sensors.guidance=roadmap --out "$work/trap-guided" --force --plot -q
 cp "$work/trap-guided/top.png" "$fig/trap-pocket-guided-top.png"
+
+"$bin" run scenarios/occluded.toml --out "$work/occluded" --force -q
+"$bin" plot "$work/occluded" --at 3,30 --force -q
+for f in top distances; do cp "$work/occluded/$f.png" "$fig/network-occluded-$f.png"; done
 
 "$bin" generate --count 20 --seed 2 --out "$work/generated" --force -q
 "$bin" compare "$work/generated" --router potential --router mec --router lspi --out "$work/compare" --force -q

@@ -419,9 +419,9 @@ mod tests {
         let on = CommsParams { line_of_sight: true, ..CommsParams::DEFAULT };
         let out = evaluate(on, &routers, &[2.0], &sensors, std::slice::from_ref(&wall));
         assert_eq!(out.covered, [false, true]);
-        // The same wall, 0.5 m tall: the router at 1 m sees over it? The
-        // segment from (0.5, 0, 0.1) to (1.6, 0, 1) is at z = 0.427 at x = 0.9:
-        // still blocked; raise the router to 3 m: z = 1.19 at x = 0.9, clear.
+        // The same wall 0.5 m tall, the router raised to 3 m: the segment
+        // from (0.5, 0, 0.1) to (1.6, 0, 3) is at z = 1.15 where it meets
+        // the wall (x = 0.9), above its roof: clear.
         let low = Prism { height: 0.5, ..wall };
         let out = evaluate(on, &[router(1.6, 0.0, 3.0)], &[2.0], &sensors, std::slice::from_ref(&low));
         assert_eq!(out.covered, [true, true]);
