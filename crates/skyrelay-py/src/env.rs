@@ -82,7 +82,7 @@ enum Source {
     /// One scenario, every episode.
     Fixed(Box<Scenario>),
     /// A generated scenario per episode, drawn from the episode's seed.
-    Generated(Counts),
+    Generated(Box<Counts>),
 }
 
 /// The action's meaning.
@@ -315,12 +315,12 @@ fn make_env(
 ) -> PyResult<Env> {
     let source = match (scenario, generate_counts) {
         (Some(s), None) => Source::Fixed(Box::new(s.inner.clone())),
-        (None, Some((sensors, obstacles, targets))) => Source::Generated(Counts {
+        (None, Some((sensors, obstacles, targets))) => Source::Generated(Box::new(Counts {
             sensors: sensors.0..=sensors.1,
             obstacles: obstacles.0..=obstacles.1,
             targets: targets.0..=targets.1,
             ..Counts::default()
-        }),
+        })),
         _ => return Err(value_error("give a scenario or generate counts, not both")),
     };
     let actions = match action {

@@ -81,7 +81,7 @@ pub struct SceneNetwork {
     /// Router-base range (m) with `base_link = "range"`, else null.
     pub base_range: Option<f64>,
     /// The path-loss parameters with `model = "path_loss"`, else null.
-    pub path_loss: Option<ScenePathLoss>,
+    pub path_loss: Option<crate::network::PathLoss>,
     /// The teams in the order of the `g{k}_target` columns and of
     /// `summary.json`'s `groups`: the named groups, then `"ungrouped"`
     /// when some sensors have no group.
@@ -105,24 +105,6 @@ pub struct SceneRouter {
     pub controller: String,
     /// The group it serves, null for none.
     pub group: Option<String>,
-}
-
-/// `[comms.path_loss]` (docs/network.md; [`crate::network::PathLoss`]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ScenePathLoss {
-    /// dBm.
-    pub tx_power_dbm: f64,
-    /// dB at 1 m.
-    pub ref_loss_db: f64,
-    /// Path-loss exponent.
-    pub exponent: f64,
-    /// dB per obstacle crossed.
-    pub obstacle_loss_db: f64,
-    /// dBm.
-    pub sensitivity_dbm: f64,
-    /// dB.
-    pub fade_margin_db: f64,
 }
 
 impl SceneNetwork {
@@ -160,14 +142,7 @@ impl SceneNetwork {
             },
             path_loss: match c.model {
                 LinkModel::Disk => None,
-                LinkModel::PathLoss(p) => Some(ScenePathLoss {
-                    tx_power_dbm: p.tx_power_dbm,
-                    ref_loss_db: p.ref_loss_db,
-                    exponent: p.exponent,
-                    obstacle_loss_db: p.obstacle_loss_db,
-                    sensitivity_dbm: p.sensitivity_dbm,
-                    fade_margin_db: p.fade_margin_db,
-                }),
+                LinkModel::PathLoss(p) => Some(p),
             },
             teams: (0..teams.count).map(|g| teams.name(g).to_string()).collect(),
             sensor_teams: teams.sensors.clone(),
@@ -178,18 +153,8 @@ impl SceneNetwork {
 
     /// The link parameters, as the run used them.
     pub fn comms_params(&self) -> crate::network::CommsParams {
-        use crate::network::{BaseLink, CommsParams, LinkModel, PathLoss};
-        let model = match &self.path_loss {
-            Some(p) => LinkModel::PathLoss(PathLoss {
-                tx_power_dbm: p.tx_power_dbm,
-                ref_loss_db: p.ref_loss_db,
-                exponent: p.exponent,
-                obstacle_loss_db: p.obstacle_loss_db,
-                sensitivity_dbm: p.sensitivity_dbm,
-                fade_margin_db: p.fade_margin_db,
-            }),
-            None => LinkModel::Disk,
-        };
+        use crate::network::{BaseLink, CommsParams, LinkModel};
+        let model = self.path_loss.map_or(LinkModel::Disk, LinkModel::PathLoss);
         CommsParams {
             model,
             line_of_sight: self.line_of_sight,

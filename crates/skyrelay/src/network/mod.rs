@@ -44,8 +44,10 @@ pub enum LinkModel {
 /// 2nd ed., eq. 4.69, with a per-obstacle attenuation as in the
 /// multi-wall model): received power
 /// `P = tx_power_dbm - ref_loss_db - 10 exponent log10(d / 1 m) -
-/// obstacle_loss_db x (obstacles crossed)` (dBm).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// obstacle_loss_db x (obstacles crossed)` (dBm). Also `scene.json`'s
+/// `network.path_loss`, with these keys.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PathLoss {
     /// Transmit power (dBm); default 0 dBm, a typical IEEE 802.15.4 radio.
     pub tx_power_dbm: f64,
