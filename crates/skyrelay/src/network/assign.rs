@@ -15,7 +15,7 @@
 //!   The tree is rebuilt each step; its edges change only where two
 //!   layouts' total lengths cross.
 
-use crate::agent::{MobileRouter, MobileSensor};
+use crate::agent::MobileRouter;
 use glam::DVec3;
 
 /// The serving router of each sensor.
@@ -118,12 +118,6 @@ pub fn relay_tree(base: DVec3, routers: &[MobileRouter]) -> Vec<Vec<Hub>> {
         }
     }
     neighbours
-}
-
-/// The sensors' positions as a slice view, for the served subsets.
-pub fn gather(sensors: &[MobileSensor], indices: impl Iterator<Item = usize>, out: &mut Vec<MobileSensor>) {
-    out.clear();
-    out.extend(indices.map(|i| sensors[i]));
 }
 
 #[cfg(test)]
