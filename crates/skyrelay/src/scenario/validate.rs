@@ -305,7 +305,8 @@ impl Ctx<'_> {
         for t in &raw.sensor {
             name(&t.get_ref().group)?;
         }
-        let has = |g: &str| starts.iter().any(|s| s.group.as_deref() == Some(g));
+        let names: std::collections::HashSet<&str> = starts.iter().filter_map(|s| s.group.as_deref()).collect();
+        let has = |g: &str| names.contains(g);
         let grouped = starts.iter().any(|s| s.group.is_some());
         let ungrouped = starts.iter().any(|s| s.group.is_none());
         for (j, (t, target)) in raw.target.iter().zip(targets).enumerate() {
