@@ -718,8 +718,9 @@ impl Simulation {
         // Sensor i's command, its contacts with repellers and the smallest
         // rho_o so far.
         macro_rules! record {
-            ($i:expr, $cmd:expr) => {{
-                let (i, cmd) = ($i, $cmd);
+            ($i:ident, $cmd:expr) => {{
+                let i = $i;
+                let cmd = $cmd;
                 self.inputs[i] = cmd.input;
                 self.heading_trig[i] = cmd.heading_trig;
                 self.gains.push(cmd.gains);
