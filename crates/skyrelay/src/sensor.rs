@@ -402,7 +402,9 @@ pub fn sensor_control(
 }
 
 /// The controller of sensor `i` with eq. (10)'s `delta_r` toward sensor `l`
-/// given by `delta_r(l)`: the one pass of [`sensor_control`].
+/// given by `delta_r(l)`: [`sensor_control`]'s pass, for teams of groups.
+/// `sensor_control` keeps its own copy of the loop: through this function
+/// the paper's run executes 0.45 % more instructions (callgrind).
 #[inline(always)]
 fn control_with(
     i: usize,
