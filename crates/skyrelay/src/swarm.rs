@@ -13,7 +13,8 @@
 //! - Repulsion (`rho_s <= d_col`), sensor collisions (`< 2 body_radius`),
 //!   the obstacles within `d_obj` and the obstacle contacts are local:
 //!   a fine grid of sensors and a grid of the obstacles' inflated bounding
-//!   boxes find them. Walls are always visited.
+//!   boxes find them. A wall is visited by every sensor unless the team's
+//!   bounding box is farther than that from it.
 //!
 //! The errors, gains and the obstacle and repulsion sums are the direct
 //! computation's bit for bit (the same terms, added in the same order;
@@ -37,6 +38,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// (measured: below it the direct loops are as fast).
 pub const SWARM_THRESHOLD: usize = 48;
 
+/// A margin (m) under the carried lower bounds of [`Swarm::nearest`], far
+/// above their rounding errors, so that a bound never wrongly rules out.
+const ROUNDING_GUARD: f64 = 1e-9;
+
 /// How many sensors the searches handle between looks at the cancel flag.
 const POLL: usize = 256;
 
@@ -44,6 +49,8 @@ const POLL: usize = 256;
 #[derive(Debug, Clone, Default)]
 struct Grid {
     origin: DVec2,
+    /// The points' largest coordinates (with `origin`, their bounding box).
+    top: DVec2,
     cell: f64,
     nx: usize,
     ny: usize,
@@ -63,7 +70,7 @@ impl Grid {
         if (extent.x / side + 1.0) * (extent.y / side + 1.0) > budget {
             side = side.max((extent.x * extent.y / budget).sqrt()).max(extent.x.max(extent.y) / budget);
         }
-        self.origin = lo;
+        (self.origin, self.top) = (lo, hi);
         self.cell = side;
         self.nx = ((extent.x / side) as usize + 1).max(1);
         self.ny = ((extent.y / side) as usize + 1).max(1);
@@ -155,7 +162,7 @@ impl Grid {
 struct ObstacleGrid {
     /// Each cell lists the obstacles whose inflated box meets it, ascending.
     cells: Grid,
-    /// The repellers visited from every point (walls).
+    /// The repellers binned in no cell (walls, which have no bounds).
     always: Vec<u32>,
 }
 
@@ -179,7 +186,7 @@ impl ObstacleGrid {
         let budget = (4 * boxes.len() + 16) as f64;
         let cell = typical.max((extent.x * extent.y / budget).sqrt()).max(extent.max_element() / budget);
         let (nx, ny) = ((extent.x / cell) as usize + 1, (extent.y / cell) as usize + 1);
-        let mut g = Grid { origin: lo, cell, nx, ny, start: vec![0; nx * ny + 1], items: Vec::new() };
+        let mut g = Grid { origin: lo, top: hi, cell, nx, ny, start: vec![0; nx * ny + 1], items: Vec::new() };
         // Two passes over each box's cells: count, then fill (obstacles in
         // index order, so each cell's list is ascending).
         for fill_pass in [false, true] {
@@ -218,13 +225,49 @@ impl ObstacleGrid {
         ((-q).max(q - size).max(DVec2::ZERO) * g.cell).length()
     }
 
-    /// The smallest `rho_o` from `p` to an obstacle, if below `best`
-    /// ([`Grid::ring_search`]; an obstacle is never nearer than its cells).
-    fn nearest(&self, p: DVec2, repellers: &[Repeller], best: f64) -> f64 {
-        if self.cells.items.is_empty() {
-            return best;
+    /// Every obstacle within `slack` of the nearest one's `rho_o` from `p`
+    /// (into `list`, ascending), and a lower bound on `rho_o` to every
+    /// obstacle not listed: the nearest's plus `slack` (infinite when there
+    /// is no obstacle). Rings of cells around `p`'s are visited until the
+    /// next ring is at least that far ([`Grid::ring_search`]'s argument).
+    fn near_list(&self, p: DVec2, repellers: &[Repeller], slack: f64, list: &mut Vec<(u32, f64)>) -> f64 {
+        list.clear();
+        let g = &self.cells;
+        if g.items.is_empty() {
+            return f64::INFINITY;
         }
-        self.cells.ring_search(p, self.outside(p), best, |k| repellers[k].shape.proximity(p).distance)
+        let offset = self.outside(p);
+        let (cx, cy) = g.coords(p);
+        let mut best = f64::INFINITY;
+        for r in 0..=g.nx.max(g.ny) {
+            let ring = offset.max(r.saturating_sub(1) as f64 * g.cell);
+            if r > 0 && ring >= best + slack {
+                break;
+            }
+            let (x0, x1) = (cx.saturating_sub(r), (cx + r).min(g.nx - 1));
+            let (y0, y1) = (cy.saturating_sub(r), (cy + r).min(g.ny - 1));
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    if x.abs_diff(cx) != r && y.abs_diff(cy) != r {
+                        continue;
+                    }
+                    let c = y * g.nx + x;
+                    for &k in &g.items[g.start[c] as usize..g.start[c + 1] as usize] {
+                        let d = repellers[k as usize].shape.proximity(p).distance;
+                        best = best.min(d);
+                        if d <= best + slack {
+                            list.push((k, d));
+                        }
+                    }
+                }
+            }
+        }
+        // Those pushed before a nearer one was found, and the repeats (an
+        // obstacle is binned in every cell its inflated box meets).
+        list.retain(|&(_, d)| d <= best + slack);
+        list.sort_unstable_by_key(|n| n.0);
+        list.dedup_by_key(|n| n.0);
+        best + slack
     }
 
     /// A lower bound on `rho_o` from `p` to every obstacle not among
@@ -282,6 +325,15 @@ pub struct Swarm {
     obstacles: ObstacleGrid,
     obstacles_built: bool,
     hull: Vec<DVec2>,
+    /// Whether some pair of sensors may be farther apart than `c` (the
+    /// team's diameter, between hull vertices, exceeds it).
+    spread: bool,
+    /// The walls within the obstacle radius of the team's bounding box
+    /// (visited by every sensor), and the smallest `rho_o` from a sensor
+    /// to the others (exact: the nearest sensor to an axis-aligned wall is
+    /// one of the box's extremes).
+    near_walls: Vec<u32>,
+    far_walls: f64,
     mean: DVec2,
     /// The radius the obstacle grid was inflated by.
     radius: f64,
@@ -291,6 +343,11 @@ pub struct Swarm {
     /// where the sensor was at the last row.
     bounds: Vec<f64>,
     last: Vec<DVec2>,
+    /// Per sensor, the obstacles its last search listed (within
+    /// [`Swarm::radius`] of its nearest) and a lower bound on `rho_o` to
+    /// every other obstacle, less its movement since.
+    listed: Vec<Vec<(u32, f64)>>,
+    rest: Vec<f64>,
     /// The last row's closest pair of sensors (when found by search), and
     /// the grid that finds it.
     closest: (usize, usize),
@@ -330,16 +387,28 @@ impl Swarm {
         // No sensor has a partner farther than c when the team's diameter
         // (between hull vertices) is within c: then the coarse grid is not
         // needed.
-        let diameter =
-            self.hull.iter().flat_map(|a| self.hull.iter().map(move |b| (*a - *b).length())).fold(0.0, f64::max);
+        // (sqrt is monotone and correctly rounded: the root of the largest
+        // square is the largest distance, bit for bit.)
+        let diameter = self
+            .hull
+            .iter()
+            .flat_map(|a| self.hull.iter().map(move |b| (*a - *b).length_squared()))
+            .fold(0.0, f64::max)
+            .sqrt();
         // (With a margin: a sensor's farthest distance, rounded, could
         // exceed the rounded diameter by an ulp.)
-        if diameter * (1.0 + 1e-9) > c {
+        self.spread = diameter * (1.0 + 1e-9) > c;
+        if self.spread {
             self.coarse.build(points.clone(), sensors.len(), c);
         }
+        self.walls(cx.repellers);
         let n = sensors.len() as f64;
         // The mean as a sum in index order, divided once.
         self.mean = points.fold(DVec2::ZERO, |a, p| a + p) / n;
+        // Written into last step's storage (a fresh vector each step costs a
+        // large allocation).
+        let mut outcomes = std::mem::take(&mut self.outcomes);
+        outcomes.clear();
         let this = &*self;
         let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
         let one = |i: usize| {
@@ -351,14 +420,33 @@ impl Swarm {
             }
             this.sensor(i, sensors, cx, body, c, local)
         };
-        // One thread: no hand-over to the pool (the same results).
-        let outcomes: Vec<SensorOutcome> = if rayon::current_num_threads() == 1 {
-            (0..sensors.len()).map(one).collect()
+        // One thread: no hand-over to the pool (the same
+        // results).
+        if rayon::current_num_threads() == 1 {
+            outcomes.extend((0..sensors.len()).map(one));
         } else {
-            (0..sensors.len()).into_par_iter().map(one).collect()
-        };
+            outcomes.par_extend((0..sensors.len()).into_par_iter().map(one));
+        }
         self.outcomes = outcomes;
         &self.outcomes
+    }
+
+    /// Splits the walls into those near the team's bounding box and the
+    /// others, with the smallest distance from a sensor to one of those.
+    fn walls(&mut self, repellers: &[Repeller]) {
+        let (lo, hi) = (self.fine.origin, self.fine.top);
+        let corners = [lo, hi, DVec2::new(lo.x, hi.y), DVec2::new(hi.x, lo.y)];
+        self.near_walls.clear();
+        self.far_walls = f64::INFINITY;
+        for &k in &self.obstacles.always {
+            let shape = &repellers[k as usize].shape;
+            let gap = corners.iter().map(|c| shape.proximity(*c).distance).fold(f64::INFINITY, f64::min);
+            if gap <= self.radius {
+                self.near_walls.push(k);
+            } else {
+                self.far_walls = self.far_walls.min(gap);
+            }
+        }
     }
 
     fn sensor(
@@ -404,8 +492,10 @@ impl Swarm {
                 touching.push(l);
             }
         }
-        // The farthest sensor: a hull vertex.
-        let farthest = self.hull.iter().map(|h| (p - *h).length()).fold(0.0_f64, f64::max);
+        // The farthest sensor: a hull vertex; none is farther than c unless
+        // the team is spread (and then the near loop above has e_c's part
+        // within d_col).
+        let farthest = if self.spread { farthest(p, &self.hull) } else { 0.0 };
         let mut attraction = DVec2::ZERO;
         if farthest > c {
             e_c = e_c.max(connectivity_error(farthest, delta_r, d_col));
@@ -440,7 +530,7 @@ impl Swarm {
         for &k in self.obstacles.candidates(p) {
             visit(k as usize);
         }
-        for &k in &self.obstacles.always {
+        for &k in &self.near_walls {
             visit(k as usize);
         }
         let errors = GainErrors { target: e_t, connectivity: e_c, obstacle: e_o };
@@ -485,13 +575,18 @@ impl Swarm {
         if self.bounds.len() != n {
             self.bounds = vec![0.0; n];
             self.last = sensors.iter().map(|s| s.position).collect();
+            self.listed = vec![Vec::new(); n];
+            self.rest = vec![f64::NEG_INFINITY; n];
         }
-        for (((b, o), last), s) in self.bounds.iter_mut().zip(&self.outcomes).zip(&mut self.last).zip(sensors) {
-            *b = (*b - s.position.distance(*last)).max(o.nearest_repeller.min(self.radius));
+        let moves = self.bounds.iter_mut().zip(&mut self.rest).zip(&self.outcomes).zip(&mut self.last).zip(sensors);
+        for ((((b, rest), o), last), s) in moves {
+            let moved = s.position.distance(*last);
+            *b = (*b - moved).max(o.nearest_repeller.min(self.radius));
+            *rest -= moved;
             *last = s.position;
         }
         let visited = |f: fn(&SensorOutcome) -> f64| self.outcomes.iter().map(f).fold(f64::INFINITY, f64::min);
-        let mut rep = visited(|o| o.nearest_repeller);
+        let mut rep = visited(|o| o.nearest_repeller).min(self.far_walls);
         if rep > self.radius {
             let (mut rep_best, order) = (rep, self.order());
             for i in order {
@@ -506,7 +601,16 @@ impl Swarm {
                 let exact = if visited <= self.obstacles.unlisted_bound(p, self.radius) {
                     visited
                 } else {
-                    self.obstacles.nearest(p, repellers, visited)
+                    // The obstacles listed by the last search, while no
+                    // other can be nearer; else a new search.
+                    let distance = |k: u32| repellers[k as usize].shape.proximity(p).distance;
+                    let listed = self.listed[i].iter().fold(visited, |a, &(k, _)| a.min(distance(k)));
+                    if listed <= self.rest[i] - ROUNDING_GUARD {
+                        listed
+                    } else {
+                        self.rest[i] = self.obstacles.near_list(p, repellers, self.radius, &mut self.listed[i]);
+                        self.listed[i].iter().fold(visited, |a, &(_, d)| a.min(d))
+                    }
                 };
                 self.bounds[i] = exact;
                 rep_best = rep_best.min(exact);
@@ -568,6 +672,22 @@ impl Swarm {
     }
 }
 
+/// The largest distance from `p` to one of `vertices` (0 if none): the root
+/// of the largest square, bit for bit the largest length (the square root
+/// is monotone and correctly rounded); four running maxima so that the
+/// loop pipelines.
+fn farthest(p: DVec2, vertices: &[DVec2]) -> f64 {
+    let mut m = [0.0_f64; 4];
+    let mut chunks = vertices.chunks_exact(4);
+    for c in &mut chunks {
+        for (m, v) in m.iter_mut().zip(c) {
+            *m = m.max((p - *v).length_squared());
+        }
+    }
+    let tail = chunks.remainder().iter().map(|v| (p - *v).length_squared()).fold(0.0, f64::max);
+    m.into_iter().fold(tail, f64::max).sqrt()
+}
+
 /// The convex hull of `points` (Andrew's monotone chain), its vertices
 /// without collinear ones; every point for fewer than 3. Many points are
 /// first thinned (Akl-Toussaint): those well inside the polygon of the
@@ -576,21 +696,31 @@ impl Swarm {
 /// could misplace).
 pub fn convex_hull(mut points: Vec<DVec2>) -> Vec<DVec2> {
     if points.len() > 64 {
-        let keys: [fn(DVec2) -> f64; 4] = [|p| p.x, |p| p.y, |p| p.x + p.y, |p| p.x - p.y];
-        let mut extremes = Vec::with_capacity(8);
-        for key in keys {
-            let by = |a: &&DVec2, b: &&DVec2| key(**a).total_cmp(&key(**b));
-            extremes.extend(points.iter().min_by(by).copied());
-            extremes.extend(points.iter().max_by(by).copied());
+        // The extremes in x, y, x + y and x - y, and the bounding box, in
+        // one pass.
+        let key = |p: DVec2| [p.x, p.y, p.x + p.y, p.x - p.y];
+        let (mut lo, mut hi) = ([points[0]; 4], [points[0]; 4]);
+        let (mut lo_key, mut hi_key) = (key(points[0]), key(points[0]));
+        let (mut b_lo, mut b_hi) = (points[0], points[0]);
+        for &p in &points[1..] {
+            let k = key(p);
+            for j in 0..4 {
+                if k[j] < lo_key[j] {
+                    (lo_key[j], lo[j]) = (k[j], p);
+                }
+                if k[j] > hi_key[j] {
+                    (hi_key[j], hi[j]) = (k[j], p);
+                }
+            }
+            (b_lo, b_hi) = (b_lo.min(p), b_hi.max(p));
         }
-        let inner = monotone_chain(extremes);
+        let inner = monotone_chain(lo.into_iter().chain(hi).collect());
         if inner.len() >= 3 {
-            let (lo, hi) =
-                points.iter().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(a, b), p| (a.min(*p), b.max(*p)));
-            let margin = 1e-9 * (hi - lo).length_squared();
-            let n = inner.len();
-            let well_inside =
-                |p: &DVec2| (0..n).all(|k| (inner[(k + 1) % n] - inner[k]).perp_dot(*p - inner[k]) > margin);
+            let margin = 1e-9 * (b_hi - b_lo).length_squared();
+            // Each edge as (start, direction).
+            let edges: Vec<(DVec2, DVec2)> =
+                inner.iter().zip(inner.iter().cycle().skip(1)).map(|(a, b)| (*a, *b - *a)).collect();
+            let well_inside = |p: &DVec2| edges.iter().all(|(a, d)| d.perp_dot(*p - *a) > margin);
             points.retain(|p| !well_inside(p));
         }
     }

@@ -31,8 +31,19 @@ fn obstacles(specs: &[(f64, f64, f64, u8)]) -> Vec<Prism> {
 
 /// Checks every sensor of `sensors` in the field of `obstacles`.
 fn agree(sensors: &[MobileSensor], obstacles: &[Prism], delta_r: f64, walls: bool) -> Result<(), TestCaseError> {
+    agree_in(sensors, obstacles, delta_r, walls, 30.0)
+}
+
+/// [`agree`] in the workspace `[-half, half]^2`.
+fn agree_in(
+    sensors: &[MobileSensor],
+    obstacles: &[Prism],
+    delta_r: f64,
+    walls: bool,
+    half: f64,
+) -> Result<(), TestCaseError> {
     let workspace =
-        Workspace { min: glam::DVec3::new(-30.0, -30.0, 0.0), max: glam::DVec3::new(30.0, 30.0, 2.0), walls };
+        Workspace { min: glam::DVec3::new(-half, -half, 0.0), max: glam::DVec3::new(half, half, 2.0), walls };
     let reps = repellers(obstacles, &workspace);
     let params = SensorParams::PAPER;
     let cx = SensorContext {
@@ -96,6 +107,105 @@ proptest! {
         walls: bool,
     ) {
         agree(&team(&points), &obstacles(&obs), delta_r, walls)?;
+    }
+}
+
+/// The direct loops' row minima of sensor-repeller and sensor-sensor
+/// distances.
+fn direct_minima(sensors: &[MobileSensor], reps: &[skyrelay::environment::Repeller]) -> (f64, f64) {
+    let mut rep = f64::INFINITY;
+    let mut sep = f64::INFINITY;
+    for (i, s) in sensors.iter().enumerate() {
+        for r in reps {
+            rep = rep.min(r.shape.proximity(s.position).distance);
+        }
+        for o in &sensors[i + 1..] {
+            sep = sep.min(s.position.distance(o.position));
+        }
+    }
+    (rep, sep)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
+
+    /// Row after row of a moving team, the carried bounds and lists of
+    /// `Swarm::nearest` give the direct minima exactly; walls near the team
+    /// and far from it.
+    #[test]
+    fn moving_teams_keep_the_row_minima_exact(
+        points in prop::collection::vec((-8.0..8.0f64, -8.0..8.0f64, -3.0..3.0f64), 2..40),
+        // Sparse: the row's nearest obstacle is mostly beyond the local
+        // radius, found from the carried bounds and lists.
+        obs in prop::collection::vec((-8.0..8.0f64, -8.0..8.0f64, 0.05..0.3f64, 0u8..2), 0..8),
+        half in prop::sample::select(vec![8.1, 9.0, 30.0]),
+        step in prop::sample::select(vec![0.003, 0.05, 0.4]),
+        seed: u64,
+    ) {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+        let workspace =
+            Workspace { min: glam::DVec3::new(-half, -half, 0.0), max: glam::DVec3::new(half, half, 2.0), walls: true };
+        let obstacles = obstacles(&obs);
+        let reps = repellers(&obstacles, &workspace);
+        let params = SensorParams::PAPER;
+        let cx = SensorContext {
+            params: &params,
+            coverage_radius: 1.0,
+            target: Some([DVec2::new(5.0, 5.0), DVec2::new(5.2, 5.2)]),
+            guided: None,
+            repellers: &reps,
+            dt: 0.01,
+        };
+        let mut sensors = team(&points);
+        let mut swarm = Swarm::default();
+        for row in 0..40 {
+            swarm.step(&sensors, &cx, params.body_radius, None);
+            let got = swarm.nearest(&sensors, &reps, None);
+            prop_assert_eq!(got, direct_minima(&sensors, &reps), "row {}", row);
+            // A drift toward +x (the team closes on obstacles and walls)
+            // with a random jitter.
+            for s in &mut sensors {
+                let jitter = DVec2::new(rng.random::<f64>() - 0.3, rng.random::<f64>() - 0.5);
+                s.position = (s.position + jitter * step).clamp(DVec2::splat(-half), DVec2::splat(half));
+            }
+        }
+    }
+
+    #[test]
+    fn walls_near_the_team_are_visited(
+        points in prop::collection::vec((-8.0..8.0f64, -8.0..8.0f64, -3.0..3.0f64), 2..80),
+        half in prop::sample::select(vec![8.05, 8.2, 8.4]),
+    ) {
+        agree_in(&team(&points), &[], 1.0, true, half)?;
+    }
+}
+
+/// A sensor moving fast from its nearest obstacle toward another: the list
+/// carried from the first row (the nearest alone) must not be trusted once
+/// the other may be nearer.
+#[test]
+fn a_list_gone_stale_is_searched_again() {
+    // At 3.0 m and 3.4 m: the first search lists the first alone (slack
+    // d_obj = 0.3 m); 0.3 m later the second is nearer (3.1 vs 3.3 m).
+    let obstacles = obstacles(&[(3.1, 0.0, 0.1, 0), (-3.5, 0.0, 0.1, 0)]);
+    let workspace = Workspace { min: glam::DVec3::splat(-30.0), max: glam::DVec3::splat(30.0), walls: false };
+    let reps = repellers(&obstacles, &workspace);
+    let params = SensorParams::PAPER;
+    let cx = SensorContext {
+        params: &params,
+        coverage_radius: 1.0,
+        target: Some([DVec2::new(5.0, 5.0), DVec2::new(5.2, 5.2)]),
+        guided: None,
+        repellers: &reps,
+        dt: 0.01,
+    };
+    let mut sensors = team(&[(0.0, 0.0, 0.0), (0.0, 9.0, 0.0)]);
+    let mut swarm = Swarm::default();
+    for row in 0..4 {
+        swarm.step(&sensors, &cx, params.body_radius, None);
+        assert_eq!(swarm.nearest(&sensors, &reps, None), direct_minima(&sensors, &reps), "row {row}");
+        sensors[0].position.x -= 0.3;
     }
 }
 
