@@ -52,6 +52,9 @@ struct Grid {
     /// The points' largest coordinates (with `origin`, their bounding box).
     top: DVec2,
     cell: f64,
+    /// `1 / cell`: a point's cell is found by a product, not a division
+    /// (any monotone map of coordinates to cells bins consistently).
+    inv_cell: f64,
     nx: usize,
     ny: usize,
     /// Offsets of each cell's items in `items` (`nx ny + 1` of them).
@@ -71,7 +74,7 @@ impl Grid {
             side = side.max((extent.x * extent.y / budget).sqrt()).max(extent.x.max(extent.y) / budget);
         }
         (self.origin, self.top) = (lo, hi);
-        self.cell = side;
+        (self.cell, self.inv_cell) = (side, 1.0 / side);
         self.nx = ((extent.x / side) as usize + 1).max(1);
         self.ny = ((extent.y / side) as usize + 1).max(1);
         let cells = self.nx * self.ny;
@@ -94,8 +97,16 @@ impl Grid {
         }
     }
 
+    /// `p` in cell units from the origin.
+    fn scaled(&self, p: DVec2) -> DVec2 {
+        (p - self.origin) * self.inv_cell
+    }
+
     fn coords(&self, p: DVec2) -> (usize, usize) {
-        let q = (p - self.origin) / self.cell;
+        self.coords_scaled(self.scaled(p))
+    }
+
+    fn coords_scaled(&self, q: DVec2) -> (usize, usize) {
         let clamp = |v: f64, n: usize| if v <= 0.0 { 0 } else { (v as usize).min(n - 1) };
         (clamp(q.x, self.nx), clamp(q.y, self.ny))
     }
@@ -186,7 +197,9 @@ impl ObstacleGrid {
         let budget = (4 * boxes.len() + 16) as f64;
         let cell = typical.max((extent.x * extent.y / budget).sqrt()).max(extent.max_element() / budget);
         let (nx, ny) = ((extent.x / cell) as usize + 1, (extent.y / cell) as usize + 1);
-        let mut g = Grid { origin: lo, top: hi, cell, nx, ny, start: vec![0; nx * ny + 1], items: Vec::new() };
+        let inv_cell = 1.0 / cell;
+        let mut g =
+            Grid { origin: lo, top: hi, cell, inv_cell, nx, ny, start: vec![0; nx * ny + 1], items: Vec::new() };
         // Two passes over each box's cells: count, then fill (obstacles in
         // index order, so each cell's list is ascending).
         for fill_pass in [false, true] {
@@ -219,8 +232,12 @@ impl ObstacleGrid {
 
     /// How far `p` is outside the grid (0 inside), in cell units scaled to m.
     fn outside(&self, p: DVec2) -> f64 {
+        self.outside_scaled(self.cells.scaled(p))
+    }
+
+    /// [`ObstacleGrid::outside`] of a point in cell units.
+    fn outside_scaled(&self, q: DVec2) -> f64 {
         let g = &self.cells;
-        let q = (p - g.origin) / g.cell;
         let size = DVec2::new(g.nx as f64, g.ny as f64);
         ((-q).max(q - size).max(DVec2::ZERO) * g.cell).length()
     }
@@ -280,11 +297,11 @@ impl ObstacleGrid {
         if g.items.is_empty() {
             return f64::INFINITY;
         }
-        let outside = self.outside(p);
+        let q = g.scaled(p);
+        let outside = self.outside_scaled(q);
         if outside > 0.0 {
             return outside + radius;
         }
-        let q = (p - g.origin) / g.cell;
         let f = q - q.floor();
         f.x.min(1.0 - f.x).min(f.y).min(1.0 - f.y) * g.cell + radius
     }
@@ -293,12 +310,26 @@ impl ObstacleGrid {
     /// cell; none when `p` is outside every inflated box), ascending.
     fn candidates(&self, p: DVec2) -> &[u32] {
         let g = &self.cells;
-        if g.items.is_empty() || self.outside(p) > 0.0 {
+        let q = g.scaled(p);
+        let size = DVec2::new(g.nx as f64, g.ny as f64);
+        if g.items.is_empty() || q.cmplt(DVec2::ZERO).any() || q.cmpgt(size).any() {
             return &[];
         }
-        let c = g.index(p);
+        let (x, y) = g.coords_scaled(q);
+        let c = y * g.nx + x;
         &g.items[g.start[c] as usize..g.start[c + 1] as usize]
     }
+}
+
+/// The radii of one step's sensor queries (m).
+#[derive(Debug, Clone, Copy)]
+struct Radii {
+    /// The sensors' body radius.
+    body: f64,
+    /// `delta_r / 2`, beyond which eq. (10) attracts.
+    c: f64,
+    /// The local radius: repulsion (`d_col`) and contacts (`2 body`).
+    local: f64,
 }
 
 /// One sensor's outcome of the sensor stage.
@@ -383,20 +414,26 @@ impl Swarm {
         }
         let points = sensors.iter().map(|s| s.position);
         self.fine.build(points.clone(), sensors.len(), local);
-        self.hull = convex_hull(points.clone().collect());
         // No sensor has a partner farther than c when the team's diameter
-        // (between hull vertices) is within c: then the coarse grid is not
-        // needed.
-        // (sqrt is monotone and correctly rounded: the root of the largest
-        // square is the largest distance, bit for bit.)
-        let diameter = self
-            .hull
-            .iter()
-            .flat_map(|a| self.hull.iter().map(move |b| (*a - *b).length_squared()))
-            .fold(0.0, f64::max)
-            .sqrt();
+        // (between hull vertices) is within c: then neither the hull nor the
+        // coarse grid is needed. The bounding box's diagonal bounds the
+        // diameter and often settles it without the hull.
         // (With a margin: a sensor's farthest distance, rounded, could
         // exceed the rounded diameter by an ulp.)
+        let diagonal = (self.fine.top - self.fine.origin).length();
+        let diameter = if diagonal * (1.0 + 1e-9) <= c {
+            self.hull.clear();
+            diagonal
+        } else {
+            self.hull = convex_hull(points.clone().collect());
+            // (sqrt is monotone and correctly rounded: the root of the
+            // largest square is the largest distance, bit for bit.)
+            self.hull
+                .iter()
+                .flat_map(|a| self.hull.iter().map(move |b| (*a - *b).length_squared()))
+                .fold(0.0, f64::max)
+                .sqrt()
+        };
         self.spread = diameter * (1.0 + 1e-9) > c;
         if self.spread {
             self.coarse.build(points.clone(), sensors.len(), c);
@@ -405,27 +442,31 @@ impl Swarm {
         let n = sensors.len() as f64;
         // The mean as a sum in index order, divided once.
         self.mean = points.fold(DVec2::ZERO, |a, p| a + p) / n;
-        // Written into last step's storage (a fresh vector each step costs a
-        // large allocation).
+        // Written in place into last step's outcomes (their lists keep
+        // their storage).
         let mut outcomes = std::mem::take(&mut self.outcomes);
-        outcomes.clear();
+        let zero = GainErrors { target: 0.0, connectivity: 0.0, obstacle: 0.0 };
+        outcomes.resize_with(sensors.len(), || SensorOutcome {
+            command: command(&sensors[0], cx, zero, [DVec2::ZERO; 3]),
+            contacts: Vec::new(),
+            nearest_repeller: 0.0,
+            touching: Vec::new(),
+            nearest_sensor: 0.0,
+        });
         let this = &*self;
         let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-        let one = |i: usize| {
+        let one = |(i, out): (usize, &mut SensorOutcome)| {
             if cancelled() {
-                let errors = GainErrors { target: 0.0, connectivity: 0.0, obstacle: 0.0 };
-                let command = command(&sensors[i], cx, errors, [DVec2::ZERO; 3]);
-                let (contacts, touching) = (Vec::new(), Vec::new());
-                return SensorOutcome { command, contacts, nearest_repeller: 0.0, touching, nearest_sensor: 0.0 };
+                out.command = command(&sensors[i], cx, zero, [DVec2::ZERO; 3]);
+                return;
             }
-            this.sensor(i, sensors, cx, body, c, local)
+            this.sensor(i, sensors, cx, Radii { body, c, local }, out)
         };
-        // One thread: no hand-over to the pool (the same
-        // results).
+        // One thread: no hand-over to the pool (the same results).
         if rayon::current_num_threads() == 1 {
-            outcomes.extend((0..sensors.len()).map(one));
+            outcomes.iter_mut().enumerate().for_each(one);
         } else {
-            outcomes.par_extend((0..sensors.len()).into_par_iter().map(one));
+            outcomes.par_iter_mut().enumerate().for_each(one);
         }
         self.outcomes = outcomes;
         &self.outcomes
@@ -454,10 +495,10 @@ impl Swarm {
         i: usize,
         sensors: &[MobileSensor],
         cx: &SensorContext<'_>,
-        body: f64,
-        c: f64,
-        local: f64,
-    ) -> SensorOutcome {
+        radii: Radii,
+        out: &mut SensorOutcome,
+    ) {
+        let Radii { body, c, local } = radii;
         let prm = cx.params;
         let (delta_r, d_col) = (cx.coverage_radius, prm.collision_distance);
         let p = sensors[i].position;
@@ -466,21 +507,29 @@ impl Swarm {
         // The neighbours within the local radius (repulsion, e_c's near
         // part, contacts): few, kept (no allocation when none) and put in
         // index order, the direct loop's.
+        // (Squares first: the root only where it is compared; the root of
+        // the smallest square is the smallest distance, bit for bit.)
         let mut near: Vec<(usize, f64)> = Vec::new();
-        let mut nearest_sensor = f64::INFINITY;
+        let mut nearest_square = f64::INFINITY;
+        let within = local * local * (1.0 + 1e-9);
         self.fine.near(p, local, |l| {
             if l != i {
-                let rho = p.distance(sensors[l].position);
-                nearest_sensor = nearest_sensor.min(rho);
-                if rho <= local {
-                    near.push((l, rho));
+                let square = (p - sensors[l].position).length_squared();
+                nearest_square = nearest_square.min(square);
+                if square <= within {
+                    let rho = square.sqrt();
+                    if rho <= local {
+                        near.push((l, rho));
+                    }
                 }
             }
         });
+        let nearest_sensor = nearest_square.sqrt();
         near.sort_unstable_by_key(|n| n.0);
         let mut e_c = 0.0_f64;
         let mut repulsion = DVec2::ZERO;
-        let mut touching = Vec::new();
+        let touching = &mut out.touching;
+        touching.clear();
         for &(l, rho) in &near {
             let offset = p - sensors[l].position;
             let rho_s = offset.length();
@@ -512,7 +561,8 @@ impl Swarm {
         let g_c = attraction + repulsion;
 
         let (mut e_o, mut g_o) = (0.0_f64, DVec2::ZERO);
-        let mut contacts = Vec::new();
+        let contacts = &mut out.contacts;
+        contacts.clear();
         let mut nearest_repeller = f64::INFINITY;
         let mut visit = |k: usize| {
             let rep = &cx.repellers[k];
@@ -534,13 +584,9 @@ impl Swarm {
             visit(k as usize);
         }
         let errors = GainErrors { target: e_t, connectivity: e_c, obstacle: e_o };
-        SensorOutcome {
-            command: command(&sensors[i], cx, errors, [g_t, g_c, g_o]),
-            contacts,
-            nearest_repeller,
-            touching,
-            nearest_sensor,
-        }
+        out.command = command(&sensors[i], cx, errors, [g_t, g_c, g_o]);
+        out.nearest_repeller = nearest_repeller;
+        out.nearest_sensor = nearest_sensor;
     }
 }
 
@@ -598,7 +644,7 @@ impl Swarm {
                 }
                 let (p, visited) = (sensors[i].position, self.outcomes[i].nearest_repeller);
                 // What the step visited is exact when nothing unlisted can be nearer.
-                let exact = if visited <= self.obstacles.unlisted_bound(p, self.radius) {
+                let exact = if visited <= self.obstacles.unlisted_bound(p, self.radius) - ROUNDING_GUARD {
                     visited
                 } else {
                     // The obstacles listed by the last search, while no
@@ -621,7 +667,8 @@ impl Swarm {
         if sep > self.local && n > 1 {
             // The closest pair is no farther apart than the last row's
             // closest pair is now: every pair within that distance is in
-            // neighbouring cells of a grid of that cell size.
+            // neighbouring cells of a grid of that cell size (the fine grid
+            // when its cells are not much smaller).
             let (a, b) = self.closest;
             let bound = if a < n && b < n && a != b {
                 sensors[a].position.distance(sensors[b].position)
@@ -630,17 +677,27 @@ impl Swarm {
             };
             let u = bound.min(sep);
             if u.is_finite() {
-                self.pairs.build(sensors.iter().map(|s| s.position), n, u);
+                let grid = if u <= 2.0 * self.fine.cell {
+                    &self.fine
+                } else {
+                    self.pairs.build(sensors.iter().map(|s| s.position), n, u);
+                    &self.pairs
+                };
                 let mut best = (u, a, b);
+                // Squares first, the root only near the best (as above).
+                let guarded = |d: f64| d * d * (1.0 + 1e-9);
+                let mut within = guarded(u);
                 for (i, s) in sensors.iter().enumerate() {
                     if cancelled(i) {
                         break;
                     }
-                    self.pairs.near(s.position, u, |m| {
-                        if m != i {
-                            let d = s.position.distance(sensors[m].position);
+                    grid.near(s.position, u, |m| {
+                        let square = (s.position - sensors[m].position).length_squared();
+                        if m != i && square <= within {
+                            let d = square.sqrt();
                             if d < best.0 || (d == best.0 && best.1 >= n) {
                                 best = (d, i, m);
+                                within = guarded(d);
                             }
                         }
                     });
