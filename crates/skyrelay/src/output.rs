@@ -20,7 +20,7 @@
 use crate::fsio::{AtomicFile, DirLock, FileError, remove_stale_partials, write_atomic};
 use crate::guidance::{GUIDANCE_FILE, PATHS_FILE};
 use crate::metrics::{Summary, SummaryRecorder};
-use crate::record::{CsvRecorder, EventLog, EveryKth, RecordError};
+use crate::record::{CsvThread, EventLog, EveryKth, RecordError};
 use crate::scenario::Scenario;
 use crate::scene::Scene;
 use crate::sim::{SimError, Simulation, StepStatus, finite_summary};
@@ -196,12 +196,6 @@ fn write_files(
 ) -> Result<Summary, OutputError> {
     let mut trajectory = AtomicFile::create(dir, TRAJECTORY_FILE)?;
     let mut events = AtomicFile::create(dir, EVENTS_FILE)?;
-    let mut recorders = (
-        EveryKth::new(CsvRecorder::new(trajectory.writer()), options.record_every.max(1)),
-        EventLog::new(events.writer()),
-        SummaryRecorder::for_scenario(sim.scenario()),
-    );
-    let started = Instant::now();
     let recorded = |e: RecordError| OutputError::Io { path: dir.join(&e.sink), error: e.error };
     let simulation = |e| match e {
         SimError::Record(e) => recorded(e),
@@ -211,11 +205,32 @@ fn write_files(
     if let Some(flag) = &options.cancel {
         sim.set_cancel(flag.clone());
     }
-    while sim.step(&mut recorders).map_err(simulation)? == StepStatus::Running {}
-    let wall_time = started.elapsed().as_secs_f64();
-    let (csv, log, summary) = recorders;
-    csv.inner.finish().map_err(recorded)?;
-    log.finish().map_err(recorded)?;
+    let started = Instant::now();
+    // trajectory.csv is formatted and written by a thread of its own while
+    // the simulation runs (the same bytes as written in turn).
+    let (summary, wall_time) = std::thread::scope(|scope| {
+        let mut recorders = (
+            EveryKth::new(CsvThread::spawn(scope, trajectory.writer()), options.record_every.max(1)),
+            EventLog::new(events.writer()),
+            SummaryRecorder::for_scenario(sim.scenario()),
+        );
+        let ran = loop {
+            match sim.step(&mut recorders) {
+                Ok(StepStatus::Running) => {}
+                Ok(StepStatus::Finished) => break Ok(()),
+                Err(e) => break Err(simulation(e)),
+            }
+        };
+        let (csv, log, summary) = recorders;
+        // The writer is joined either way; a writer that failed mid-run
+        // failed the run with its own error, so the run's error comes first.
+        let written = csv.inner.finish();
+        ran?;
+        written.map_err(recorded)?;
+        let wall_time = started.elapsed().as_secs_f64();
+        log.finish().map_err(recorded)?;
+        Ok::<_, OutputError>((summary, wall_time))
+    })?;
     let summary = finite_summary(summary.finish(wall_time)).map_err(OutputError::Simulation)?;
     let mut scene_of = Scene::of(sim.scenario());
     if let Some(name) = sim.layout().controllers.first() {

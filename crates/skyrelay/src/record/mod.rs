@@ -5,7 +5,8 @@
 //! ([`RecordError`]). Nothing in the step loop knows about files.
 //!
 //! Recorders: [`MemoryRecorder`], [`CsvRecorder`] (`trajectory.csv`, whose
-//! columns [`TrajectoryLayout`] defines once), [`EventLog`]
+//! columns [`TrajectoryLayout`] defines once; [`CsvThread`] writes the same
+//! bytes from a thread of its own), [`EventLog`]
 //! (`events.jsonl`), [`EveryKth`] (thinning) and
 //! [`crate::metrics::SummaryRecorder`] (`summary.json`); a tuple of
 //! recorders is a recorder that feeds each in turn.
@@ -16,6 +17,9 @@ use crate::geometry::Wall;
 use glam::DVec3;
 use serde::ser::{Serialize, SerializeMap, Serializer};
 use std::io::{self, Write};
+
+mod csv;
+pub use csv::{CsvRecorder, CsvThread};
 
 /// The files of a run directory (docs/model.md §8): the trajectory.
 pub const TRAJECTORY_FILE: &str = "trajectory.csv";
@@ -584,118 +588,6 @@ impl Recorder for MemoryRecorder {
     }
 }
 
-/// Writes `trajectory.csv`: header first, then one row per frame; floats in
-/// the shortest form that round-trips (ryu), flags as 0/1.
-#[derive(Debug)]
-pub struct CsvRecorder<W: Write> {
-    out: W,
-    sink: String,
-    line: Vec<u8>,
-    header_written: bool,
-}
-
-impl<W: Write> CsvRecorder<W> {
-    /// A recorder writing to `out` (buffer it), named `trajectory.csv` in
-    /// errors.
-    pub fn new(out: W) -> Self {
-        Self { out, sink: TRAJECTORY_FILE.to_string(), line: Vec::with_capacity(1024), header_written: false }
-    }
-
-    /// Flushes and returns the writer.
-    pub fn finish(mut self) -> Result<W, RecordError> {
-        self.out.flush().map_err(|e| RecordError::new(&self.sink, e))?;
-        Ok(self.out)
-    }
-
-    fn write_header(&mut self, layout: &TrajectoryLayout) -> io::Result<()> {
-        self.header_written = true;
-        writeln!(self.out, "{}", layout.header())
-    }
-
-    fn write_row(&mut self, f: &Frame<'_>) -> io::Result<()> {
-        if !self.header_written {
-            let teams = f.network.map_or(0, |n| n.team_targets.len());
-            let layout = TrajectoryLayout {
-                sensors: f.sensors.len(),
-                routers: f.routers.len(),
-                network: f.network.is_some(),
-                teams,
-            };
-            self.write_header(&layout)?;
-        }
-        let line = &mut self.line;
-        line.clear();
-        push_float(line, f.t);
-        for s in f.sensors {
-            for x in [s.x, s.y, s.theta, s.v, s.a, s.omega, s.eta_t, s.eta_c, s.eta_o] {
-                push_float(line, x);
-            }
-            push_flag(line, s.covered);
-            if f.network.is_some() {
-                push_flag(line, s.connected);
-            }
-        }
-        for r in f.routers {
-            for x in r.position.to_array().into_iter().chain(r.velocity.to_array()).chain(r.input.to_array()) {
-                push_float(line, x);
-            }
-        }
-        push_flag(line, f.connected);
-        if let Some(n) = &f.network {
-            line.extend_from_slice(n.components.to_string().as_bytes());
-            line.push(b',');
-            push_float(line, n.lambda2);
-        }
-        push_float(line, f.reward);
-        let target = f.target.map_or(0, TargetId::number);
-        line.extend_from_slice(target.to_string().as_bytes());
-        for g in f.network.iter().flat_map(|n| n.team_targets) {
-            line.push(b',');
-            line.extend_from_slice(g.map_or(0, TargetId::number).to_string().as_bytes());
-        }
-        line.push(b'\n');
-        self.out.write_all(line)
-    }
-}
-
-/// `x` in the shortest form that reads back to the same double, in ryu's
-/// style (`1e16`, `1e-7`), and a comma. Written with zmij, which finds the
-/// same digits about twice as fast and differs from ryu only in writing a
-/// positive exponent as `e+16` (a test compares the two on millions of
-/// doubles).
-fn push_float(line: &mut Vec<u8>, x: f64) {
-    let mut buf = zmij::Buffer::new();
-    let text = buf.format(x).as_bytes();
-    // Only large magnitudes (1e16 and up) get a positive exponent.
-    match (x.abs() >= 1e15).then(|| text.iter().position(|&c| c == b'+')).flatten() {
-        Some(plus) => {
-            line.extend_from_slice(&text[..plus]);
-            line.extend_from_slice(&text[plus + 1..]);
-        }
-        None => line.extend_from_slice(text),
-    }
-    line.push(b',');
-}
-
-fn push_flag(line: &mut Vec<u8>, b: bool) {
-    line.extend_from_slice(if b { b"1," } else { b"0," });
-}
-
-impl<W: Write> Recorder for CsvRecorder<W> {
-    fn begin(&mut self, layout: &RunLayout) -> Result<(), RecordError> {
-        self.write_header(&layout.trajectory).map_err(|e| RecordError::new(&self.sink, e))
-    }
-
-    fn event(&mut self, _: &Event) -> Result<(), RecordError> {
-        Ok(())
-    }
-
-    fn frame(&mut self, f: &Frame<'_>) -> Result<Flow, RecordError> {
-        self.write_row(f).map_err(|e| RecordError::new(&self.sink, e))?;
-        Ok(Flow::Continue)
-    }
-}
-
 /// Writes `events.jsonl`: one JSON object per line.
 #[derive(Debug)]
 pub struct EventLog<W: Write> {
@@ -731,26 +623,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn floats_are_written_as_ryu_writes_them() {
-        use rand::{RngExt, SeedableRng};
-        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
-        let specials = [0.0, -0.0, 1e-7, 1e16, 1e15, 1e22, 5e-324, f64::MAX, f64::MIN_POSITIVE, 0.1, 23.65, -1.5e300];
-        let random = (0..200_000).map(|i| {
-            if i % 2 == 0 {
-                f64::from_bits(rng.random::<u64>())
-            } else {
-                (rng.random::<f64>() - 0.5) * 10f64.powi(rng.random_range(-12..20))
-            }
-        });
-        let mut ryu = ryu::Buffer::new();
-        for x in specials.into_iter().chain(random).filter(|x| x.is_finite()) {
-            let mut line = Vec::new();
-            push_float(&mut line, x);
-            assert_eq!(std::str::from_utf8(&line).unwrap(), format!("{},", ryu.format_finite(x)), "{x:e}");
-        }
-    }
-
-    #[test]
     fn header_has_the_spec_columns() {
         let h = TrajectoryLayout::paper(2).header();
         let cols: Vec<&str> = h.split(',').collect();
@@ -783,38 +655,5 @@ mod tests {
         let e =
             Event { t: 0.0, kind: EventKind::Collision { sensor: SensorId(1), with: Contact::Sensor(SensorId(2)) } };
         assert_eq!(serde_json::to_string(&e).unwrap(), r#"{"t":0.0,"kind":"collision","sensor":2,"other_sensor":3}"#);
-    }
-
-    #[test]
-    fn csv_floats_round_trip() {
-        let sensors =
-            [SensorFrame { x: 0.1, y: -1e-20, theta: std::f64::consts::PI, covered: true, ..Default::default() }];
-        let frame = Frame {
-            step: 0,
-            t: 0.0,
-            sensors: &sensors,
-            routers: &[RouterFrame {
-                position: DVec3::new(1.0 / 3.0, 0.0, 1.0),
-                velocity: DVec3::ZERO,
-                input: DVec3::ZERO,
-            }],
-            connected: true,
-            reward: 1.5,
-            target: Some(TargetId(0)),
-            min_clearance: None,
-            min_separation: None,
-            last: true,
-            network: None,
-        };
-        let mut rec = CsvRecorder::new(Vec::new());
-        assert_eq!(rec.frame(&frame).unwrap(), Flow::Continue);
-        let text = String::from_utf8(rec.finish().unwrap()).unwrap();
-        let row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
-        assert_eq!(row[1].parse::<f64>().unwrap(), 0.1);
-        assert_eq!(row[2].parse::<f64>().unwrap(), -1e-20);
-        assert_eq!(row[3].parse::<f64>().unwrap(), std::f64::consts::PI);
-        assert_eq!(row[10], "1");
-        assert_eq!(row[11].parse::<f64>().unwrap(), 1.0 / 3.0);
-        assert_eq!(*row.last().unwrap(), "1");
     }
 }

@@ -1,0 +1,607 @@
+//! `trajectory.csv` (docs/model.md §8): the row format, a recorder that
+//! writes rows as they come ([`CsvRecorder`]), and one that hands them to a
+//! thread of its own to format and write while the simulation goes on
+//! ([`CsvThread`]). Both write the same bytes.
+//!
+//! Floats are written in the shortest form that reads back to the same
+//! double (ryu's style); each column remembers its last value and text, so
+//! a value that did not change since the row before (gains, flags, a
+//! router's height) is copied rather than formatted again.
+
+use super::{Event, TrajectoryLayout};
+use super::{Flow, Frame, RecordError, Recorder, RouterFrame, RunLayout, SensorFrame, TRAJECTORY_FILE};
+use crate::environment::TargetId;
+use std::io::{self, Write};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::thread::{Scope, ScopedJoinHandle};
+
+/// The columns of one row that `trajectory.csv` holds.
+#[derive(Debug, Clone, Copy)]
+struct Row<'a> {
+    t: f64,
+    sensors: &'a [SensorFrame],
+    routers: &'a [RouterFrame],
+    connected: bool,
+    /// Components and `lambda2`, in a run with a network.
+    network: Option<(usize, f64)>,
+    /// Per team, its current target (with a network).
+    team_targets: &'a [Option<TargetId>],
+    reward: f64,
+    target: Option<TargetId>,
+}
+
+impl<'a> Row<'a> {
+    fn of(f: &Frame<'a>) -> Self {
+        Row {
+            t: f.t,
+            sensors: f.sensors,
+            routers: f.routers,
+            connected: f.connected,
+            network: f.network.map(|n| (n.components, n.lambda2)),
+            team_targets: f.network.map_or(&[], |n| n.team_targets),
+            reward: f.reward,
+            target: f.target,
+        }
+    }
+
+    fn layout(&self) -> TrajectoryLayout {
+        TrajectoryLayout {
+            sensors: self.sensors.len(),
+            routers: self.routers.len(),
+            network: self.network.is_some(),
+            teams: self.team_targets.len(),
+        }
+    }
+}
+
+/// A float's text with its comma, as the column last wrote it.
+#[derive(Debug, Clone, Copy)]
+struct Text {
+    bits: u64,
+    len: u8,
+    /// The text and comma, then padding (the longest double is 24 bytes).
+    bytes: [u8; 32],
+}
+
+impl Text {
+    /// `x` in the shortest form that reads back to the same double, in
+    /// ryu's style (`1e16`, `1e-7`), and a comma. Formatted with zmij, which
+    /// finds the same digits about twice as fast and differs from ryu only
+    /// in writing a positive exponent as `e+16` (a test compares the two on
+    /// hundreds of thousands of doubles).
+    fn of(x: f64) -> Text {
+        let mut buf = zmij::Buffer::new();
+        let text = buf.format(x).as_bytes();
+        let mut bytes = [0u8; 32];
+        // Only large magnitudes (1e16 and up) get a positive exponent.
+        let len = match (x.abs() >= 1e15).then(|| text.iter().position(|&c| c == b'+')).flatten() {
+            Some(plus) => {
+                bytes[..plus].copy_from_slice(&text[..plus]);
+                bytes[plus..text.len() - 1].copy_from_slice(&text[plus + 1..]);
+                text.len() - 1
+            }
+            None => {
+                copy_short(&mut bytes, text);
+                text.len()
+            }
+        };
+        bytes[len] = b',';
+        Text { bits: x.to_bits(), len: len as u8 + 1, bytes }
+    }
+}
+
+/// Copies `src` (at most 32 bytes) to the start of `dst` with two copies
+/// of a fixed size that may overlap (inlined moves, not a call).
+fn copy_short(dst: &mut [u8; 32], src: &[u8]) {
+    let n = src.len();
+    match n {
+        16..=32 => {
+            dst[..16].copy_from_slice(&src[..16]);
+            dst[n - 16..n].copy_from_slice(&src[n - 16..]);
+        }
+        8..=15 => {
+            dst[..8].copy_from_slice(&src[..8]);
+            dst[n - 8..n].copy_from_slice(&src[n - 8..]);
+        }
+        _ => {
+            for (d, s) in dst.iter_mut().zip(src) {
+                *d = *s;
+            }
+        }
+    }
+}
+
+/// Formats rows, remembering each float column's last text.
+#[derive(Debug, Default)]
+struct RowFormatter {
+    line: Vec<u8>,
+    columns: Vec<Text>,
+    /// The float column being written.
+    column: usize,
+}
+
+impl RowFormatter {
+    fn float(&mut self, x: f64) {
+        match self.columns.get_mut(self.column) {
+            Some(text) if text.bits == x.to_bits() => {}
+            Some(text) => *text = Text::of(x),
+            None => self.columns.push(Text::of(x)),
+        }
+        let text = &self.columns[self.column];
+        // A copy of fixed size (no call for a few bytes), then the padding
+        // cut off.
+        let end = self.line.len() + text.len as usize;
+        self.line.extend_from_slice(&text.bytes);
+        self.line.truncate(end);
+        self.column += 1;
+    }
+
+    fn flag(&mut self, b: bool) {
+        self.line.extend_from_slice(if b { b"1," } else { b"0," });
+    }
+
+    fn number(&mut self, n: usize) {
+        let mut buf = itoa::Buffer::new();
+        self.line.extend_from_slice(buf.format(n).as_bytes());
+    }
+
+    /// The row's line, newline included.
+    fn row(&mut self, r: &Row<'_>) -> &[u8] {
+        self.line.clear();
+        self.column = 0;
+        self.float(r.t);
+        for s in r.sensors {
+            for x in [s.x, s.y, s.theta, s.v, s.a, s.omega, s.eta_t, s.eta_c, s.eta_o] {
+                self.float(x);
+            }
+            self.flag(s.covered);
+            if r.network.is_some() {
+                self.flag(s.connected);
+            }
+        }
+        for router in r.routers {
+            let (p, v, u) = (router.position, router.velocity, router.input);
+            for x in [p.x, p.y, p.z, v.x, v.y, v.z, u.x, u.y, u.z] {
+                self.float(x);
+            }
+        }
+        self.flag(r.connected);
+        if let Some((components, lambda2)) = r.network {
+            self.number(components);
+            self.line.push(b',');
+            self.float(lambda2);
+        }
+        self.float(r.reward);
+        self.number(r.target.map_or(0, TargetId::number));
+        for g in r.team_targets {
+            self.line.push(b',');
+            self.number(g.map_or(0, TargetId::number));
+        }
+        self.line.push(b'\n');
+        &self.line
+    }
+}
+
+/// Writes `trajectory.csv`: header first, then one row per frame; floats in
+/// the shortest form that round-trips (ryu), flags as 0/1.
+#[derive(Debug)]
+pub struct CsvRecorder<W: Write> {
+    out: W,
+    sink: String,
+    rows: RowFormatter,
+    header_written: bool,
+}
+
+impl<W: Write> CsvRecorder<W> {
+    /// A recorder writing to `out` (buffer it), named `trajectory.csv` in
+    /// errors.
+    pub fn new(out: W) -> Self {
+        Self { out, sink: TRAJECTORY_FILE.to_string(), rows: RowFormatter::default(), header_written: false }
+    }
+
+    /// Flushes and returns the writer.
+    pub fn finish(mut self) -> Result<W, RecordError> {
+        self.out.flush().map_err(|e| RecordError::new(&self.sink, e))?;
+        Ok(self.out)
+    }
+
+    fn write_header(&mut self, layout: &TrajectoryLayout) -> io::Result<()> {
+        self.header_written = true;
+        writeln!(self.out, "{}", layout.header())
+    }
+
+    fn write_row(&mut self, r: &Row<'_>) -> io::Result<()> {
+        if !self.header_written {
+            self.write_header(&r.layout())?;
+        }
+        let line = self.rows.row(r);
+        self.out.write_all(line)
+    }
+}
+
+impl<W: Write> Recorder for CsvRecorder<W> {
+    fn begin(&mut self, layout: &RunLayout) -> Result<(), RecordError> {
+        self.write_header(&layout.trajectory).map_err(|e| RecordError::new(&self.sink, e))
+    }
+
+    fn event(&mut self, _: &Event) -> Result<(), RecordError> {
+        Ok(())
+    }
+
+    fn frame(&mut self, f: &Frame<'_>) -> Result<Flow, RecordError> {
+        self.write_row(&Row::of(f)).map_err(|e| RecordError::new(&self.sink, e))?;
+        Ok(Flow::Continue)
+    }
+}
+
+/// A row's own columns in a [`Batch`], and how many of the batch's
+/// sensors, routers and team targets are its.
+#[derive(Debug, Clone, Copy)]
+struct Head {
+    t: f64,
+    connected: bool,
+    network: Option<(usize, f64)>,
+    reward: f64,
+    target: Option<TargetId>,
+    counts: [usize; 3],
+}
+
+/// Rows waiting for the writer thread, in flat vectors.
+#[derive(Debug, Default)]
+struct Batch {
+    /// The header's layout, in the first batch.
+    header: Option<TrajectoryLayout>,
+    heads: Vec<Head>,
+    sensors: Vec<SensorFrame>,
+    routers: Vec<RouterFrame>,
+    team_targets: Vec<Option<TargetId>>,
+}
+
+impl Batch {
+    /// Empties it, keeping its storage.
+    fn clear(&mut self) {
+        self.header = None;
+        self.heads.clear();
+        self.sensors.clear();
+        self.routers.clear();
+        self.team_targets.clear();
+    }
+
+    fn push(&mut self, r: &Row<'_>) {
+        let counts = [r.sensors.len(), r.routers.len(), r.team_targets.len()];
+        if self.heads.capacity() == 0 {
+            // A fresh batch: room for all its rows at once.
+            let rows = BATCH_VALUES / (1 + counts[0] + counts[1]) + 1;
+            self.heads.reserve(rows);
+            self.sensors.reserve(rows * counts[0]);
+            self.routers.reserve(rows * counts[1]);
+            self.team_targets.reserve(rows * counts[2]);
+        }
+        let (t, connected, network, reward, target) = (r.t, r.connected, r.network, r.reward, r.target);
+        self.heads.push(Head { t, connected, network, reward, target, counts });
+        self.sensors.extend_from_slice(r.sensors);
+        self.routers.extend_from_slice(r.routers);
+        self.team_targets.extend_from_slice(r.team_targets);
+    }
+
+    /// How many values it holds (a batch is sent once it holds enough).
+    fn size(&self) -> usize {
+        self.heads.len() + self.sensors.len() + self.routers.len()
+    }
+
+    /// Each row, in order.
+    fn rows(&self) -> impl Iterator<Item = Row<'_>> {
+        let mut at = [0usize; 3];
+        self.heads.iter().map(move |h| {
+            let [s, r, g] = at;
+            let [ls, lr, lg] = h.counts;
+            at = [s + ls, r + lr, g + lg];
+            Row {
+                t: h.t,
+                sensors: &self.sensors[s..s + ls],
+                routers: &self.routers[r..r + lr],
+                connected: h.connected,
+                network: h.network,
+                team_targets: &self.team_targets[g..g + lg],
+                reward: h.reward,
+                target: h.target,
+            }
+        })
+    }
+}
+
+/// About how many values (rows, sensors, routers) a batch holds before it
+/// goes to the writer: large enough that handing it over costs little per
+/// row (about 400 of the paper's rows), small enough that the writer starts
+/// early and a swarm's rows do not pile up in memory (at most four batches
+/// are alive: one filling, one queued, one being written, one spare).
+const BATCH_VALUES: usize = 1 << 11;
+
+/// Writes `trajectory.csv` as [`CsvRecorder`] does, byte for byte, but
+/// formats and writes in a thread of its own (spawned in a
+/// [`std::thread::scope`]), so that the simulation does not wait for
+/// either: rows are copied into batches and handed over.
+///
+/// A write error is reported by the next [`Recorder::frame`] that hands a
+/// batch over, or by [`CsvThread::finish`].
+#[derive(Debug)]
+pub struct CsvThread<'scope> {
+    batch: Batch,
+    /// Whether the header's layout has been queued.
+    header: bool,
+    to_writer: Option<SyncSender<Batch>>,
+    /// Batches the writer has emptied, for reuse (fresh memory for each
+    /// batch would be paged in anew).
+    emptied: Receiver<Batch>,
+    writer: Option<ScopedJoinHandle<'scope, io::Result<()>>>,
+}
+
+impl<'scope> CsvThread<'scope> {
+    /// Starts the writer thread on `out` (buffer it) in `scope`.
+    pub fn spawn<'env, W: Write + Send + 'scope>(scope: &'scope Scope<'scope, 'env>, out: W) -> Self {
+        let (to_writer, batches) = sync_channel(1);
+        let (give_back, emptied) = sync_channel(2);
+        let writer = scope.spawn(move || write_batches(out, batches, give_back));
+        let to_writer = Some(to_writer);
+        CsvThread { batch: Batch::default(), header: false, to_writer, emptied, writer: Some(writer) }
+    }
+
+    /// Hands the last rows over, waits for the writer to write and flush
+    /// them, and reports its error if it had one.
+    pub fn finish(mut self) -> Result<(), RecordError> {
+        self.hand_over()?;
+        self.stop()
+    }
+
+    /// Sends the batch; a closed channel means the writer stopped on an
+    /// error, which it returns.
+    fn hand_over(&mut self) -> Result<(), RecordError> {
+        let next = self.emptied.try_recv().unwrap_or_default();
+        let batch = std::mem::replace(&mut self.batch, next);
+        match &self.to_writer {
+            Some(to) if to.send(batch).is_ok() => Ok(()),
+            _ => self.stop(),
+        }
+    }
+
+    /// Closes the channel and joins the writer.
+    fn stop(&mut self) -> Result<(), RecordError> {
+        self.to_writer = None;
+        let fail = |e: io::Error| RecordError::new(TRAJECTORY_FILE, e);
+        match self.writer.take().map(ScopedJoinHandle::join) {
+            Some(Ok(result)) => result.map_err(fail),
+            Some(Err(panic)) => std::panic::resume_unwind(panic),
+            None => Err(fail(io::Error::other("the trajectory writer has stopped"))),
+        }
+    }
+}
+
+/// The writer thread: each batch's rows, the batch handed back empty, then
+/// a flush.
+fn write_batches<W: Write>(out: W, batches: Receiver<Batch>, give_back: SyncSender<Batch>) -> io::Result<()> {
+    let mut csv = CsvRecorder::new(out);
+    for mut batch in batches {
+        if let Some(layout) = &batch.header {
+            csv.write_header(layout)?;
+        }
+        for row in batch.rows() {
+            csv.write_row(&row)?;
+        }
+        batch.clear();
+        // Nobody waiting for it, or enough spares: dropped.
+        let _ = give_back.try_send(batch);
+    }
+    csv.out.flush()
+}
+
+impl Recorder for CsvThread<'_> {
+    fn begin(&mut self, layout: &RunLayout) -> Result<(), RecordError> {
+        self.batch.header = Some(layout.trajectory);
+        self.header = true;
+        Ok(())
+    }
+
+    fn event(&mut self, _: &Event) -> Result<(), RecordError> {
+        Ok(())
+    }
+
+    fn frame(&mut self, f: &Frame<'_>) -> Result<Flow, RecordError> {
+        let r = Row::of(f);
+        if !self.header {
+            // No `begin`: the first row's layout, as CsvRecorder does.
+            self.batch.header = Some(r.layout());
+            self.header = true;
+        }
+        self.batch.push(&r);
+        if self.batch.size() >= BATCH_VALUES {
+            self.hand_over()?;
+        }
+        Ok(Flow::Continue)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    #[test]
+    fn floats_are_written_as_ryu_writes_them() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+        let specials = [0.0, -0.0, 1e-7, 1e16, 1e15, 1e22, 5e-324, f64::MAX, f64::MIN_POSITIVE, 0.1, 23.65, -1.5e300];
+        let random = (0..200_000).map(|i| {
+            if i % 2 == 0 {
+                f64::from_bits(rng.random::<u64>())
+            } else {
+                (rng.random::<f64>() - 0.5) * 10f64.powi(rng.random_range(-12..20))
+            }
+        });
+        let mut ryu = ryu::Buffer::new();
+        for x in specials.into_iter().chain(random).filter(|x| x.is_finite()) {
+            let text = Text::of(x);
+            let written = std::str::from_utf8(&text.bytes[..text.len as usize]).unwrap();
+            assert_eq!(written, format!("{},", ryu.format_finite(x)), "{x:e}");
+        }
+    }
+
+    /// A row's text written naively: every float formatted by ryu.
+    fn naive(r: &Row<'_>) -> String {
+        let mut ryu = ryu::Buffer::new();
+        let mut f = |x: f64| format!("{},", ryu.format_finite(x));
+        let mut line = f(r.t);
+        for s in r.sensors {
+            for x in [s.x, s.y, s.theta, s.v, s.a, s.omega, s.eta_t, s.eta_c, s.eta_o] {
+                line += &f(x);
+            }
+            line += if s.covered { "1," } else { "0," };
+        }
+        for router in r.routers {
+            for x in
+                router.position.to_array().into_iter().chain(router.velocity.to_array()).chain(router.input.to_array())
+            {
+                line += &f(x);
+            }
+        }
+        line += if r.connected { "1," } else { "0," };
+        line += &f(r.reward);
+        line += &r.target.map_or(0, TargetId::number).to_string();
+        line + "\n"
+    }
+
+    #[test]
+    fn remembered_columns_write_what_formatting_afresh_writes() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
+        // Values that repeat, flip sign (0 and -0 differ), and jump.
+        let pool = [0.0, -0.0, 0.1, 1e16, -1e-7, 23.65, f64::MAX, 5e-324];
+        let draw = |rng: &mut rand_xoshiro::Xoshiro256PlusPlus| {
+            if rng.random::<f64>() < 0.6 { pool[rng.random_range(0..pool.len())] } else { rng.random::<f64>() * 1e3 }
+        };
+        let mut rows = RowFormatter::default();
+        for _ in 0..2000 {
+            let sensors: Vec<SensorFrame> = (0..2)
+                .map(|_| SensorFrame {
+                    x: draw(&mut rng),
+                    y: draw(&mut rng),
+                    theta: draw(&mut rng),
+                    eta_o: draw(&mut rng),
+                    covered: rng.random::<bool>(),
+                    ..Default::default()
+                })
+                .collect();
+            let routers = [RouterFrame {
+                position: DVec3::new(draw(&mut rng), 0.0, draw(&mut rng)),
+                velocity: DVec3::ZERO,
+                input: DVec3::splat(draw(&mut rng)),
+            }];
+            let row = Row {
+                t: draw(&mut rng),
+                sensors: &sensors,
+                routers: &routers,
+                connected: rng.random::<bool>(),
+                network: None,
+                team_targets: &[],
+                reward: draw(&mut rng),
+                target: Some(TargetId(rng.random_range(0..3))),
+            };
+            assert_eq!(std::str::from_utf8(rows.row(&row)).unwrap(), naive(&row));
+        }
+    }
+
+    /// Every row of `scenario`'s run (every `k`-th), through both writers.
+    fn both_writers(scenario: &crate::Scenario, k: usize) -> (Vec<u8>, Vec<u8>) {
+        let mut direct = Vec::new();
+        let mut threaded = Vec::new();
+        std::thread::scope(|scope| {
+            let mut recorders = (
+                super::super::EveryKth::new(CsvRecorder::new(&mut direct), k),
+                super::super::EveryKth::new(CsvThread::spawn(scope, &mut threaded), k),
+            );
+            crate::Simulation::new(scenario).run(&mut recorders).unwrap();
+            recorders.0.inner.finish().unwrap();
+            recorders.1.inner.finish().unwrap();
+        });
+        (direct, threaded)
+    }
+
+    #[test]
+    fn the_writer_thread_writes_the_same_bytes() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+        for (name, k) in [("paper.toml", 1), ("paper.toml", 7), ("relay-chain.toml", 1), ("two-groups.toml", 3)] {
+            let scenario = crate::Scenario::load(&dir.join(name)).unwrap();
+            let (direct, threaded) = both_writers(&scenario, k);
+            assert!(direct.len() > 10_000, "{name}");
+            assert!(direct == threaded, "{name} every {k}: the files differ");
+        }
+    }
+
+    /// A sink that fails once it has taken `left` bytes.
+    struct Failing {
+        left: usize,
+    }
+
+    impl Write for Failing {
+        fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+            if buf.len() > self.left {
+                return Err(io::Error::other("disk full"));
+            }
+            self.left -= buf.len();
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_write_error_stops_the_run_with_its_message() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+        let scenario = crate::Scenario::load(&dir.join("paper.toml")).unwrap();
+        // The file is about 3.4 MB. The error reaches the run at the next
+        // batch handed over, or at finish when the writer is behind.
+        for left in [0, 50_000, 1_000_000, 3_300_000] {
+            let error = std::thread::scope(|scope| {
+                let mut csv = CsvThread::spawn(scope, Failing { left });
+                match crate::Simulation::new(&scenario).run(&mut csv) {
+                    Ok(()) => csv.finish().unwrap_err().to_string(),
+                    Err(e) => e.to_string(),
+                }
+            });
+            assert!(error.contains("disk full") && error.contains(TRAJECTORY_FILE), "{left}: {error}");
+        }
+    }
+
+    #[test]
+    fn csv_floats_round_trip() {
+        let sensors =
+            [SensorFrame { x: 0.1, y: -1e-20, theta: std::f64::consts::PI, covered: true, ..Default::default() }];
+        let frame = Frame {
+            step: 0,
+            t: 0.0,
+            sensors: &sensors,
+            routers: &[RouterFrame {
+                position: DVec3::new(1.0 / 3.0, 0.0, 1.0),
+                velocity: DVec3::ZERO,
+                input: DVec3::ZERO,
+            }],
+            connected: true,
+            reward: 1.5,
+            target: Some(TargetId(0)),
+            min_clearance: None,
+            min_separation: None,
+            last: true,
+            network: None,
+        };
+        let mut rec = CsvRecorder::new(Vec::new());
+        assert_eq!(rec.frame(&frame).unwrap(), Flow::Continue);
+        let text = String::from_utf8(rec.finish().unwrap()).unwrap();
+        let row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+        assert_eq!(row[1].parse::<f64>().unwrap(), 0.1);
+        assert_eq!(row[2].parse::<f64>().unwrap(), -1e-20);
+        assert_eq!(row[3].parse::<f64>().unwrap(), std::f64::consts::PI);
+        assert_eq!(row[10], "1");
+        assert_eq!(row[11].parse::<f64>().unwrap(), 1.0 / 3.0);
+        assert_eq!(*row.last().unwrap(), "1");
+    }
+}
