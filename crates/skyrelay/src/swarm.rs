@@ -57,9 +57,13 @@ struct Grid {
     inv_cell: f64,
     nx: usize,
     ny: usize,
+    /// `(nx - 1, ny - 1)`, the last cell's coordinates.
+    last_cell: DVec2,
     /// Offsets of each cell's items in `items` (`nx ny + 1` of them).
     start: Vec<u32>,
     items: Vec<u32>,
+    /// Scratch: each point's cell while building.
+    cell_of: Vec<u32>,
 }
 
 impl Grid {
@@ -77,11 +81,18 @@ impl Grid {
         (self.cell, self.inv_cell) = (side, 1.0 / side);
         self.nx = ((extent.x / side) as usize + 1).max(1);
         self.ny = ((extent.y / side) as usize + 1).max(1);
+        self.last_cell = DVec2::new((self.nx - 1) as f64, (self.ny - 1) as f64);
         let cells = self.nx * self.ny;
+        // A counting sort: counts, their running sums (each cell's end),
+        // then the points placed from the back, last point first, so that
+        // each cell's items come out ascending and its end moves to its
+        // start.
         self.start.clear();
         self.start.resize(cells + 1, 0);
-        for p in points.clone() {
+        self.cell_of.clear();
+        for p in points {
             let c = self.index(p);
+            self.cell_of.push(c as u32);
             self.start[c + 1] += 1;
         }
         for c in 0..cells {
@@ -89,12 +100,14 @@ impl Grid {
         }
         self.items.clear();
         self.items.resize(n, 0);
-        let mut fill: Vec<u32> = self.start[..cells].to_vec();
-        for (i, p) in points.enumerate() {
-            let c = self.index(p);
-            self.items[fill[c] as usize] = i as u32;
-            fill[c] += 1;
+        for (i, &c) in self.cell_of.iter().enumerate().rev() {
+            let slot = &mut self.start[c as usize + 1];
+            *slot -= 1;
+            self.items[*slot as usize] = i as u32;
         }
+        // Now start[c + 1] is cell c's start: shift down, the end last.
+        self.start.copy_within(1.., 0);
+        self.start[cells] = n as u32;
     }
 
     /// `p` in cell units from the origin.
@@ -107,8 +120,10 @@ impl Grid {
     }
 
     fn coords_scaled(&self, q: DVec2) -> (usize, usize) {
-        let clamp = |v: f64, n: usize| if v <= 0.0 { 0 } else { (v as usize).min(n - 1) };
-        (clamp(q.x, self.nx), clamp(q.y, self.ny))
+        // Clamped in floating point first: the conversion of a value known
+        // to fit is one instruction (a NaN goes to cell 0, as `as` takes it).
+        let c = q.max(DVec2::ZERO).min(self.last_cell);
+        (c.x as u32 as usize, c.y as u32 as usize)
     }
 
     fn index(&self, p: DVec2) -> usize {
@@ -198,8 +213,18 @@ impl ObstacleGrid {
         let cell = typical.max((extent.x * extent.y / budget).sqrt()).max(extent.max_element() / budget);
         let (nx, ny) = ((extent.x / cell) as usize + 1, (extent.y / cell) as usize + 1);
         let inv_cell = 1.0 / cell;
-        let mut g =
-            Grid { origin: lo, top: hi, cell, inv_cell, nx, ny, start: vec![0; nx * ny + 1], items: Vec::new() };
+        let mut g = Grid {
+            origin: lo,
+            top: hi,
+            cell,
+            inv_cell,
+            nx,
+            ny,
+            last_cell: DVec2::new((nx - 1) as f64, (ny - 1) as f64),
+            start: vec![0; nx * ny + 1],
+            items: Vec::new(),
+            cell_of: Vec::new(),
+        };
         // Two passes over each box's cells: count, then fill (obstacles in
         // index order, so each cell's list is ascending).
         for fill_pass in [false, true] {
@@ -668,7 +693,7 @@ impl Swarm {
             // The closest pair is no farther apart than the last row's
             // closest pair is now: every pair within that distance is in
             // neighbouring cells of a grid of that cell size (the fine grid
-            // when its cells are not much smaller).
+            // when its cells are at least that large).
             let (a, b) = self.closest;
             let bound = if a < n && b < n && a != b {
                 sensors[a].position.distance(sensors[b].position)
@@ -677,7 +702,7 @@ impl Swarm {
             };
             let u = bound.min(sep);
             if u.is_finite() {
-                let grid = if u <= 2.0 * self.fine.cell {
+                let grid = if u <= self.fine.cell {
                     &self.fine
                 } else {
                     self.pairs.build(sensors.iter().map(|s| s.position), n, u);
