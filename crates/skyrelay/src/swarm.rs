@@ -137,10 +137,24 @@ impl Grid {
     /// `(r - 1)` cells, and at least `offset`, from `p` (`offset`: how far
     /// `p` is outside the grid), provided `distance` never undercuts the
     /// distance to the item's cells.
-    fn ring_search(&self, p: DVec2, offset: f64, mut best: f64, mut distance: impl FnMut(usize) -> f64) -> f64 {
+    fn ring_search(&self, p: DVec2, offset: f64, best: f64, distance: impl FnMut(usize) -> f64) -> f64 {
+        self.ring_search_beyond(p, offset, best, 0.0, distance)
+    }
+
+    /// [`Grid::ring_search`], going on until the next ring is at least
+    /// `best + slack` away: every item within `slack` of the best is then
+    /// visited.
+    fn ring_search_beyond(
+        &self,
+        p: DVec2,
+        offset: f64,
+        mut best: f64,
+        slack: f64,
+        mut distance: impl FnMut(usize) -> f64,
+    ) -> f64 {
         let (cx, cy) = self.coords(p);
         for r in 0..=self.nx.max(self.ny) {
-            if r > 0 && offset.max((r - 1) as f64 * self.cell) >= best {
+            if r > 0 && offset.max((r - 1) as f64 * self.cell) >= best + slack {
                 break;
             }
             let (x0, x1) = (cx.saturating_sub(r), (cx + r).min(self.nx - 1));
@@ -278,32 +292,15 @@ impl ObstacleGrid {
         if g.items.is_empty() {
             return f64::INFINITY;
         }
-        let offset = self.outside(p);
-        let (cx, cy) = g.coords(p);
-        let mut best = f64::INFINITY;
-        for r in 0..=g.nx.max(g.ny) {
-            let ring = offset.max(r.saturating_sub(1) as f64 * g.cell);
-            if r > 0 && ring >= best + slack {
-                break;
+        let mut seen = f64::INFINITY;
+        let best = g.ring_search_beyond(p, self.outside(p), f64::INFINITY, slack, |k| {
+            let d = repellers[k].shape.proximity(p).distance;
+            seen = seen.min(d);
+            if d <= seen + slack {
+                list.push((k as u32, d));
             }
-            let (x0, x1) = (cx.saturating_sub(r), (cx + r).min(g.nx - 1));
-            let (y0, y1) = (cy.saturating_sub(r), (cy + r).min(g.ny - 1));
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    if x.abs_diff(cx) != r && y.abs_diff(cy) != r {
-                        continue;
-                    }
-                    let c = y * g.nx + x;
-                    for &k in &g.items[g.start[c] as usize..g.start[c + 1] as usize] {
-                        let d = repellers[k as usize].shape.proximity(p).distance;
-                        best = best.min(d);
-                        if d <= best + slack {
-                            list.push((k, d));
-                        }
-                    }
-                }
-            }
-        }
+            d
+        });
         // Those pushed before a nearer one was found, and the repeats (an
         // obstacle is binned in every cell its inflated box meets).
         list.retain(|&(_, d)| d <= best + slack);
