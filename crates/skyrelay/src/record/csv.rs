@@ -249,7 +249,7 @@ struct Head {
 /// Rows waiting for the writer thread, in flat vectors.
 #[derive(Debug, Default)]
 struct Batch {
-    /// The header's layout, in the first batch.
+    /// The header's layout, in the first batch after `begin`.
     header: Option<TrajectoryLayout>,
     heads: Vec<Head>,
     sensors: Vec<SensorFrame>,
@@ -327,8 +327,6 @@ const BATCH_VALUES: usize = 1 << 11;
 #[derive(Debug)]
 pub struct CsvThread<'scope> {
     batch: Batch,
-    /// Whether the header's layout has been queued.
-    header: bool,
     to_writer: Option<SyncSender<Batch>>,
     /// Batches the writer has emptied, for reuse (fresh memory for each
     /// batch would be paged in anew).
@@ -343,7 +341,7 @@ impl<'scope> CsvThread<'scope> {
         let (give_back, emptied) = sync_channel(2);
         let writer = scope.spawn(move || write_batches(out, batches, give_back));
         let to_writer = Some(to_writer);
-        CsvThread { batch: Batch::default(), header: false, to_writer, emptied, writer: Some(writer) }
+        CsvThread { batch: Batch::default(), to_writer, emptied, writer: Some(writer) }
     }
 
     /// Hands the last rows over, waits for the writer to write and flush
@@ -397,7 +395,6 @@ fn write_batches<W: Write>(out: W, batches: Receiver<Batch>, give_back: SyncSend
 impl Recorder for CsvThread<'_> {
     fn begin(&mut self, layout: &RunLayout) -> Result<(), RecordError> {
         self.batch.header = Some(layout.trajectory);
-        self.header = true;
         Ok(())
     }
 
@@ -406,13 +403,9 @@ impl Recorder for CsvThread<'_> {
     }
 
     fn frame(&mut self, f: &Frame<'_>) -> Result<Flow, RecordError> {
-        let r = Row::of(f);
-        if !self.header {
-            // No `begin`: the first row's layout, as CsvRecorder does.
-            self.batch.header = Some(r.layout());
-            self.header = true;
-        }
-        self.batch.push(&r);
+        // Without `begin`, the writer's CsvRecorder writes the header from
+        // the first row's layout.
+        self.batch.push(&Row::of(f));
         if self.batch.size() >= BATCH_VALUES {
             self.hand_over()?;
         }
@@ -570,6 +563,36 @@ mod tests {
             });
             assert!(error.contains("disk full") && error.contains(TRAJECTORY_FILE), "{left}: {error}");
         }
+    }
+
+    #[test]
+    fn without_begin_both_writers_take_the_header_from_the_first_row() {
+        let sensors = [SensorFrame { x: 0.5, covered: true, ..Default::default() }; 2];
+        let routers = [RouterFrame { position: DVec3::Z, velocity: DVec3::ZERO, input: DVec3::ZERO }];
+        let frame = Frame {
+            step: 0,
+            t: 0.0,
+            sensors: &sensors,
+            routers: &routers,
+            connected: true,
+            reward: 1.0,
+            target: None,
+            min_clearance: None,
+            min_separation: None,
+            last: true,
+            network: None,
+        };
+        let mut direct = CsvRecorder::new(Vec::new());
+        assert_eq!(direct.frame(&frame).unwrap(), Flow::Continue);
+        let direct = direct.finish().unwrap();
+        let mut threaded = Vec::new();
+        std::thread::scope(|scope| {
+            let mut csv = CsvThread::spawn(scope, &mut threaded);
+            assert_eq!(csv.frame(&frame).unwrap(), Flow::Continue);
+            csv.finish().unwrap();
+        });
+        assert!(direct.starts_with(TrajectoryLayout::paper(2).header().as_bytes()));
+        assert_eq!(direct, threaded);
     }
 
     #[test]
