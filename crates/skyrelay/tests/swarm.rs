@@ -6,7 +6,7 @@
 use glam::DVec2;
 use proptest::prelude::*;
 use skyrelay::agent::MobileSensor;
-use skyrelay::environment::{Prism, Workspace, repellers};
+use skyrelay::environment::{Prism, Repeller, Workspace, repellers};
 use skyrelay::geometry::{OrientedBox, Shape};
 use skyrelay::sensor::{SensorContext, SensorParams, sensor_control};
 use skyrelay::swarm::Swarm;
@@ -29,6 +29,20 @@ fn obstacles(specs: &[(f64, f64, f64, u8)]) -> Vec<Prism> {
         .collect()
 }
 
+/// The repellers of `obstacles` in the workspace `[-half, half]^2` (2 m
+/// high), with or without its walls.
+fn field(obstacles: &[Prism], half: f64, walls: bool) -> Vec<Repeller> {
+    let (min, max) = (glam::DVec3::new(-half, -half, 0.0), glam::DVec3::new(half, half, 2.0));
+    repellers(obstacles, &Workspace { min, max, walls })
+}
+
+/// The paper's sensors among `reps`, a coverage radius `delta_r`, toward
+/// one target.
+fn context<'a>(params: &'a SensorParams, reps: &'a [Repeller], delta_r: f64) -> SensorContext<'a> {
+    let target = Some([DVec2::new(5.0, 5.0), DVec2::new(5.2, 5.2)]);
+    SensorContext { params, coverage_radius: delta_r, target, guided: None, repellers: reps, dt: 0.01 }
+}
+
 /// Checks every sensor of `sensors` in the field of `obstacles`.
 fn agree(sensors: &[MobileSensor], obstacles: &[Prism], delta_r: f64, walls: bool) -> Result<(), TestCaseError> {
     agree_in(sensors, obstacles, delta_r, walls, 30.0)
@@ -42,18 +56,9 @@ fn agree_in(
     walls: bool,
     half: f64,
 ) -> Result<(), TestCaseError> {
-    let workspace =
-        Workspace { min: glam::DVec3::new(-half, -half, 0.0), max: glam::DVec3::new(half, half, 2.0), walls };
-    let reps = repellers(obstacles, &workspace);
+    let reps = field(obstacles, half, walls);
     let params = SensorParams::PAPER;
-    let cx = SensorContext {
-        params: &params,
-        coverage_radius: delta_r,
-        target: Some([DVec2::new(5.0, 5.0), DVec2::new(5.2, 5.2)]),
-        guided: None,
-        repellers: &reps,
-        dt: 0.01,
-    };
+    let cx = context(&params, &reps, delta_r);
     let body = params.body_radius;
     let mut swarm = Swarm::default();
     let fast = swarm.step(sensors, &cx, body, None).to_vec();
@@ -112,7 +117,7 @@ proptest! {
 
 /// The direct loops' row minima of sensor-repeller and sensor-sensor
 /// distances.
-fn direct_minima(sensors: &[MobileSensor], reps: &[skyrelay::environment::Repeller]) -> (f64, f64) {
+fn direct_minima(sensors: &[MobileSensor], reps: &[Repeller]) -> (f64, f64) {
     let mut rep = f64::INFINITY;
     let mut sep = f64::INFINITY;
     for (i, s) in sensors.iter().enumerate() {
@@ -144,19 +149,9 @@ proptest! {
     ) {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
-        let workspace =
-            Workspace { min: glam::DVec3::new(-half, -half, 0.0), max: glam::DVec3::new(half, half, 2.0), walls: true };
-        let obstacles = obstacles(&obs);
-        let reps = repellers(&obstacles, &workspace);
+        let reps = field(&obstacles(&obs), half, true);
         let params = SensorParams::PAPER;
-        let cx = SensorContext {
-            params: &params,
-            coverage_radius: 1.0,
-            target: Some([DVec2::new(5.0, 5.0), DVec2::new(5.2, 5.2)]),
-            guided: None,
-            repellers: &reps,
-            dt: 0.01,
-        };
+        let cx = context(&params, &reps, 1.0);
         let mut sensors = team(&points);
         let mut swarm = Swarm::default();
         for row in 0..40 {
@@ -188,18 +183,9 @@ proptest! {
 fn a_list_gone_stale_is_searched_again() {
     // At 3.0 m and 3.4 m: the first search lists the first alone (slack
     // d_obj = 0.3 m); 0.3 m later the second is nearer (3.1 vs 3.3 m).
-    let obstacles = obstacles(&[(3.1, 0.0, 0.1, 0), (-3.5, 0.0, 0.1, 0)]);
-    let workspace = Workspace { min: glam::DVec3::splat(-30.0), max: glam::DVec3::splat(30.0), walls: false };
-    let reps = repellers(&obstacles, &workspace);
+    let reps = field(&obstacles(&[(3.1, 0.0, 0.1, 0), (-3.5, 0.0, 0.1, 0)]), 30.0, false);
     let params = SensorParams::PAPER;
-    let cx = SensorContext {
-        params: &params,
-        coverage_radius: 1.0,
-        target: Some([DVec2::new(5.0, 5.0), DVec2::new(5.2, 5.2)]),
-        guided: None,
-        repellers: &reps,
-        dt: 0.01,
-    };
+    let cx = context(&params, &reps, 1.0);
     let mut sensors = team(&[(0.0, 0.0, 0.0), (0.0, 9.0, 0.0)]);
     let mut swarm = Swarm::default();
     for row in 0..4 {
