@@ -256,3 +256,44 @@ fn guidance_keys_are_written_back_only_when_used_and_read_back_exactly() {
     assert!(text.contains("guidance = \"roadmap\"") && text.contains("lookahead = 0.7"), "{text}");
     assert_eq!(Scenario::from_toml(&text, Path::new("g.toml")).unwrap(), s);
 }
+
+/// `trap-passage.toml` with its passage (y from 0.8 to 1.6 m, through a
+/// wall 0.3 m thick) narrowed to `width` (m) about its middle.
+fn narrowed_passage(width: f64) -> Scenario {
+    let text = std::fs::read_to_string(shipped("trap-passage.toml")).unwrap();
+    let (lo, hi) = (1.2 - width / 2.0, 1.2 + width / 2.0);
+    let lower = format!("center = [0.0, {}]\nsize = [0.3, {}]", (lo - 2.5) / 2.0, lo + 2.5);
+    let upper = format!("center = [0.0, {}]\nsize = [0.3, {}]", (hi + 2.5) / 2.0, 2.5 - hi);
+    let text = text
+        .replace("center = [0.0, -0.85]\nsize = [0.3, 3.3]", &lower)
+        .replace("center = [0.0, 2.05]\nsize = [0.3, 0.9]", &upper);
+    assert_ne!(text, std::fs::read_to_string(shipped("trap-passage.toml")).unwrap());
+    guided(Scenario::from_toml(&text, Path::new("narrow.toml")).unwrap())
+}
+
+#[test]
+fn a_passage_narrower_than_twice_d_obj_is_passed_by_pushing_the_held_sensors() {
+    // 0.4 m: below 2 d_obj = 0.6 m, so eq. (12)'s barrier at the entrance
+    // holds a sensor against the carrot's own pull (beta_1 (d_sens +
+    // lookahead) = 0.44, boosted at most 4x); the held sensors' growing pull
+    // takes them through.
+    let s = narrowed_passage(0.4);
+    let mut sim = Simulation::new(&s);
+    let mut rec = MemoryRecorder::with_capacity(16, s.sensor_starts.len());
+    let (mut most, mut farthest): (f64, f64) = (1.0, 0.0);
+    while sim.step(&mut rec).unwrap() == StepStatus::Running {
+        let guide = sim.guide().unwrap();
+        most = guide.pushes().iter().fold(most, |m, &p| m.max(p));
+        for (point, sensor) in guide.points().iter().zip(&sim.world().sensors) {
+            farthest = farthest.max(point[0].distance(sensor.position));
+        }
+    }
+    let (summary, _) = Simulation::new(&s).summarize().unwrap();
+    assert!(summary.mission_complete, "the team passes the 0.4 m passage");
+    assert_eq!(summary.collisions, 0);
+    assert!(most > 4.0, "a sensor was held and pushed: at most {most}x");
+    // The pushed points stay within 169.36 m (the pull at beta_1 equals
+    // eq. (12)'s repulsion at the 0.11 m clearance with beta_3), give or
+    // take the step's move since they were placed.
+    assert!(farthest > 6.0 && farthest < 169.37 + 0.1, "pushed points up to {farthest} m away");
+}

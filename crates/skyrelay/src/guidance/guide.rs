@@ -1,6 +1,7 @@
 //! The guide of a run: which point stands in for the current target in eq.
 //! (8), updated every [`RoadmapParams::update_period`] (docs/guidance.md,
-//! "The carrot").
+//! "The carrot"), with the pull of a sensor held at a passage's entrance
+//! grown each step ("Held sensors").
 
 use super::field::NavField;
 use super::map::{Cell, ClearanceMap};
@@ -21,6 +22,26 @@ pub const MAX_BOOST: f64 = 4.0;
 
 /// The cost multiplier of the cells a replan penalises.
 pub const REPLAN_PENALTY: f64 = 25.0;
+
+/// A sensor pursuing a carrot that stays within this distance (m) of
+/// where it was for [`HOLD_TIME`], within `d_obj` of an obstacle and with
+/// no teammate within `d_col` ahead of it, is held (by eq. (12)'s barrier
+/// at a passage's entrance: it circles there, the unicycle law turning it
+/// to and fro): its pull grows.
+pub const HOLD_RADIUS: f64 = 0.1;
+
+/// How long (s) a sensor must stay within [`HOLD_RADIUS`] before its pull
+/// grows (a sensor starting from rest soon leaves it). Each step its pull
+/// halves back toward the carrot's own once for leaving, and once for being
+/// faster than [`FREE_SPEED`].
+pub const HOLD_TIME: f64 = 1.0;
+
+/// A sensor faster than this (m/s) is not held: its pull halves each step
+/// (a pushed sensor that breaks through must not be flung on).
+pub const FREE_SPEED: f64 = 0.2;
+
+/// The time (s) in which a held sensor's pull doubles.
+pub const PUSH_DOUBLING: f64 = 0.1;
 
 /// Where a sensor's eq. (8) points this update.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -62,7 +83,24 @@ pub struct Guide {
     /// Per-cell cost multipliers from replans of the current target.
     penalties: Vec<f64>,
     /// What stands in for the target, per sensor, until the next update.
+    base: Vec<[DVec2; 2]>,
+    /// The same with each held sensor's pull multiplied: this step's.
     points: Vec<[DVec2; 2]>,
+    /// Per sensor, the multiplier of its carrot's pull (1 unless held).
+    push: Vec<f64>,
+    /// Per sensor, where it was when it last moved [`HOLD_RADIUS`] on, and
+    /// the steps since.
+    anchors: Vec<(DVec2, usize)>,
+    /// Steps held before the push grows.
+    hold_steps: usize,
+    /// The push's growth per step while held.
+    growth: f64,
+    /// The farthest (m) a pushed point may be from its sensor: the pull at
+    /// the largest gain then stays below eq. (12)'s repulsion at the
+    /// clearance with the smallest.
+    max_pull: f64,
+    /// `d_col` (m).
+    collision: f64,
     /// How each sensor pursues it.
     pursuits: Vec<Pursuit>,
     last_update: Option<usize>,
@@ -99,7 +137,14 @@ impl Guide {
             period,
             target: None,
             field: None,
+            base: Vec::with_capacity(n),
             points: Vec::with_capacity(n),
+            push: vec![1.0; n],
+            anchors: scenario.sensor_starts.iter().map(|s| (s.position, 0)).collect(),
+            hold_steps: (HOLD_TIME / scenario.dt).round() as usize,
+            growth: (scenario.dt / PUSH_DOUBLING).exp2(),
+            max_pull: max_pull(s.beta, clearance, s.obstacle_distance),
+            collision: s.collision_distance,
             pursuits: Vec::with_capacity(n),
             last_update: None,
             best: f64::INFINITY,
@@ -123,6 +168,12 @@ impl Guide {
     /// How each sensor pursued the target at the last update.
     pub fn pursuits(&self) -> &[Pursuit] {
         &self.pursuits
+    }
+
+    /// Per sensor, the multiplier of its carrot's pull this step (1 unless
+    /// it is held; docs/guidance.md, "Held sensors").
+    pub fn pushes(&self) -> &[f64] {
+        &self.push
     }
 
     /// Plans to target `j`: the field keeping the clearance, with the
@@ -157,9 +208,10 @@ impl Guide {
     ///   team's path is in view of the team (and when no path is known:
     ///   the paper's field);
     /// - else the team's carrot, twice, for a sensor that sees its aim;
-    /// - else the sensor's own carrot on its own path.
+    /// - else the sensor's own carrot on its own path;
     ///
-    /// Read them with [`Guide::points`].
+    /// and each step a held sensor's carrot moved out along its line
+    /// ([`HOLD_RADIUS`]). Read them with [`Guide::points`].
     pub fn advance(
         &mut self,
         k: usize,
@@ -180,6 +232,49 @@ impl Guide {
             self.last_update = Some(k);
             self.update(t, sensors, targets, j);
         }
+        self.push_held(sensors);
+    }
+
+    /// This step's points: each sensor's update point, its pull toward a
+    /// carrot multiplied while it is held (docs/guidance.md, "Held
+    /// sensors"). A point the target's own stays as it is.
+    fn push_held(&mut self, sensors: &[MobileSensor]) {
+        self.points.clear();
+        for (i, s) in sensors.iter().enumerate() {
+            let base = self.base[i];
+            if self.pursuits[i] == Pursuit::Target {
+                self.push[i] = 1.0;
+                self.anchors[i] = (s.position, 0);
+                self.points.push(base);
+                continue;
+            }
+            let p = s.position;
+            let to = base[0] - p;
+            let anchor = &mut self.anchors[i];
+            let left = p.distance(anchor.0) > HOLD_RADIUS;
+            if left {
+                *anchor = (p, 0);
+            } else {
+                anchor.1 += 1;
+            }
+            // Halved for each: having moved on, and moving fast.
+            let halvings = i32::from(left) + i32::from(s.speed.abs() > FREE_SPEED);
+            self.push[i] = (self.push[i] * 0.5f64.powi(halvings)).max(1.0);
+            if anchor.1 > self.hold_steps && to != DVec2::ZERO && self.map.lower_bound(p) < self.prefer {
+                // A teammate close ahead holds it, not an obstacle: pushing
+                // would press the two together.
+                let blocked = sensors.iter().any(|o| {
+                    let d = o.position - p;
+                    d != DVec2::ZERO && d.length() <= self.collision && d.dot(to) > 0.0
+                });
+                if !blocked {
+                    let cap = (self.max_pull / to.length()).max(1.0);
+                    self.push[i] = (self.push[i] * self.growth).min(cap);
+                }
+            }
+            let push = self.push[i];
+            self.points.push(if push == 1.0 { base } else { [p + to * push; 2] });
+        }
     }
 
     /// Each sensor's stand-in for the target's `o1, o2` since the last
@@ -190,12 +285,12 @@ impl Guide {
 
     fn update(&mut self, t: f64, sensors: &[MobileSensor], targets: &[Target], j: TargetId) {
         let own = targets[j.0].points;
-        self.points.clear();
+        self.base.clear();
         self.pursuits.clear();
         let centroid = sensors.iter().map(|s| s.position).sum::<DVec2>() / sensors.len() as f64;
         let Some(cell) = self.reference(centroid) else {
             // No path from here at this clearance: the paper's field.
-            self.points.resize(sensors.len(), own);
+            self.base.resize(sensors.len(), own);
             self.pursuits.resize(sensors.len(), Pursuit::Target);
             self.log.updates.push(GuideUpdate { t, target: j, carrot: None, replanned: false, own: 0 });
             return;
@@ -244,7 +339,7 @@ impl Guide {
                 }
             };
             self.pursuits.push(pursuit);
-            self.points.push(points);
+            self.base.push(points);
         }
         let carrot = team.map(|c| c.point);
         self.log.updates.push(GuideUpdate { t, target: j, carrot, replanned, own: detached });
@@ -337,5 +432,36 @@ impl Guide {
                 self.penalties[c] *= REPLAN_PENALTY;
             }
         }
+    }
+}
+
+/// The farthest (m) a held sensor's pushed point may be from it: eq. (8)'s
+/// pull at the largest gain, `beta_1 D`, equals eq. (12)'s repulsion at the
+/// clearance `c` with the smallest, `beta_3 (1/c - 1/d_obj) / c^2`. A
+/// passage the planner takes keeps `c` on both sides, so the pull can
+/// overcome its entrance, yet not press the sensor closer than `c` to a
+/// single face. Zero when `c >= d_obj` (no barrier to overcome).
+fn max_pull(beta: [f64; 3], clearance: f64, d_obj: f64) -> f64 {
+    let c = clearance;
+    (beta[2] / beta[0] * (1.0 / c - 1.0 / d_obj) / (c * c)).max(0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pushed_pull_stops_at_the_repulsion_at_the_clearance() {
+        // The paper's gains, c = 0.11 m, d_obj = 0.3 m:
+        // (1/0.11 - 1/0.3) / 0.11^2 = 5.757576 / 0.0121 = 475.8327;
+        // times 0.105 / 0.295: 169.3641 m.
+        let d = max_pull([0.295, 0.125, 0.105], 0.11, 0.3);
+        assert!((d - 169.3641).abs() < 1e-3, "{d}");
+        // At that distance beta_1 D equals beta_3's repulsion at c.
+        let repulsion = 0.105 * (1.0 / 0.11 - 1.0 / 0.3) / (0.11 * 0.11);
+        assert!((0.295 * d - repulsion).abs() < 1e-9);
+        // No barrier within the clearance: nothing to push through.
+        assert_eq!(max_pull([0.295, 0.125, 0.105], 0.3, 0.3), 0.0);
+        assert_eq!(max_pull([0.295, 0.125, 0.105], 0.4, 0.3), 0.0);
     }
 }
