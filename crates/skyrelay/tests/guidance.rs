@@ -297,3 +297,25 @@ fn a_passage_narrower_than_twice_d_obj_is_passed_by_pushing_the_held_sensors() {
     // take the step's move since they were placed.
     assert!(farthest > 6.0 && farthest < 169.37 + 0.1, "pushed points up to {farthest} m away");
 }
+
+#[test]
+fn a_group_needs_to_reach_only_its_own_targets() {
+    // two-groups with a wall across the middle: each group's sensors and
+    // targets on their own side.
+    let text = std::fs::read_to_string(shipped("two-groups.toml")).unwrap();
+    let wall = "[[obstacle]]\nshape = \"box\"\ncenter = [0.0, 0.0]\nsize = [0.1, 4.0]\nheight = 0.5\n\n[[target]]";
+    let divided = text.replacen("[[target]]", wall, 1);
+    let s = Scenario::from_toml(&divided, Path::new("divided.toml")).unwrap();
+    assert_eq!(s.obstacles.len(), 3);
+    assert_eq!(skyrelay::guidance::reachability(&s), vec![], "each group reaches its own targets");
+    // Without the groups every sensor must reach every target: the other
+    // side's three sensors cannot.
+    let one_team = divided.replace("group = \"east\"\n", "").replace("group = \"west\"\n", "");
+    let s = Scenario::from_toml(&one_team, Path::new("one-team.toml")).unwrap();
+    let reach = skyrelay::guidance::reachability(&s);
+    assert_eq!(reach.len(), 4, "{reach:?}");
+    for r in &reach {
+        assert_eq!(r.unreachable.len(), 3, "{r:?}");
+        assert!(r.blocks_mission(&s));
+    }
+}

@@ -12,7 +12,9 @@ use crate::scenario::{Override, Scenario, ScenarioError};
 use crate::sensor::AdvanceRule;
 use glam::DVec2;
 
-/// One target that not every sensor is known to reach.
+/// One target that not every sensor of its team (docs/network.md,
+/// "Groups": a group's sensors pursue only the group's targets) is known to
+/// reach.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TargetReach {
     /// The target.
@@ -24,13 +26,17 @@ pub struct TargetReach {
 }
 
 impl TargetReach {
-    /// Whether the mission cannot complete: a sensor is proven unable to
-    /// reach the target under `advance = "all"`, every sensor under
-    /// `"any"`.
+    /// Whether the mission cannot complete: a sensor of the target's team
+    /// is proven unable to reach it under `advance = "all"`, every sensor
+    /// of the team under `"any"`.
     pub fn blocks_mission(&self, scenario: &Scenario) -> bool {
         match scenario.sensors.advance {
             AdvanceRule::All => !self.unreachable.is_empty(),
-            AdvanceRule::Any => self.unreachable.len() == scenario.sensor_starts.len(),
+            AdvanceRule::Any => {
+                let teams = scenario.teams();
+                let team = teams.targets[self.target.0];
+                self.unreachable.len() == teams.sensors.iter().filter(|&&g| g == team).count()
+            }
         }
     }
 
@@ -108,9 +114,11 @@ fn cells_near(map: &ClearanceMap, p: DVec2, radius: f64) -> Vec<Cell> {
     out
 }
 
-/// The targets of `scenario` some sensor may not reach with the guidance
-/// clearance ([`crate::sensor::SensorParams::guidance_clearance`]), in
-/// target order; empty when every sensor is proven to reach every target.
+/// The targets of `scenario` some sensor of their team may not reach with
+/// the guidance clearance
+/// ([`crate::sensor::SensorParams::guidance_clearance`]), in target order;
+/// empty when every sensor is proven to reach every target of its team
+/// (every target, without groups).
 ///
 /// A sensor reaches a target when a path keeping the clearance joins a
 /// point within twice the clearance of its start (where it may begin
@@ -143,6 +151,7 @@ pub fn reachability(scenario: &Scenario) -> Vec<TargetReach> {
         })
         .collect();
     let meets = |a: &[u32], b: &[u32]| a.iter().any(|l| b.binary_search(l).is_ok());
+    let teams = scenario.teams();
     let mut out = Vec::new();
     for (j, target) in scenario.targets.iter().enumerate() {
         let [o1, o2] = target.points;
@@ -153,7 +162,7 @@ pub fn reachability(scenario: &Scenario) -> Vec<TargetReach> {
         let maybe_goal = labels(&mut near_goal.iter().copied().filter(|&c| reach(map.centre(c)) < d + hd), &maybe);
         let mut report = TargetReach { target: TargetId(j), unreachable: Vec::new(), undecided: Vec::new() };
         for (i, (sure_start, maybe_start)) in starts.iter().enumerate() {
-            if meets(sure_start, &sure_goal) {
+            if teams.sensors[i] != teams.targets[j] || meets(sure_start, &sure_goal) {
                 continue;
             }
             if meets(maybe_start, &maybe_goal) {
