@@ -256,38 +256,44 @@
     if (line.material.isLineDashedMaterial) line.computeLineDistances();
   }
 
-  // Roadmap guidance: the path planned last and the carrot, when recorded.
+  // Roadmap guidance: per team, the path planned last and the carrot,
+  // when recorded.
   const guidance = run.guidance || null;
-  let guidePath = null, carrot = null;
+  const guides = [];
   if (guidance) {
     const most = Math.max(2, ...guidance.paths.map((p) => p.points.length));
-    const geometry = new T.BufferGeometry();
-    geometry.setAttribute("position", new T.BufferAttribute(new Float32Array(3 * most), 3));
-    guidePath = new T.Line(geometry, new T.LineDashedMaterial({ color: COLORS.guide, dashSize: span * 0.015, gapSize: span * 0.01 }));
-    world.add(guidePath);
-    carrot = new T.Mesh(new T.BoxGeometry(body * 2, body * 2, body * 2), new T.MeshBasicMaterial({ color: COLORS.guide }));
-    world.add(carrot);
+    for (let g = 0; g < guidance.teams; g++) {
+      const geometry = new T.BufferGeometry();
+      geometry.setAttribute("position", new T.BufferAttribute(new Float32Array(3 * most), 3));
+      const line = new T.Line(geometry, new T.LineDashedMaterial({ color: COLORS.guide, dashSize: span * 0.015, gapSize: span * 0.01 }));
+      world.add(line);
+      const carrot = new T.Mesh(new T.BoxGeometry(body * 2, body * 2, body * 2), new T.MeshBasicMaterial({ color: COLORS.guide }));
+      world.add(carrot);
+      guides.push({ line, carrot });
+    }
     $("guide-note").hidden = false;
   }
   function setGuidance(k, t) {
     if (!guidance) return;
-    let path = null;
-    for (const p of guidance.paths) {
-      if (p.t <= t) path = p;
-      else break;
-    }
-    guidePath.visible = path !== null;
-    if (path) {
-      const pos = guidePath.geometry.attributes.position;
-      path.points.forEach(([x, y], n) => pos.setXYZ(n, x, y, ground + 2 * lift));
-      pos.needsUpdate = true;
-      guidePath.geometry.setDrawRange(0, path.points.length);
-      guidePath.geometry.computeBoundingSphere();
-      guidePath.computeLineDistances();
-    }
-    const c = guidance.carrots[k];
-    carrot.visible = c !== null;
-    if (c) carrot.position.set(c[0], c[1], ground + body);
+    guides.forEach(({ line, carrot }, g) => {
+      let path = null;
+      for (const p of guidance.paths) {
+        if (p.t > t) break;
+        if (p.team === g) path = p;
+      }
+      line.visible = path !== null;
+      if (path) {
+        const pos = line.geometry.attributes.position;
+        path.points.forEach(([x, y], n) => pos.setXYZ(n, x, y, ground + 2 * lift));
+        pos.needsUpdate = true;
+        line.geometry.setDrawRange(0, path.points.length);
+        line.geometry.computeBoundingSphere();
+        line.computeLineDistances();
+      }
+      const c = guidance.carrots[k][g];
+      carrot.visible = c !== null;
+      if (c) carrot.position.set(c[0], c[1], ground + body);
+    });
   }
 
   // Three decimals, or four significant digits for huge values.

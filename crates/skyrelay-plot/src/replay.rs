@@ -186,18 +186,28 @@ fn data_json(run: &RunData) -> String {
     push_array(&mut out, &rows, 0, |k| f64::from(tr.target[k]));
     out.push('}');
     if let Some(log) = &run.guidance {
-        // The guide's planned paths and carrots (null while the target
-        // itself is in view), at most one carrot a frame.
+        // The guide's planned paths and, per frame, each team's carrot
+        // (null while its target itself is in view).
         let paths: Vec<serde_json::Value> = log
             .paths
             .iter()
-            .map(|p| serde_json::json!({ "t": p.t, "points": p.points.iter().map(|q| [q.x, q.y]).collect::<Vec<_>>() }))
+            .map(|p| {
+                let points: Vec<[f64; 2]> = p.points.iter().map(|q| [q.x, q.y]).collect();
+                serde_json::json!({ "t": p.t, "team": p.team, "points": points })
+            })
             .collect();
+        let teams = log.at_each(f64::INFINITY).len();
         let carrots: Vec<serde_json::Value> = rows
             .iter()
-            .map(|&k| log.at(tr.t[k]).0.map_or(serde_json::Value::Null, |c| serde_json::json!([c.x, c.y])))
+            .map(|&k| {
+                let each = log.at_each(tr.t[k]);
+                let at = |g: usize| {
+                    each.get(g).and_then(|e| e.0).map_or(serde_json::Value::Null, |c| serde_json::json!([c.x, c.y]))
+                };
+                serde_json::Value::Array((0..teams).map(at).collect())
+            })
             .collect();
-        let guidance = serde_json::json!({ "paths": paths, "carrots": carrots });
+        let guidance = serde_json::json!({ "teams": teams, "paths": paths, "carrots": carrots });
         out.push_str(",\"guidance\":");
         out.push_str(&guidance.to_string());
     }

@@ -352,17 +352,18 @@ fn panel<DB: DrawingBackend>(
         }
     }
 
-    // The guide's path planned last before the instant and its carrot.
+    // Each team's guide: its path planned last before the instant and its
+    // carrot.
     if let Some(log) = &run.guidance {
-        let (carrot, path) = log.at(tr.t[k]);
-        if let Some(path) = path {
-            let pts: Vec<(f64, f64)> = path.points.iter().map(|p| (p.x, p.y)).collect();
-            chart.draw_series(DashedLineSeries::new(pts, 8, 5, style::GUIDE.stroke_width(2))).or_text()?;
-        }
-        if let Some(c) = carrot {
-            chart
-                .draw_series([EmptyElement::at((c.x, c.y)) + Rectangle::new([(-5, -5), (5, 5)], style::GUIDE.filled())])
-                .or_text()?;
+        for (carrot, path) in log.at_each(tr.t[k]) {
+            if let Some(path) = path {
+                let pts: Vec<(f64, f64)> = path.points.iter().map(|p| (p.x, p.y)).collect();
+                chart.draw_series(DashedLineSeries::new(pts, 8, 5, style::GUIDE.stroke_width(2))).or_text()?;
+            }
+            if let Some(c) = carrot {
+                let mark = EmptyElement::at((c.x, c.y)) + Rectangle::new([(-5, -5), (5, 5)], style::GUIDE.filled());
+                chart.draw_series([mark]).or_text()?;
+            }
         }
     }
 

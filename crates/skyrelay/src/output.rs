@@ -237,9 +237,18 @@ fn write_files(
         scene_of.router_controller.clone_from(name);
     }
     let scene = json_file(dir, SCENE_FILE, &scene_of)?;
-    let guidance = match sim.guide() {
-        Some(guide) => {
-            let log = guide.log();
+    let logs: Vec<&crate::guidance::GuidanceLog> = sim.guides().map(|g| g.log()).collect();
+    let guidance = match &logs[..] {
+        [] => Vec::new(),
+        logs => {
+            let merged;
+            let log = match logs {
+                [one] => *one,
+                teams => {
+                    merged = crate::guidance::GuidanceLog::merged(teams);
+                    &merged
+                }
+            };
             let texts = [(GUIDANCE_FILE, log.updates_csv()), (PATHS_FILE, log.paths_csv())];
             let mut files = Vec::with_capacity(2);
             for (name, text) in texts {
@@ -250,7 +259,6 @@ fn write_files(
             }
             files
         }
-        None => Vec::new(),
     };
     let file = json_file(dir, SUMMARY_FILE, &summary)?;
     // Everything is written: now replace the files, the summary last.

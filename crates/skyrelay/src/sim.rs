@@ -23,7 +23,7 @@ use crate::router::{RouterContext, RouterController, RouterNetwork, StepOutcome}
 use crate::scenario::Scenario;
 use crate::sensor::{Gains, SensorContext, sensor_control, sensor_control_in_teams};
 use crate::world::World;
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 use std::any::Any;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -199,6 +199,16 @@ enum Comms {
     Custom(Box<dyn CommsModel>),
 }
 
+/// One team's roadmap guide and the sensors it guides.
+#[derive(Debug)]
+struct TeamGuide {
+    guide: crate::guidance::Guide,
+    /// The team's sensors (their indices in the scenario).
+    members: Vec<usize>,
+    /// Their states this step.
+    scratch: Vec<MobileSensor>,
+}
+
 /// A run in progress: the scenario, the world, the controllers and the
 /// scratch space of the step loop. [`Simulation::step`] does one step;
 /// [`Simulation::run`] does them all.
@@ -230,9 +240,12 @@ pub struct Simulation {
     /// The large-team sensor stage ([`crate::swarm`]), from
     /// [`crate::swarm::SWARM_THRESHOLD`] sensors.
     swarm: Option<crate::swarm::Swarm>,
-    /// The roadmap guide of the target term, when `[sensors] guidance` is
-    /// on ([`crate::guidance`]).
-    guide: Option<crate::guidance::Guide>,
+    /// The roadmap guides of the target term, one per team, when
+    /// `[sensors] guidance` is on ([`crate::guidance`]).
+    guides: Vec<TeamGuide>,
+    /// With several teams, every sensor's guided points, gathered from its
+    /// team's guide each step.
+    guided: Vec<[DVec2; 2]>,
     /// The row's smallest sensor separation, from the swarm stage.
     swarm_separation: f64,
     /// Times of the steps, `t_k = k dt` without decimal noise.
@@ -333,8 +346,18 @@ impl Simulation {
             // Teams of several groups go the direct way (docs/network.md).
             swarm: (l >= crate::swarm::SWARM_THRESHOLD && teams.count == 1).then(crate::swarm::Swarm::default),
             swarm_separation: f64::INFINITY,
-            guide: (scenario.sensors.guidance == crate::guidance::GuidanceMode::Roadmap)
-                .then(|| crate::guidance::Guide::new(scenario)),
+            guides: if scenario.sensors.guidance == crate::guidance::GuidanceMode::Roadmap {
+                (0..teams.count)
+                    .map(|g| {
+                        let members: Vec<usize> = (0..l).filter(|&i| teams.sensors[i] == g).collect();
+                        let guide = crate::guidance::Guide::for_team(scenario, g, &members);
+                        TeamGuide { guide, scratch: Vec::with_capacity(members.len()), members }
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            },
+            guided: if teams.count > 1 { vec![[DVec2::ZERO; 2]; l] } else { Vec::new() },
             clock: Clock::new(scenario.dt),
             begun: false,
             finished: false,
@@ -419,9 +442,19 @@ impl Simulation {
         &self.layout
     }
 
-    /// The roadmap guide, when `[sensors] guidance` is on.
+    /// The roadmap guide of a scenario without groups, when `[sensors]
+    /// guidance` is on.
     pub fn guide(&self) -> Option<&crate::guidance::Guide> {
-        self.guide.as_ref()
+        match &self.guides[..] {
+            [one] => Some(&one.guide),
+            _ => None,
+        }
+    }
+
+    /// Every team's roadmap guide, in team order (docs/network.md,
+    /// "Groups"); empty when guidance is off.
+    pub fn guides(&self) -> impl Iterator<Item = &crate::guidance::Guide> {
+        self.guides.iter().map(|g| &g.guide)
     }
 
     /// Target progress, team by team.
@@ -680,10 +713,27 @@ impl Simulation {
     fn sensor_controls(&mut self, k: usize, t: f64) {
         let sc = &self.scenario;
         let (sensors, targets, current) = (&self.world.sensors, &self.world.targets, self.mission.current());
-        if let Some(guide) = &mut self.guide {
-            guide.advance(k, t, sensors, targets, current);
+        match &mut self.guides[..] {
+            [] => {}
+            [one] => one.guide.advance(k, t, sensors, targets, current),
+            teams => {
+                // Each team's guide over its own sensors and target; the
+                // points scattered back to the sensors' indices.
+                for (g, team) in teams.iter_mut().enumerate() {
+                    team.scratch.clear();
+                    team.scratch.extend(team.members.iter().map(|&i| sensors[i]));
+                    team.guide.advance(k, t, &team.scratch, targets, self.mission.team_current(g));
+                    for (&i, &p) in team.members.iter().zip(team.guide.points()) {
+                        self.guided[i] = p;
+                    }
+                }
+            }
         }
-        let guided = self.guide.as_ref().map(|g| g.points());
+        let guided = match &self.guides[..] {
+            [] => None,
+            [one] => Some(one.guide.points()),
+            _ => Some(&self.guided[..]),
+        };
         let cx = SensorContext {
             params: &sc.sensors,
             coverage_radius: self.team_delta_r[0],

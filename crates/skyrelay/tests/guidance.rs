@@ -319,3 +319,39 @@ fn a_group_needs_to_reach_only_its_own_targets() {
         assert!(r.blocks_mission(&s));
     }
 }
+
+#[test]
+fn each_group_is_guided_to_its_own_targets_and_its_guide_is_recorded() {
+    let s = guided(Scenario::load(&shipped("two-groups.toml")).unwrap());
+    let mut sim = Simulation::new(&s);
+    let mut rec = MemoryRecorder::with_capacity(16, s.sensor_starts.len());
+    while sim.step(&mut rec).unwrap() == StepStatus::Running {}
+    assert!(sim.guide().is_none(), "no single guide with two groups");
+    let guides: Vec<&Guide> = sim.guides().collect();
+    assert_eq!(guides.len(), 2);
+    let teams = s.teams();
+    for (g, guide) in guides.iter().enumerate() {
+        let log = guide.log();
+        // Each guide plans only to its own group's targets.
+        assert!(!log.paths.is_empty() && !log.updates.is_empty());
+        assert!(log.updates.iter().all(|u| u.team == g && teams.targets[u.target.0] == g), "team {g}");
+        assert!(log.paths.iter().all(|p| p.team == g && teams.targets[p.target.0] == g), "team {g}");
+        assert_eq!(guide.pushes().len(), 3, "team {g} has three sensors");
+    }
+    let (summary, _) = Simulation::new(&s).summarize().unwrap();
+    assert!(summary.mission_complete);
+    assert_eq!(summary.collisions, 0);
+    // Deterministic, and the run directory holds both guides' records
+    // with a group column, read back exactly.
+    let (a, b) = (Simulation::run_to_memory(&s).unwrap(), Simulation::run_to_memory(&s).unwrap());
+    assert_eq!((a.sensors, a.routers), (b.sensors, b.routers));
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    skyrelay::output::write_run(&s, &dir, false).unwrap();
+    let text = std::fs::read_to_string(dir.join("guidance.csv")).unwrap();
+    assert!(text.starts_with("t,target,carrot_x,carrot_y,replanned,own,group\n"), "{}", &text[..80]);
+    let log = skyrelay::rundir::RunData::read(&dir).unwrap().guidance.unwrap();
+    let merged = skyrelay::guidance::GuidanceLog::merged(&guides.iter().map(|g| g.log()).collect::<Vec<_>>());
+    assert_eq!(log, merged);
+    assert_eq!(log.at_each(5.0).len(), 2);
+}

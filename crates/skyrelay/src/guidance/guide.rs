@@ -66,6 +66,8 @@ struct Carrot {
 /// The guide's state through a run.
 #[derive(Debug, Clone)]
 pub struct Guide {
+    /// The team it guides (0 without groups).
+    team: usize,
     params: RoadmapParams,
     /// Body radius plus margin (m).
     clearance: f64,
@@ -116,17 +118,26 @@ pub struct Guide {
 }
 
 impl Guide {
-    /// The guide of `scenario` (its map is built here: cells near
-    /// obstacles x obstacles proximity evaluations).
+    /// The guide of `scenario`'s one team (its map is built here: cells
+    /// near obstacles x obstacles proximity evaluations).
     pub fn new(scenario: &Scenario) -> Guide {
+        let all: Vec<usize> = (0..scenario.sensor_starts.len()).collect();
+        Guide::for_team(scenario, 0, &all)
+    }
+
+    /// The guide of team `team` (docs/network.md, "Groups"), whose sensors
+    /// are `members` (their indices in the scenario): [`Guide::advance`]
+    /// then takes those sensors, in that order, and the team's target.
+    pub fn for_team(scenario: &Scenario, team: usize, members: &[usize]) -> Guide {
         let s = &scenario.sensors;
         let params = s.roadmap;
         let clearance = s.guidance_clearance();
         let prefer = s.obstacle_distance.max(clearance);
         let map = ClearanceMap::build(&scenario.workspace, &scenario.obstacles, params.resolution, prefer);
         let period = ((params.update_period / scenario.dt).round() as usize).max(1);
-        let n = scenario.sensor_starts.len();
+        let n = members.len();
         Guide {
+            team,
             params,
             clearance,
             body: s.body_radius,
@@ -140,7 +151,7 @@ impl Guide {
             base: Vec::with_capacity(n),
             points: Vec::with_capacity(n),
             push: vec![1.0; n],
-            anchors: scenario.sensor_starts.iter().map(|s| (s.position, 0)).collect(),
+            anchors: members.iter().map(|&i| (scenario.sensor_starts[i].position, 0)).collect(),
             hold_steps: (HOLD_TIME / scenario.dt).round() as usize,
             growth: (scenario.dt / PUSH_DOUBLING).exp2(),
             max_pull: max_pull(s.beta, clearance, s.obstacle_distance),
@@ -292,7 +303,14 @@ impl Guide {
             // No path from here at this clearance: the paper's field.
             self.base.resize(sensors.len(), own);
             self.pursuits.resize(sensors.len(), Pursuit::Target);
-            self.log.updates.push(GuideUpdate { t, target: j, carrot: None, replanned: false, own: 0 });
+            self.log.updates.push(GuideUpdate {
+                t,
+                team: self.team,
+                target: j,
+                carrot: None,
+                replanned: false,
+                own: 0,
+            });
             return;
         };
         // Progress is a falling cost to go; a stalled team's carrot is
@@ -318,7 +336,7 @@ impl Guide {
         let field = self.field.as_ref().expect("planned above");
         if std::mem::take(&mut self.fresh) {
             let points = self.smooth(field.path(cell).into_iter().map(|c| self.map.centre(c)).collect());
-            self.log.paths.push(PlannedPath { t, target: j, points });
+            self.log.paths.push(PlannedPath { t, team: self.team, target: j, points });
         }
         let start = if self.map.lower_bound(centroid) >= self.clearance { centroid } else { self.map.centre(cell) };
         let team = self.carrot(field, start, cell, self.clearance);
@@ -342,7 +360,7 @@ impl Guide {
             self.base.push(points);
         }
         let carrot = team.map(|c| c.point);
-        self.log.updates.push(GuideUpdate { t, target: j, carrot, replanned, own: detached });
+        self.log.updates.push(GuideUpdate { t, team: self.team, target: j, carrot, replanned, own: detached });
     }
 
     /// The carrot seen from `start` on the path from `cell`: `None` when the

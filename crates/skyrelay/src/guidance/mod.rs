@@ -38,6 +38,9 @@ use glam::DVec2;
 pub struct GuideUpdate {
     /// Time (s).
     pub t: f64,
+    /// The team whose guide it is (0 without groups; docs/network.md,
+    /// "Groups").
+    pub team: usize,
     /// The target pursued.
     pub target: TargetId,
     /// The carrot, `None` when the target itself was in view (or no path
@@ -56,6 +59,8 @@ pub struct GuideUpdate {
 pub struct PlannedPath {
     /// When it was planned (s).
     pub t: f64,
+    /// The team it was planned for (0 without groups).
+    pub team: usize,
     /// The target it leads to.
     pub target: TargetId,
     /// Its points from the team's reference to a point measuring the
@@ -67,10 +72,13 @@ pub struct PlannedPath {
 /// figures.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct GuidanceLog {
-    /// Every update, in time order.
+    /// Every update, in time order (team by team at the same time).
     pub updates: Vec<GuideUpdate>,
     /// Every path planned (at each new target and each replan).
     pub paths: Vec<PlannedPath>,
+    /// Whether the run had several teams, each with its guide: the files
+    /// then carry a `group` column (the team, 1-based).
+    pub grouped: bool,
 }
 
 /// The run directory's record of the guide's carrots.
@@ -78,27 +86,59 @@ pub const GUIDANCE_FILE: &str = "guidance.csv";
 /// The run directory's record of the guide's planned paths.
 pub const PATHS_FILE: &str = "paths.csv";
 
+/// `guidance.csv`'s header; a grouped run's adds `,group`.
+const UPDATES_HEADER: &str = "t,target,carrot_x,carrot_y,replanned,own";
+/// `paths.csv`'s header; a grouped run's adds `,group`.
+const PATHS_HEADER: &str = "path,t,target,x,y";
+
 impl GuidanceLog {
+    /// The logs of several teams' guides as one: updates and paths in time
+    /// order, team by team at equal times; grouped when there are several.
+    pub fn merged(logs: &[&GuidanceLog]) -> GuidanceLog {
+        let mut out = GuidanceLog { grouped: logs.len() > 1, ..GuidanceLog::default() };
+        for log in logs {
+            out.updates.extend_from_slice(&log.updates);
+            out.paths.extend(log.paths.iter().cloned());
+        }
+        // Stable sorts: equal times keep team order.
+        out.updates.sort_by(|a, b| a.t.total_cmp(&b.t));
+        out.paths.sort_by(|a, b| a.t.total_cmp(&b.t));
+        out
+    }
+
+    /// The `,group` column's value for `team`, or nothing without groups.
+    fn group_field(&self, team: usize) -> String {
+        if self.grouped { format!(",{}", team + 1) } else { String::new() }
+    }
+
+    /// The header of a file, with `,group` when grouped.
+    fn header(&self, base: &str) -> String {
+        if self.grouped { format!("{base},group\n") } else { format!("{base}\n") }
+    }
+
     /// `guidance.csv`: one row per update, `t,target,carrot_x,carrot_y,
     /// replanned,own` (target 1-based; the carrot empty while the target
-    /// itself is in view; `own` the sensors following their own paths).
+    /// itself is in view; `own` the sensors following their own paths),
+    /// then `group` (1-based) when grouped.
     pub fn updates_csv(&self) -> String {
-        let mut out = String::from("t,target,carrot_x,carrot_y,replanned,own\n");
+        let mut out = self.header(UPDATES_HEADER);
         for u in &self.updates {
             let (x, y) =
                 u.carrot.map_or((String::new(), String::new()), |c| (format!("{:?}", c.x), format!("{:?}", c.y)));
-            out.push_str(&format!("{:?},{},{x},{y},{},{}\n", u.t, u.target.0 + 1, u.replanned, u.own));
+            let g = self.group_field(u.team);
+            out.push_str(&format!("{:?},{},{x},{y},{},{}{g}\n", u.t, u.target.0 + 1, u.replanned, u.own));
         }
         out
     }
 
     /// `paths.csv`: one row per point, `path,t,target,x,y` (path and target
-    /// 1-based).
+    /// 1-based), then `group` when grouped.
     pub fn paths_csv(&self) -> String {
-        let mut out = String::from("path,t,target,x,y\n");
+        let mut out = self.header(PATHS_HEADER);
         for (n, p) in self.paths.iter().enumerate() {
+            let g = self.group_field(p.team);
             for q in &p.points {
-                out.push_str(&format!("{},{:?},{},{:?},{:?}\n", n + 1, p.t, p.target.0 + 1, q.x, q.y));
+                out.push_str(&format!("{},{:?},{},{:?},{:?}{g}\n", n + 1, p.t, p.target.0 + 1, q.x, q.y));
             }
         }
         out
@@ -110,23 +150,27 @@ impl GuidanceLog {
     /// wrong.
     pub fn parse(updates: &str, paths: &str) -> Result<GuidanceLog, (&'static str, usize, String)> {
         type Rows<'a> = Vec<(usize, Vec<&'a str>)>;
+        /// The rows after the header `header` (or `header,group`: then
+        /// true).
         fn rows<'a>(
             file: &'static str,
             text: &'a str,
             header: &str,
-        ) -> Result<Rows<'a>, (&'static str, usize, String)> {
+        ) -> Result<(Rows<'a>, bool), (&'static str, usize, String)> {
             let mut lines = text.lines().enumerate();
-            match lines.next() {
-                Some((_, h)) if h == header => {}
-                _ => return Err((file, 1, format!("expected the header {header:?}"))),
-            }
-            let n = header.split(',').count();
+            let grouped = match lines.next() {
+                Some((_, h)) if h == header => false,
+                Some((_, h)) if h.strip_suffix(",group") == Some(header) => true,
+                _ => return Err((file, 1, format!("expected the header {header:?} (or with \",group\")"))),
+            };
+            let n = header.split(',').count() + usize::from(grouped);
             lines
                 .map(|(i, l)| {
                     let f: Vec<&str> = l.split(',').collect();
                     if f.len() == n { Ok((i + 1, f)) } else { Err((file, i + 1, format!("expected {n} fields"))) }
                 })
-                .collect()
+                .collect::<Result<Rows<'a>, _>>()
+                .map(|r| (r, grouped))
         }
         fn num(file: &'static str, line: usize, s: &str) -> Result<f64, (&'static str, usize, String)> {
             match s.parse::<f64>() {
@@ -141,9 +185,17 @@ impl GuidanceLog {
             0 => Err((file, line, "target numbers start at 1".to_string())),
             j => Ok(TargetId(j - 1)),
         };
-        let mut log = GuidanceLog::default();
+        let group = |file, line, f: &[&str], grouped: bool| match grouped {
+            false => Ok(0),
+            true => match count(file, line, f[f.len() - 1], "a group number")? {
+                0 => Err((file, line, "group numbers start at 1".to_string())),
+                g => Ok(g - 1),
+            },
+        };
         let u = GUIDANCE_FILE;
-        for (line, f) in rows(u, updates, "t,target,carrot_x,carrot_y,replanned,own")? {
+        let (update_rows, grouped) = rows(u, updates, UPDATES_HEADER)?;
+        let mut log = GuidanceLog { grouped, ..GuidanceLog::default() };
+        for (line, f) in update_rows {
             let carrot = match (f[2], f[3]) {
                 ("", "") => None,
                 (x, y) => Some(DVec2::new(num(u, line, x)?, num(u, line, y)?)),
@@ -151,14 +203,20 @@ impl GuidanceLog {
             let replanned = f[4].parse::<bool>().map_err(|_| (u, line, "expected true or false".to_string()))?;
             let own = count(u, line, f[5], "a count")?;
             let (t, target) = (num(u, line, f[0])?, target(u, line, f[1])?);
-            log.updates.push(GuideUpdate { t, target, carrot, replanned, own });
+            let team = group(u, line, &f, grouped)?;
+            log.updates.push(GuideUpdate { t, team, target, carrot, replanned, own });
         }
         let p = PATHS_FILE;
-        for (line, f) in rows(p, paths, "path,t,target,x,y")? {
+        let (path_rows, paths_grouped) = rows(p, paths, PATHS_HEADER)?;
+        if paths_grouped != grouped {
+            return Err((p, 1, format!("expected a group column as {u} has one, or none as it has none")));
+        }
+        for (line, f) in path_rows {
             let n = count(p, line, f[0], "a path number")?;
             if n == log.paths.len() + 1 {
                 let (t, target) = (num(p, line, f[1])?, target(p, line, f[2])?);
-                log.paths.push(PlannedPath { t, target, points: Vec::new() });
+                let team = group(p, line, &f, grouped)?;
+                log.paths.push(PlannedPath { t, team, target, points: Vec::new() });
             } else if n == 0 || n != log.paths.len() {
                 return Err((
                     p,
@@ -173,12 +231,31 @@ impl GuidanceLog {
     }
 
     /// The carrot in force at time `t` (s), if any, and the path planned
-    /// last before it.
+    /// last before it (of the last team to update, in a grouped run: see
+    /// [`GuidanceLog::at_each`]).
     pub fn at(&self, t: f64) -> (Option<DVec2>, Option<&PlannedPath>) {
         let u = self.updates.partition_point(|u| u.t <= t);
         let p = self.paths.partition_point(|p| p.t <= t);
         let carrot = u.checked_sub(1).and_then(|i| self.updates[i].carrot);
         (carrot, p.checked_sub(1).map(|i| &self.paths[i]))
+    }
+
+    /// Per team, in team order: its carrot in force at time `t` (s) and
+    /// its path planned last before it; one entry, [`GuidanceLog::at`],
+    /// without groups.
+    pub fn at_each(&self, t: f64) -> Vec<(Option<DVec2>, Option<&PlannedPath>)> {
+        if !self.grouped {
+            return vec![self.at(t)];
+        }
+        let u = self.updates.partition_point(|u| u.t <= t);
+        let p = self.paths.partition_point(|p| p.t <= t);
+        let teams = self.updates.iter().map(|u| u.team + 1).chain(self.paths.iter().map(|p| p.team + 1)).max();
+        (0..teams.unwrap_or(0))
+            .map(|g| {
+                let carrot = self.updates[..u].iter().rev().find(|u| u.team == g).and_then(|u| u.carrot);
+                (carrot, self.paths[..p].iter().rev().find(|p| p.team == g))
+            })
+            .collect()
     }
 }
 
@@ -192,17 +269,24 @@ mod tests {
             updates: vec![
                 GuideUpdate {
                     t: 0.0,
+                    team: 0,
                     target: TargetId(0),
                     carrot: Some(DVec2::new(0.1, -2.5)),
                     replanned: false,
                     own: 1,
                 },
-                GuideUpdate { t: 0.1, target: TargetId(1), carrot: None, replanned: true, own: 0 },
+                GuideUpdate { t: 0.1, team: 0, target: TargetId(1), carrot: None, replanned: true, own: 0 },
             ],
             paths: vec![
-                PlannedPath { t: 0.0, target: TargetId(0), points: vec![DVec2::ZERO, DVec2::new(1.0 / 3.0, 2.0)] },
-                PlannedPath { t: 0.1, target: TargetId(1), points: vec![DVec2::X] },
+                PlannedPath {
+                    t: 0.0,
+                    team: 0,
+                    target: TargetId(0),
+                    points: vec![DVec2::ZERO, DVec2::new(1.0 / 3.0, 2.0)],
+                },
+                PlannedPath { t: 0.1, team: 0, target: TargetId(1), points: vec![DVec2::X] },
             ],
+            grouped: false,
         };
         let back = GuidanceLog::parse(&log.updates_csv(), &log.paths_csv()).unwrap();
         assert_eq!(back, log);
@@ -218,5 +302,55 @@ mod tests {
             GuidanceLog::parse("t,target,carrot_x,carrot_y,replanned,own\nNaN,1,,,false,0\n", "path,t,target,x,y\n")
                 .is_err()
         );
+    }
+
+    #[test]
+    fn two_teams_logs_merge_in_time_order_and_read_back_with_their_groups() {
+        let update = |t: f64, team: usize, target: usize, carrot: Option<DVec2>| GuideUpdate {
+            t,
+            team,
+            target: TargetId(target),
+            carrot,
+            replanned: false,
+            own: 0,
+        };
+        let path = |t: f64, team: usize, target: usize| PlannedPath {
+            t,
+            team,
+            target: TargetId(target),
+            points: vec![DVec2::new(t, team as f64)],
+        };
+        let east = GuidanceLog {
+            updates: vec![update(0.0, 0, 0, Some(DVec2::X)), update(0.1, 0, 0, None)],
+            paths: vec![path(0.0, 0, 0)],
+            grouped: false,
+        };
+        let west = GuidanceLog {
+            updates: vec![update(0.0, 1, 1, Some(DVec2::Y)), update(0.05, 1, 3, Some(DVec2::NEG_Y))],
+            paths: vec![path(0.0, 1, 1), path(0.05, 1, 3)],
+            grouped: false,
+        };
+        let log = GuidanceLog::merged(&[&east, &west]);
+        assert!(log.grouped);
+        let order: Vec<(f64, usize)> = log.updates.iter().map(|u| (u.t, u.team)).collect();
+        assert_eq!(order, [(0.0, 0), (0.0, 1), (0.05, 1), (0.1, 0)]);
+        assert!(
+            log.updates_csv().starts_with("t,target,carrot_x,carrot_y,replanned,own,group\n0.0,1,1.0,0.0,false,0,1\n")
+        );
+        assert!(log.paths_csv().starts_with("path,t,target,x,y,group\n1,0.0,1,0.0,0.0,1\n2,0.0,2,0.0,1.0,2\n"));
+        let back = GuidanceLog::parse(&log.updates_csv(), &log.paths_csv()).unwrap();
+        assert_eq!(back, log);
+        // Each team's carrot and path in force, whichever updated last.
+        let at = log.at_each(0.07);
+        assert_eq!(at.len(), 2);
+        assert_eq!((at[0].0, at[0].1.map(|p| p.target)), (Some(DVec2::X), Some(TargetId(0))));
+        assert_eq!((at[1].0, at[1].1.map(|p| p.target)), (Some(DVec2::NEG_Y), Some(TargetId(3))));
+        // One team's files keep their header; a group column in one file
+        // only is an error.
+        assert_eq!(east.at_each(0.07), vec![east.at(0.07)]);
+        assert!(!east.updates_csv().contains("group"));
+        assert_eq!(GuidanceLog::parse(&log.updates_csv(), &east.paths_csv()).unwrap_err().0, PATHS_FILE);
+        let zero = "t,target,carrot_x,carrot_y,replanned,own,group\n0.0,1,,,false,0,0\n";
+        assert_eq!(GuidanceLog::parse(zero, "path,t,target,x,y,group\n").unwrap_err().1, 2);
     }
 }

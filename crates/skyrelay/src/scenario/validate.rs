@@ -254,7 +254,7 @@ impl Ctx<'_> {
             let coverage_radius = self.positive(&table.coverage_radius, "coverage_radius (m)")?;
             routers.push(self.router(table, &workspace, coverage_radius, dt)?);
         }
-        self.groups(&raw, &sensor_starts, &targets, &router_tables, &sensors)?;
+        self.groups(&raw, &sensor_starts, &targets, &router_tables)?;
         let comms = raw.comms.as_ref().map(|c| self.comms(c)).transpose()?;
         let reward = self.reward(raw.reward.as_ref().map(|r| r.get_ref()))?;
         let integrator = self.integrator(raw.integrator.as_ref().map(|r| r.get_ref()))?;
@@ -282,14 +282,13 @@ impl Ctx<'_> {
     /// The names given by `group` keys are non-empty; every group a target
     /// or a router names has sensors; when some sensors have no group, their
     /// team needs no check, but a target without a group then belongs to
-    /// it (so it must exist); the roadmap guide serves one team.
+    /// it (so it must exist).
     fn groups(
         &self,
         raw: &ScenarioFile,
         starts: &[SensorStart],
         targets: &[Target],
         routers: &[(&file::RouterTable, Range<usize>)],
-        sensors: &SensorParams,
     ) -> Result<()> {
         let name = |g: &Option<S<String>>| -> Result<()> {
             match g {
@@ -341,13 +340,6 @@ impl Ctx<'_> {
                     format!("router {} serves group `{}`, which no [[sensor]] belongs to", k + 1, g.get_ref()),
                 ));
             }
-        }
-        if grouped && sensors.guidance != crate::sensor::GuidanceMode::None {
-            let span = raw.sensors.get_ref().guidance.as_ref().map_or(raw.sensors.span(), |g| g.span());
-            return Err(self.err(
-                span,
-                "guidance = \"roadmap\" guides one team, and this scenario has sensor groups: expected guidance = \"none\" (docs/network.md)",
-            ));
         }
         Ok(())
     }
