@@ -196,7 +196,7 @@ fn data_json(run: &RunData) -> String {
                 serde_json::json!({ "t": p.t, "team": p.team, "points": points })
             })
             .collect();
-        let teams = log.at_each(f64::INFINITY).len();
+        let teams = log.teams();
         let carrots: Vec<serde_json::Value> = rows
             .iter()
             .map(|&k| {

@@ -240,6 +240,16 @@ impl GuidanceLog {
         (carrot, p.checked_sub(1).map(|i| &self.paths[i]))
     }
 
+    /// How many teams' guides the log holds: 1 without groups, else one
+    /// past the highest team recorded (0 for an empty grouped log).
+    pub fn teams(&self) -> usize {
+        if !self.grouped {
+            return 1;
+        }
+        let last = self.updates.iter().map(|u| u.team).chain(self.paths.iter().map(|p| p.team)).max();
+        last.map_or(0, |g| g + 1)
+    }
+
     /// Per team, in team order: its carrot in force at time `t` (s) and
     /// its path planned last before it; one entry, [`GuidanceLog::at`],
     /// without groups.
@@ -249,8 +259,7 @@ impl GuidanceLog {
         }
         let u = self.updates.partition_point(|u| u.t <= t);
         let p = self.paths.partition_point(|p| p.t <= t);
-        let teams = self.updates.iter().map(|u| u.team + 1).chain(self.paths.iter().map(|p| p.team + 1)).max();
-        (0..teams.unwrap_or(0))
+        (0..self.teams())
             .map(|g| {
                 let carrot = self.updates[..u].iter().rev().find(|u| u.team == g).and_then(|u| u.carrot);
                 (carrot, self.paths[..p].iter().rev().find(|p| p.team == g))
@@ -342,7 +351,7 @@ mod tests {
         assert_eq!(back, log);
         // Each team's carrot and path in force, whichever updated last.
         let at = log.at_each(0.07);
-        assert_eq!(at.len(), 2);
+        assert_eq!((at.len(), log.teams(), east.teams()), (2, 2, 1));
         assert_eq!((at[0].0, at[0].1.map(|p| p.target)), (Some(DVec2::X), Some(TargetId(0))));
         assert_eq!((at[1].0, at[1].1.map(|p| p.target)), (Some(DVec2::NEG_Y), Some(TargetId(3))));
         // One team's files keep their header; a group column in one file
