@@ -14,7 +14,7 @@ cargo test --workspace
 echo "== Python bindings: lint (their own cargo workspace)"
 # In the main target directory: the dependencies the two workspaces build
 # alike are checked once.
-CARGO_TARGET_DIR="$PWD/target" cargo clippy --manifest-path crates/skyrelay-py/Cargo.toml --all-targets -q -- -D warnings
+CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/target}" cargo clippy --manifest-path crates/skyrelay-py/Cargo.toml --all-targets -q -- -D warnings
 
 echo "== Python: build and install ./python into a fresh virtual environment"
 venv="${VENV:-target/python-venv}"
