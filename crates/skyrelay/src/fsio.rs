@@ -150,6 +150,11 @@ impl DirLock {
     }
 }
 
+/// The buffer of an [`AtomicFile`]'s writer: 64 KiB (a few system calls
+/// per megabyte, little memory paged in for a small file; larger writes
+/// pass it without a copy).
+pub const BUFFER_BYTES: usize = 1 << 16;
+
 /// A file written under a temporary name ([`create_partial`]) and renamed
 /// into place by [`AtomicFile::commit`]; dropped uncommitted, it removes
 /// itself.
@@ -164,7 +169,7 @@ impl AtomicFile {
     /// Starts writing `dir/name` under a new temporary name.
     pub fn create(dir: &Path, name: &str) -> Result<Self, FileError> {
         let (file, partial) = create_partial(dir, name, None)?;
-        Ok(Self { writer: Some(BufWriter::with_capacity(1 << 20, file)), target: dir.join(name), partial })
+        Ok(Self { writer: Some(BufWriter::with_capacity(BUFFER_BYTES, file)), target: dir.join(name), partial })
     }
 
     /// The file it will become once committed.

@@ -111,43 +111,75 @@ fn copy_short(dst: &mut [u8; 32], src: &[u8]) {
     }
 }
 
-/// Formats rows, remembering each float column's last text.
+/// Formats rows into a chunk of text, remembering each float column's last
+/// text.
 #[derive(Debug, Default)]
 struct RowFormatter {
-    line: Vec<u8>,
+    /// The chunk: its first `at` bytes are rows not yet written; the rest
+    /// is room for the next row (zero-filled once, so that a column is one
+    /// fixed-size copy and a bounds check, not a vector's growth).
+    chunk: Vec<u8>,
+    at: usize,
     columns: Vec<Text>,
     /// The float column being written.
     column: usize,
 }
 
+/// A chunk is written out once it holds this many bytes (about 120 of the
+/// paper's rows): a write of at least this size passes the run directory's
+/// buffered writers ([`crate::fsio::BUFFER_BYTES`]) without a copy.
+const CHUNK_BYTES: usize = crate::fsio::BUFFER_BYTES;
+
 impl RowFormatter {
+    /// The rows formatted since the last [`RowFormatter::clear`].
+    fn pending(&self) -> &[u8] {
+        &self.chunk[..self.at]
+    }
+
+    fn clear(&mut self) {
+        self.at = 0;
+    }
+
+    fn put(&mut self, bytes: &[u8]) {
+        self.chunk[self.at..self.at + bytes.len()].copy_from_slice(bytes);
+        self.at += bytes.len();
+    }
+
     fn float(&mut self, x: f64) {
-        match self.columns.get_mut(self.column) {
-            Some(text) if text.bits == x.to_bits() => {}
-            Some(text) => *text = Text::of(x),
-            None => self.columns.push(Text::of(x)),
+        if self.column == self.columns.len() {
+            self.columns.push(Text::of(x));
         }
-        let text = &self.columns[self.column];
-        // A copy of fixed size (no call for a few bytes), then the padding
-        // cut off.
-        let end = self.line.len() + text.len as usize;
-        self.line.extend_from_slice(&text.bytes);
-        self.line.truncate(end);
+        let text = &mut self.columns[self.column];
+        if text.bits != x.to_bits() {
+            *text = Text::of(x);
+        }
+        // A copy of fixed size (no call for a few bytes); the padding is
+        // overwritten by what follows.
+        self.chunk[self.at..self.at + text.bytes.len()].copy_from_slice(&text.bytes);
+        self.at += text.len as usize;
         self.column += 1;
     }
 
     fn flag(&mut self, b: bool) {
-        self.line.extend_from_slice(if b { b"1," } else { b"0," });
+        self.put(if b { b"1," } else { b"0," });
     }
 
     fn number(&mut self, n: usize) {
         let mut buf = itoa::Buffer::new();
-        self.line.extend_from_slice(buf.format(n).as_bytes());
+        self.put(buf.format(n).as_bytes());
     }
 
-    /// The row's line, newline included.
-    fn row(&mut self, r: &Row<'_>) -> &[u8] {
-        self.line.clear();
+    /// Appends the row's line, newline included, to the chunk.
+    fn row(&mut self, r: &Row<'_>) {
+        // Room for the longest row of this shape: a float's padded copy is
+        // 32 bytes, a flag 2 and a number at most 21 with its comma.
+        let floats = 2 + 9 * (r.sensors.len() + r.routers.len()) + usize::from(r.network.is_some());
+        let flags = 1 + r.sensors.len() * (1 + usize::from(r.network.is_some()));
+        let numbers = 2 + r.team_targets.len();
+        let room = self.at + 32 * floats + 2 * flags + 21 * numbers + 1;
+        if self.chunk.len() < room {
+            self.chunk.resize(room.max(CHUNK_BYTES + room - self.at), 0);
+        }
         self.column = 0;
         self.float(r.t);
         for s in r.sensors {
@@ -168,17 +200,16 @@ impl RowFormatter {
         self.flag(r.connected);
         if let Some((components, lambda2)) = r.network {
             self.number(components);
-            self.line.push(b',');
+            self.put(b",");
             self.float(lambda2);
         }
         self.float(r.reward);
         self.number(r.target.map_or(0, TargetId::number));
         for g in r.team_targets {
-            self.line.push(b',');
+            self.put(b",");
             self.number(g.map_or(0, TargetId::number));
         }
-        self.line.push(b'\n');
-        &self.line
+        self.put(b"\n");
     }
 }
 
@@ -201,21 +232,30 @@ impl<W: Write> CsvRecorder<W> {
 
     /// Flushes and returns the writer.
     pub fn finish(mut self) -> Result<W, RecordError> {
-        self.out.flush().map_err(|e| RecordError::new(&self.sink, e))?;
+        self.write_pending().and_then(|()| self.out.flush()).map_err(|e| RecordError::new(&self.sink, e))?;
         Ok(self.out)
+    }
+
+    /// Writes the rows formatted so far.
+    fn write_pending(&mut self) -> io::Result<()> {
+        self.out.write_all(self.rows.pending())?;
+        self.rows.clear();
+        Ok(())
     }
 
     fn write_header(&mut self, layout: &TrajectoryLayout) -> io::Result<()> {
         self.header_written = true;
+        self.write_pending()?;
         writeln!(self.out, "{}", layout.header())
     }
 
+    /// Formats the row; rows are written out a chunk at a time.
     fn write_row(&mut self, r: &Row<'_>) -> io::Result<()> {
         if !self.header_written {
             self.write_header(&r.layout())?;
         }
-        let line = self.rows.row(r);
-        self.out.write_all(line)
+        self.rows.row(r);
+        if self.rows.pending().len() >= CHUNK_BYTES { self.write_pending() } else { Ok(()) }
     }
 }
 
@@ -389,6 +429,7 @@ fn write_batches<W: Write>(out: W, batches: Receiver<Batch>, give_back: SyncSend
         // Nobody waiting for it, or enough spares: dropped.
         let _ = give_back.try_send(batch);
     }
+    csv.write_pending()?;
     csv.out.flush()
 }
 
@@ -472,6 +513,10 @@ mod tests {
             if rng.random::<f64>() < 0.6 { pool[rng.random_range(0..pool.len())] } else { rng.random::<f64>() * 1e3 }
         };
         let mut rows = RowFormatter::default();
+        // The same rows through a recorder, which writes them a chunk at a
+        // time (seven chunks here).
+        let mut recorder = CsvRecorder::new(Vec::new());
+        let mut expected = String::new();
         for _ in 0..2000 {
             let sensors: Vec<SensorFrame> = (0..2)
                 .map(|_| SensorFrame {
@@ -498,8 +543,16 @@ mod tests {
                 reward: draw(&mut rng),
                 target: Some(TargetId(rng.random_range(0..3))),
             };
-            assert_eq!(std::str::from_utf8(rows.row(&row)).unwrap(), naive(&row));
+            rows.row(&row);
+            assert_eq!(std::str::from_utf8(rows.pending()).unwrap(), naive(&row));
+            rows.clear();
+            recorder.write_row(&row).unwrap();
+            expected += &naive(&row);
         }
+        let written = String::from_utf8(recorder.finish().unwrap()).unwrap();
+        let (header, body) = written.split_once('\n').unwrap();
+        assert!(header.starts_with("t,"), "{header}");
+        assert!(body.len() > 4 * CHUNK_BYTES && body == expected, "{} bytes", body.len());
     }
 
     /// Every row of `scenario`'s run (every `k`-th), through both writers.
