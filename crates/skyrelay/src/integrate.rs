@@ -14,8 +14,20 @@
 use crate::agent::{MobileRouter, MobileSensor, SensorInput};
 use crate::geometry::wrap_angle;
 use glam::{DVec2, DVec3};
+use rayon::prelude::*;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+
+/// From this many sensors the closed-form and RK4 steps integrate the
+/// sensors in parallel (each sensor on its own, so the same bits for any
+/// number of threads), as do the large-team stage's searches for the row's
+/// nearest distances ([`crate::swarm::Swarm::nearest`]); below it a
+/// hand-over to the thread pool costs more than it saves.
+pub const PARALLEL_FROM: usize = 1024;
+
+fn parallel(sensors: usize) -> bool {
+    sensors >= PARALLEL_FROM && rayon::current_num_threads() > 1
+}
 
 /// Integration method (`[integrator].method`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
@@ -311,9 +323,14 @@ impl Integrator {
         let (inputs, router_inputs) = (controls.sensors, controls.routers);
         match self.method {
             Method::Exact => {
-                for (i, (s, u)) in sensors.iter_mut().zip(inputs).enumerate() {
+                let one = |(i, (s, u)): (usize, (&mut MobileSensor, &SensorInput))| {
                     let trig = controls.heading_trig.map_or_else(|| s.heading.sin_cos(), |t| t[i]);
                     *s = unicycle_exact_with(*s, *u, dt, trig);
+                };
+                if parallel(sensors.len()) {
+                    sensors.par_iter_mut().zip(inputs).enumerate().for_each(one);
+                } else {
+                    sensors.iter_mut().zip(inputs).enumerate().for_each(one);
                 }
                 for (r, u) in routers.iter_mut().zip(router_inputs) {
                     *r = router_exact(*r, *u, dt);
@@ -322,10 +339,15 @@ impl Integrator {
             Method::Rk4 => {
                 // The agents' equations are decoupled under held controls, so
                 // one RK4 step per agent equals one step of the joint system.
-                for (s, u) in sensors.iter_mut().zip(inputs) {
+                let one = |(s, u): (&mut MobileSensor, &SensorInput)| {
                     let y = [s.position.x, s.position.y, s.heading, s.speed];
                     let z = rk4(y, dt, |y, out| unicycle_rhs(y, *u, out));
                     *s = MobileSensor { position: DVec2::new(z[0], z[1]), heading: wrap_angle(z[2]), speed: z[3] };
+                };
+                if parallel(sensors.len()) {
+                    sensors.par_iter_mut().zip(inputs).for_each(one);
+                } else {
+                    sensors.iter_mut().zip(inputs).for_each(one);
                 }
                 for (router, u) in routers.iter_mut().zip(router_inputs) {
                     let mut y = [0.0; 6];
