@@ -42,7 +42,9 @@ pub const SWARM_THRESHOLD: usize = 48;
 /// above their rounding errors, so that a bound never wrongly rules out.
 const ROUNDING_GUARD: f64 = 1e-9;
 
-/// How many sensors the searches handle between looks at the cancel flag.
+/// How many sensors the searches handle between looks at the cancel flag:
+/// also the fixed chunks they are split into (so that their work is the
+/// same for any number of threads).
 const POLL: usize = 256;
 
 /// Points binned in a uniform grid; each cell's items in index order.
@@ -638,7 +640,6 @@ impl Swarm {
         repellers: &[Repeller],
         cancel: Option<&AtomicBool>,
     ) -> (f64, f64) {
-        let cancelled = |i: usize| i.is_multiple_of(POLL) && cancel.is_some_and(|c| c.load(Ordering::Relaxed));
         let n = sensors.len();
         if self.bounds.len() != n {
             self.bounds = vec![0.0; n];
@@ -646,46 +647,79 @@ impl Swarm {
             self.listed = vec![Vec::new(); n];
             self.rest = vec![f64::NEG_INFINITY; n];
         }
-        let moves = self.bounds.iter_mut().zip(&mut self.rest).zip(&self.outcomes).zip(&mut self.last).zip(sensors);
-        for ((((b, rest), o), last), s) in moves {
-            let moved = s.position.distance(*last);
-            *b = (*b - moved).max(o.nearest_repeller.min(self.radius));
-            *rest -= moved;
-            *last = s.position;
-        }
-        let visited = |f: fn(&SensorOutcome) -> f64| self.outcomes.iter().map(f).fold(f64::INFINITY, f64::min);
-        let mut rep = visited(|o| o.nearest_repeller).min(self.far_walls);
-        if rep > self.radius {
-            let (mut rep_best, order) = (rep, self.order());
-            for i in order {
-                if cancelled(i) {
-                    break;
-                }
-                if self.bounds[i] >= rep_best {
-                    continue;
-                }
-                let (p, visited) = (sensors[i].position, self.outcomes[i].nearest_repeller);
-                // What the step visited is exact when nothing unlisted can be nearer.
-                let exact = if visited <= self.obstacles.unlisted_bound(p, self.radius) - ROUNDING_GUARD {
-                    visited
-                } else {
-                    // The obstacles listed by the last search, while no
-                    // other can be nearer; else a new search.
-                    let distance = |k: u32| repellers[k as usize].shape.proximity(p).distance;
-                    let listed = self.listed[i].iter().fold(visited, |a, &(k, _)| a.min(distance(k)));
-                    if listed <= self.rest[i] - ROUNDING_GUARD {
-                        listed
-                    } else {
-                        self.rest[i] = self.obstacles.near_list(p, repellers, self.radius, &mut self.listed[i]);
-                        self.listed[i].iter().fold(visited, |a, &(_, d)| a.min(d))
-                    }
-                };
-                self.bounds[i] = exact;
-                rep_best = rep_best.min(exact);
+        // In parallel for a team of many chunks (a hand-over to the pool
+        // costs more than a few chunks' searches).
+        let serial = n < crate::integrate::PARALLEL_FROM || rayon::current_num_threads() == 1;
+        // Each sensor's bounds carried past its move, and the smallest
+        // visited distances and bound, by fixed chunks of sensors (in
+        // parallel: the same bits for any number of threads).
+        let (radius, outcomes) = (self.radius, &self.outcomes);
+        let carry = |(c, ((bounds, rest), last)): CarryChunk<'_>| {
+            let mut m = Minima::NONE;
+            for (j, ((b, rest), last)) in bounds.iter_mut().zip(rest).zip(last).enumerate() {
+                let i = c * POLL + j;
+                let (p, o) = (sensors[i].position, &outcomes[i]);
+                let moved = p.distance(*last);
+                *b = (*b - moved).max(o.nearest_repeller.min(radius));
+                *rest -= moved;
+                *last = p;
+                m = m.then(Minima { repeller: o.nearest_repeller, sensor: o.nearest_sensor, bound: (*b, Some(i)) });
             }
-            rep = rep_best;
+            m
+        };
+        let minima: Vec<Minima> = if serial {
+            let chunks = self.bounds.chunks_mut(POLL).zip(self.rest.chunks_mut(POLL));
+            chunks.zip(self.last.chunks_mut(POLL)).enumerate().map(carry).collect()
+        } else {
+            let chunks = self.bounds.par_chunks_mut(POLL).zip(self.rest.par_chunks_mut(POLL));
+            chunks.zip(self.last.par_chunks_mut(POLL)).enumerate().map(carry).collect()
+        };
+        let minima = minima.into_iter().fold(Minima::NONE, Minima::then);
+        let mut rep = minima.repeller.min(self.far_walls);
+        if rep > self.radius {
+            // The sensor with the smallest bound first: it sets a tight
+            // best for all the others.
+            let first = minima.bound.1;
+            let search = Nearby {
+                sensors,
+                repellers,
+                outcomes: &self.outcomes,
+                obstacles: &self.obstacles,
+                radius: self.radius,
+            };
+            if let Some(i) = first.filter(|&i| self.bounds[i] < rep) {
+                let exact = search.exact(i, &mut self.listed[i], &mut self.rest[i]);
+                self.bounds[i] = exact;
+                rep = rep.min(exact);
+            }
+            // Then fixed chunks of sensors, each with a running best of its
+            // own from there: the same work and state for any number of
+            // threads, and the minimum is exact whichever sensors a bound
+            // rules out.
+            let best = rep;
+            let chunk = |(c, ((bounds, listed), rest)): SearchChunk<'_>| {
+                if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                    return best;
+                }
+                let mut best = best;
+                for (j, ((bound, listed), rest)) in bounds.iter_mut().zip(listed).zip(rest).enumerate() {
+                    if *bound < best {
+                        *bound = search.exact(c * POLL + j, listed, rest);
+                        best = best.min(*bound);
+                    }
+                }
+                best
+            };
+            let chunks = self.bounds.chunks_mut(POLL).zip(self.listed.chunks_mut(POLL)).zip(self.rest.chunks_mut(POLL));
+            let bests: Vec<f64> = if serial {
+                chunks.enumerate().map(chunk).collect()
+            } else {
+                let chunks = self.bounds.par_chunks_mut(POLL).zip(self.listed.par_chunks_mut(POLL));
+                chunks.zip(self.rest.par_chunks_mut(POLL)).enumerate().map(chunk).collect()
+            };
+            rep = bests.into_iter().fold(rep, f64::min);
         }
-        let mut sep = visited(|o| o.nearest_sensor);
+        let mut sep = minima.sensor;
         if sep > self.local && n > 1 {
             // The closest pair is no farther apart than the last row's
             // closest pair is now: every pair within that distance is in
@@ -705,25 +739,41 @@ impl Swarm {
                     self.pairs.build(sensors.iter().map(|s| s.position), n, u);
                     &self.pairs
                 };
-                let mut best = (u, a, b);
-                // Squares first, the root only near the best (as above).
-                let guarded = |d: f64| d * d * (1.0 + 1e-9);
-                let mut within = guarded(u);
-                for (i, s) in sensors.iter().enumerate() {
-                    if cancelled(i) {
-                        break;
+                // A pair replaces the best when it is closer, or as close
+                // while the best is no pair of this row: the first such pair
+                // in sensor order, then grid order.
+                let better = |d: f64, best: (f64, usize, usize)| d < best.0 || (d == best.0 && best.1 >= n);
+                // Fixed chunks of sensors, each from the same start, then
+                // their bests in order: the serial search's pair.
+                let chunk = |c: usize| {
+                    let mut best = (u, a, b);
+                    if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                        return best;
                     }
-                    grid.near(s.position, u, |m| {
-                        let square = (s.position - sensors[m].position).length_squared();
-                        if m != i && square <= within {
-                            let d = square.sqrt();
-                            if d < best.0 || (d == best.0 && best.1 >= n) {
-                                best = (d, i, m);
-                                within = guarded(d);
+                    // Squares first, the root only near the best (as above).
+                    let guarded = |d: f64| d * d * (1.0 + 1e-9);
+                    let mut within = guarded(u);
+                    for (i, s) in sensors.iter().enumerate().skip(c * POLL).take(POLL) {
+                        grid.near(s.position, u, |m| {
+                            let square = (s.position - sensors[m].position).length_squared();
+                            if m != i && square <= within {
+                                let d = square.sqrt();
+                                if better(d, best) {
+                                    best = (d, i, m);
+                                    within = guarded(d);
+                                }
                             }
-                        }
-                    });
-                }
+                        });
+                    }
+                    best
+                };
+                let chunks = n.div_ceil(POLL);
+                let bests: Vec<(f64, usize, usize)> = if serial {
+                    (0..chunks).map(chunk).collect()
+                } else {
+                    (0..chunks).into_par_iter().map(chunk).collect()
+                };
+                let best = bests.into_iter().fold((u, a, b), |best, c| if better(c.0, best) { c } else { best });
                 sep = best.0;
                 self.closest = (best.1, best.2);
             } else {
@@ -742,12 +792,66 @@ impl Swarm {
         }
         (rep, sep)
     }
+}
 
-    /// The sensor with the smallest bound first (it sets a tight best),
-    /// then all in index order.
-    fn order(&self) -> impl Iterator<Item = usize> + use<> {
-        let first = (0..self.bounds.len()).min_by(|a, b| self.bounds[*a].total_cmp(&self.bounds[*b]));
-        first.into_iter().chain(0..self.bounds.len())
+/// Chunk `c` of [`Swarm::nearest`]'s carried bounds, lower bounds on the
+/// unlisted obstacles and last positions.
+type CarryChunk<'a> = (usize, ((&'a mut [f64], &'a mut [f64]), &'a mut [DVec2]));
+
+/// Chunk `c` of [`Swarm::nearest`]'s carried bounds, obstacle lists and
+/// lower bounds on the unlisted obstacles.
+type SearchChunk<'a> = (usize, ((&'a mut [f64], &'a mut [Vec<(u32, f64)>]), &'a mut [f64]));
+
+/// The smallest visited distances of a run of sensors, and its smallest
+/// carried bound with the first sensor that has it.
+#[derive(Debug, Clone, Copy)]
+struct Minima {
+    repeller: f64,
+    sensor: f64,
+    bound: (f64, Option<usize>),
+}
+
+impl Minima {
+    const NONE: Minima = Minima { repeller: f64::INFINITY, sensor: f64::INFINITY, bound: (f64::INFINITY, None) };
+
+    /// These, then `next`'s (a later run).
+    fn then(self, next: Minima) -> Minima {
+        let bound = match (self.bound.1, next.bound.1) {
+            (None, _) => next.bound,
+            (Some(_), Some(_)) if next.bound.0.total_cmp(&self.bound.0).is_lt() => next.bound,
+            _ => self.bound,
+        };
+        Minima { repeller: self.repeller.min(next.repeller), sensor: self.sensor.min(next.sensor), bound }
+    }
+}
+
+/// What [`Swarm::nearest`] needs to find one sensor's exact nearest
+/// repeller distance.
+struct Nearby<'a> {
+    sensors: &'a [MobileSensor],
+    repellers: &'a [Repeller],
+    outcomes: &'a [SensorOutcome],
+    obstacles: &'a ObstacleGrid,
+    radius: f64,
+}
+
+impl Nearby<'_> {
+    /// Sensor `i`'s smallest `rho_o`: what the step visited, when nothing
+    /// unlisted can be nearer; else the obstacles its last search listed,
+    /// while no other can be nearer (`rest`); else a new search, which
+    /// lists them anew.
+    fn exact(&self, i: usize, listed: &mut Vec<(u32, f64)>, rest: &mut f64) -> f64 {
+        let (p, visited) = (self.sensors[i].position, self.outcomes[i].nearest_repeller);
+        if visited <= self.obstacles.unlisted_bound(p, self.radius) - ROUNDING_GUARD {
+            return visited;
+        }
+        let distance = |k: u32| self.repellers[k as usize].shape.proximity(p).distance;
+        let near = listed.iter().fold(visited, |a, &(k, _)| a.min(distance(k)));
+        if near <= *rest - ROUNDING_GUARD {
+            return near;
+        }
+        *rest = self.obstacles.near_list(p, self.repellers, self.radius, listed);
+        listed.iter().fold(visited, |a, &(_, d)| a.min(d))
     }
 }
 

@@ -11,6 +11,9 @@ use skyrelay::geometry::{OrientedBox, Shape};
 use skyrelay::sensor::{SensorContext, SensorParams, sensor_control};
 use skyrelay::swarm::Swarm;
 
+#[path = "../benches/scale_scenario.rs"]
+mod scale_scenario;
+
 fn team(points: &[(f64, f64, f64)]) -> Vec<MobileSensor> {
     points.iter().map(|&(x, y, h)| MobileSensor { position: DVec2::new(x, y), heading: h, speed: 0.1 }).collect()
 }
@@ -242,4 +245,61 @@ fn any_number_of_threads_gives_the_same_bits() {
     let (one, two) = (run(1), run(3));
     assert_eq!(one.sensors, two.sensors);
     assert_eq!(one.rows, two.rows);
+}
+
+/// A team of several search chunks (256 sensors each), large enough to be
+/// searched in parallel, on one thread and on three: the row minima stay
+/// exact, lattice ties included.
+#[test]
+fn chunked_searches_keep_the_row_minima_exact_on_any_number_of_threads() {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
+    let lattice: Vec<(f64, f64, f64)> =
+        (0..34 * 34).map(|k| ((k % 34) as f64 - 17.0, (k / 34) as f64 - 17.0, 0.3)).collect();
+    assert!(lattice.len() >= skyrelay::integrate::PARALLEL_FROM);
+    let obs: Vec<(f64, f64, f64, u8)> =
+        (0..60).map(|k| ((k % 10) as f64 * 3.0 - 16.5, (k / 10) as f64 * 5.0 - 16.5, 0.15, (k % 2) as u8)).collect();
+    let reps = field(&obstacles(&obs), 18.0, true);
+    let params = SensorParams::PAPER;
+    let cx = context(&params, &reps, 1.0);
+    let rows = |threads: usize, rng: &mut rand_xoshiro::Xoshiro256PlusPlus| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let mut sensors = team(&lattice);
+        let mut swarm = Swarm::default();
+        let mut got = Vec::new();
+        for _ in 0..12 {
+            got.push(pool.install(|| {
+                swarm.step(&sensors, &cx, params.body_radius, None);
+                swarm.nearest(&sensors, &reps, None)
+            }));
+            assert_eq!(*got.last().unwrap(), direct_minima(&sensors, &reps));
+            for s in &mut sensors {
+                let jitter = DVec2::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5);
+                s.position = (s.position + jitter * 0.02).clamp(DVec2::splat(-17.9), DVec2::splat(17.9));
+            }
+        }
+        got
+    };
+    let one = rows(1, &mut rng.clone());
+    // Nothing within d_obj: the minima come from the chunked searches.
+    assert!(one.iter().all(|&(rep, sep)| rep > params.obstacle_distance && sep > 0.5), "{one:?}");
+    assert_eq!(one, rows(3, &mut rng));
+}
+
+/// A team large enough that the closed form and RK4 integrate its sensors
+/// in parallel too: the same bits on one thread and on three.
+#[test]
+fn a_team_integrated_in_parallel_gives_the_same_bits() {
+    let l = skyrelay::integrate::PARALLEL_FROM + 100;
+    for method in [skyrelay::integrate::Method::Exact, skyrelay::integrate::Method::Rk4] {
+        let mut s = scale_scenario::scale_scenario(l, 40, 0.2);
+        s.integrator.method = method;
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| skyrelay::Simulation::run_to_memory(&s).unwrap())
+        };
+        let (one, three) = (run(1), run(3));
+        assert_eq!(one.sensors, three.sensors, "{method:?}");
+        assert_eq!(one.rows, three.rows, "{method:?}");
+    }
 }
