@@ -655,17 +655,20 @@ impl Swarm {
         // parallel: the same bits for any number of threads).
         let (radius, outcomes) = (self.radius, &self.outcomes);
         let carry = |(c, ((bounds, rest), last)): CarryChunk<'_>| {
-            let mut m = Minima::NONE;
-            for (j, ((b, rest), last)) in bounds.iter_mut().zip(rest).zip(last).enumerate() {
-                let i = c * POLL + j;
-                let (p, o) = (sensors[i].position, &outcomes[i]);
-                let moved = p.distance(*last);
+            let at = c * POLL;
+            let (mut repeller, mut sensor) = (f64::INFINITY, f64::INFINITY);
+            let moves = bounds.iter_mut().zip(rest).zip(last).zip(&sensors[at..]).zip(&outcomes[at..]);
+            for ((((b, rest), last), s), o) in moves {
+                let moved = s.position.distance(*last);
                 *b = (*b - moved).max(o.nearest_repeller.min(radius));
                 *rest -= moved;
-                *last = p;
-                m = m.then(Minima { repeller: o.nearest_repeller, sensor: o.nearest_sensor, bound: (*b, Some(i)) });
+                *last = s.position;
+                repeller = repeller.min(o.nearest_repeller);
+                sensor = sensor.min(o.nearest_sensor);
             }
-            m
+            // The first smallest bound (as `Iterator::min_by` finds it).
+            let first = (0..bounds.len()).min_by(|a, b| bounds[*a].total_cmp(&bounds[*b]));
+            Minima { repeller, sensor, bound: first.map_or((f64::INFINITY, None), |j| (bounds[j], Some(at + j))) }
         };
         let minima: Vec<Minima> = if serial {
             let chunks = self.bounds.chunks_mut(POLL).zip(self.rest.chunks_mut(POLL));
