@@ -110,6 +110,7 @@ fn series(phi: f64, k: usize) -> DVec2 {
 /// phi u} du` as (re, im) pairs: the kernels of the unicycle's closed form.
 /// A Taylor series for `|phi| < 0.25` avoids the cancellation of the closed
 /// expressions near `phi = 0`.
+#[inline(always)]
 fn unicycle_kernels(phi: f64) -> (DVec2, DVec2) {
     if phi.abs() < SERIES_THRESHOLD {
         (series(phi, 0), series(phi, 1))
@@ -132,8 +133,16 @@ pub fn unicycle_exact(s: MobileSensor, u: SensorInput, dt: f64) -> MobileSensor 
     unicycle_exact_with(s, u, dt, s.heading.sin_cos())
 }
 
+/// One classical RK4 step of the unicycle (5) under held controls.
+fn unicycle_rk4(s: MobileSensor, u: SensorInput, dt: f64) -> MobileSensor {
+    let y = [s.position.x, s.position.y, s.heading, s.speed];
+    let z = rk4(y, dt, |y, out| unicycle_rhs(y, u, out));
+    MobileSensor { position: DVec2::new(z[0], z[1]), heading: wrap_angle(z[2]), speed: z[3] }
+}
+
 /// [`unicycle_exact`] given `(sin theta_0, cos theta_0)`, which the
 /// controller has already computed for eq. (13).
+#[inline(always)]
 fn unicycle_exact_with(s: MobileSensor, u: SensorInput, dt: f64, (sin0, cos0): (f64, f64)) -> MobileSensor {
     let (f1, f2) = unicycle_kernels(u.omega * dt);
     let w = f1 * (s.speed * dt) + f2 * (u.accel * dt * dt);
@@ -323,14 +332,16 @@ impl Integrator {
         let (inputs, router_inputs) = (controls.sensors, controls.routers);
         match self.method {
             Method::Exact => {
-                let one = |(i, (s, u)): (usize, (&mut MobileSensor, &SensorInput))| {
-                    let trig = controls.heading_trig.map_or_else(|| s.heading.sin_cos(), |t| t[i]);
-                    *s = unicycle_exact_with(*s, *u, dt, trig);
-                };
+                let trig =
+                    |i: usize, s: &MobileSensor| controls.heading_trig.map_or_else(|| s.heading.sin_cos(), |t| t[i]);
                 if parallel(sensors.len()) {
-                    sensors.par_iter_mut().zip(inputs).enumerate().for_each(one);
+                    let each = sensors.par_iter_mut().zip(inputs).enumerate();
+                    each.for_each(|(i, (s, u))| *s = unicycle_exact_with(*s, *u, dt, trig(i, s)));
                 } else {
-                    sensors.iter_mut().zip(inputs).enumerate().for_each(one);
+                    // (A loop of its own, not the closure above: inlined.)
+                    for (i, (s, u)) in sensors.iter_mut().zip(inputs).enumerate() {
+                        *s = unicycle_exact_with(*s, *u, dt, trig(i, s));
+                    }
                 }
                 for (r, u) in routers.iter_mut().zip(router_inputs) {
                     *r = router_exact(*r, *u, dt);
@@ -339,15 +350,12 @@ impl Integrator {
             Method::Rk4 => {
                 // The agents' equations are decoupled under held controls, so
                 // one RK4 step per agent equals one step of the joint system.
-                let one = |(s, u): (&mut MobileSensor, &SensorInput)| {
-                    let y = [s.position.x, s.position.y, s.heading, s.speed];
-                    let z = rk4(y, dt, |y, out| unicycle_rhs(y, *u, out));
-                    *s = MobileSensor { position: DVec2::new(z[0], z[1]), heading: wrap_angle(z[2]), speed: z[3] };
-                };
                 if parallel(sensors.len()) {
-                    sensors.par_iter_mut().zip(inputs).for_each(one);
+                    sensors.par_iter_mut().zip(inputs).for_each(|(s, u)| *s = unicycle_rk4(*s, *u, dt));
                 } else {
-                    sensors.iter_mut().zip(inputs).for_each(one);
+                    for (s, u) in sensors.iter_mut().zip(inputs) {
+                        *s = unicycle_rk4(*s, *u, dt);
+                    }
                 }
                 for (router, u) in routers.iter_mut().zip(router_inputs) {
                     let mut y = [0.0; 6];
