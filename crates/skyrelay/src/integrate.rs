@@ -338,7 +338,7 @@ impl Integrator {
                     let each = sensors.par_iter_mut().zip(inputs).enumerate();
                     each.for_each(|(i, (s, u))| *s = unicycle_exact_with(*s, *u, dt, trig(i, s)));
                 } else {
-                    // (A loop of its own, not the closure above: inlined.)
+                    // A plain loop on one thread: the closed form inlined into it.
                     for (i, (s, u)) in sensors.iter_mut().zip(inputs).enumerate() {
                         *s = unicycle_exact_with(*s, *u, dt, trig(i, s));
                     }

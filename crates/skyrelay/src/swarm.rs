@@ -199,9 +199,10 @@ impl Grid {
 }
 
 /// Obstacles binned by their bounding boxes inflated by a query radius: a
-/// point's cell lists every obstacle within that radius of it.
+/// point's cell lists every obstacle within that radius of it (scenario
+/// validation checks the sensors' starts with it too).
 #[derive(Debug, Clone, Default)]
-struct ObstacleGrid {
+pub(crate) struct ObstacleGrid {
     /// Each cell lists the obstacles whose inflated box meets it, ascending.
     cells: Grid,
     /// The repellers binned in no cell (walls, which have no bounds).
@@ -209,7 +210,7 @@ struct ObstacleGrid {
 }
 
 impl ObstacleGrid {
-    fn build(repellers: &[Repeller], radius: f64) -> ObstacleGrid {
+    pub(crate) fn build(repellers: &[Repeller], radius: f64) -> ObstacleGrid {
         let mut boxes = Vec::new();
         let mut always = Vec::new();
         for (k, r) in repellers.iter().enumerate() {
@@ -331,8 +332,9 @@ impl ObstacleGrid {
     }
 
     /// The obstacles that may lie within the radius of `p` (those of its
-    /// cell; none when `p` is outside every inflated box), ascending.
-    fn candidates(&self, p: DVec2) -> &[u32] {
+    /// cell; none when `p` is outside every inflated box), ascending. The
+    /// repellers in no cell (walls) are not among them.
+    pub(crate) fn candidates(&self, p: DVec2) -> &[u32] {
         let g = &self.cells;
         let q = g.scaled(p);
         let size = DVec2::new(g.nx as f64, g.ny as f64);
@@ -940,6 +942,51 @@ fn monotone_chain(mut points: Vec<DVec2>) -> Vec<DVec2> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every obstacle within the grid's radius of a point is among its
+    /// candidates: circles, turned boxes and polygons of mixed sizes, some
+    /// large.
+    #[test]
+    fn the_obstacle_grid_misses_no_near_obstacle() {
+        use crate::environment::{Prism, Workspace, repellers};
+        use crate::geometry::{ConvexPolygon, OrientedBox, Shape};
+        use glam::DVec3;
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut at = || DVec2::new(rng.random::<f64>() * 40.0 - 20.0, rng.random::<f64>() * 40.0 - 20.0);
+        let obstacles: Vec<Prism> = (0..300)
+            .map(|k| {
+                let c = at();
+                let size = if k % 50 == 0 { 12.0 } else { 0.1 + (k % 7) as f64 * 0.2 };
+                let footprint = match k % 3 {
+                    0 => Shape::Circle { center: c, radius: size / 2.0 },
+                    1 => Shape::Box(OrientedBox::new(c, DVec2::new(size, size / 2.0), k as f64)),
+                    _ => Shape::Polygon(
+                        ConvexPolygon::new(vec![c, c + DVec2::new(size, 0.0), c + DVec2::new(0.0, size)]).unwrap(),
+                    ),
+                };
+                Prism { footprint, height: 1.0 }
+            })
+            .collect();
+        let workspace =
+            Workspace { min: DVec3::new(-20.5, -20.5, 0.0), max: DVec3::new(20.5, 20.5, 2.0), walls: false };
+        let reps = repellers(&obstacles, &workspace);
+        let radius = 0.06;
+        let grid = ObstacleGrid::build(&reps, radius);
+        assert!(!grid.cells.items.is_empty() && grid.always.is_empty());
+        let mut checked = 0;
+        for _ in 0..20_000 {
+            let p = at();
+            let candidates = grid.candidates(p);
+            for (k, r) in reps.iter().enumerate() {
+                if r.shape.proximity(p).distance < radius {
+                    checked += 1;
+                    assert!(candidates.contains(&(k as u32)), "obstacle {k} near {p} missed");
+                }
+            }
+        }
+        assert!(checked > 500, "{checked}");
+    }
 
     /// Brute force: a point is a hull vertex when some line through it has
     /// every other point strictly on one side (checked via the hull's own

@@ -17,6 +17,7 @@ use crate::lspi::{RouterMdp, STATE_DIM, steps_per_decision};
 use crate::router::Gain;
 use crate::sensor::{ActuatorLimits, AdvanceRule, FieldOfView};
 use crate::sensor::{GuidanceMode, RoadmapParams};
+use crate::swarm::ObstacleGrid;
 use serde::Deserialize;
 use std::collections::HashMap;
 use std::ops::Range;
@@ -95,59 +96,6 @@ fn reject_non_finite(cx: &Ctx<'_>, table: &DeTable<'_>) -> Result<()> {
         }
     }
     table.values().try_for_each(|v| walk(cx, v))
-}
-
-/// Obstacles by the cells of a uniform grid that their bounding boxes,
-/// widened by a distance, overlap: a point within that distance of an
-/// obstacle lies in one of its cells, so checking a sensor's start against
-/// the obstacles costs a few obstacles, not all of them. An obstacle that
-/// would fill many cells is checked against every start.
-#[derive(Debug)]
-struct ObstacleIndex {
-    inv_cell: f64,
-    cells: HashMap<(i64, i64), Vec<usize>>,
-    everywhere: Vec<usize>,
-}
-
-impl ObstacleIndex {
-    /// At most this many cells per obstacle along each axis.
-    const SPAN: f64 = 8.0;
-
-    fn new(obstacles: &[Prism], widen: f64) -> Self {
-        let boxes: Vec<Option<(DVec2, DVec2)>> = obstacles
-            .iter()
-            .map(|o| o.footprint.bounds().map(|(lo, hi)| (lo - DVec2::splat(widen), hi + DVec2::splat(widen))))
-            .collect();
-        // Cells about the size of a typical obstacle.
-        let sizes: Vec<f64> = boxes.iter().flatten().map(|(lo, hi)| (*hi - *lo).max_element()).collect();
-        let cell = if sizes.is_empty() { 1.0 } else { (sizes.iter().sum::<f64>() / sizes.len() as f64).max(1e-6) };
-        let mut index = ObstacleIndex { inv_cell: 1.0 / cell, cells: HashMap::new(), everywhere: Vec::new() };
-        for (k, b) in boxes.iter().enumerate() {
-            match b {
-                Some((lo, hi)) if (*hi - *lo).max_element() <= Self::SPAN * cell => {
-                    let ((x0, y0), (x1, y1)) = (index.key(*lo), index.key(*hi));
-                    for x in x0..=x1 {
-                        for y in y0..=y1 {
-                            index.cells.entry((x, y)).or_default().push(k);
-                        }
-                    }
-                }
-                _ => index.everywhere.push(k),
-            }
-        }
-        index
-    }
-
-    fn key(&self, p: DVec2) -> (i64, i64) {
-        let q = p * self.inv_cell;
-        (q.x.floor() as i64, q.y.floor() as i64)
-    }
-
-    /// The obstacles that may lie within the widening of `p`.
-    fn candidates(&self, p: DVec2) -> impl Iterator<Item = usize> + '_ {
-        let here = self.cells.get(&self.key(p)).map_or(&[][..], Vec::as_slice);
-        here.iter().chain(&self.everywhere).copied()
-    }
 }
 
 impl Ctx<'_> {
@@ -280,7 +228,11 @@ impl Ctx<'_> {
         let cell = (2.0 * sensors.body_radius).max(extent / f64::from(1u32 << 20));
         let key = |p: DVec2| (((p.x - workspace.min.x) / cell) as i64, ((p.y - workspace.min.y) / cell) as i64);
         let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
-        let near_obstacles = ObstacleIndex::new(&obstacles, sensors.body_radius);
+        // The obstacles near each start from a grid of their widened
+        // bounding boxes, not a scan of all of them.
+        let no_walls = Workspace { walls: false, ..workspace };
+        let near_obstacles =
+            ObstacleGrid::build(&crate::environment::repellers(&obstacles, &no_walls), sensors.body_radius);
         for (i, s) in raw.sensor.iter().enumerate() {
             let start = self.sensor_start(s, i, &sensors, &workspace, &obstacles, &near_obstacles)?;
             let too_close = |j: &usize| sensor_starts[*j].position.distance(start.position) < 2.0 * sensors.body_radius;
@@ -777,7 +729,7 @@ impl Ctx<'_> {
         params: &SensorParams,
         workspace: &Workspace,
         obstacles: &[Prism],
-        near_obstacles: &ObstacleIndex,
+        near_obstacles: &ObstacleGrid,
     ) -> Result<SensorStart> {
         let s = table.get_ref();
         let [x, y, heading] = *s.pose.get_ref();
@@ -789,7 +741,9 @@ impl Ctx<'_> {
         // The first obstacle in file order that is too close, as a plain
         // scan would find it.
         let distance = |k: usize| obstacles[k].footprint.proximity(position).distance;
-        if let Some(k) = near_obstacles.candidates(position).filter(|&k| distance(k) < params.body_radius).min() {
+        if let Some(k) =
+            near_obstacles.candidates(position).iter().map(|&k| k as usize).find(|&k| distance(k) < params.body_radius)
+        {
             return Err(self.err(
                 s.pose.span(),
                 format!(
@@ -1151,48 +1105,4 @@ pub(super) fn parse_lspi_config(text: &str, path: &Path, dt: f64) -> Result<Lspi
     let raw =
         file::LspiConfigFile::deserialize(toml::de::Deserializer::from(document)).map_err(|e| cx.toml_error(&e))?;
     cx.lspi(Some(&raw.lspi), dt, true)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use rand::{RngExt, SeedableRng};
-
-    /// Every obstacle within the widening of a point is among its
-    /// candidates: circles, turned boxes and polygons of mixed sizes
-    /// (some large enough to be checked everywhere).
-    #[test]
-    fn the_obstacle_index_misses_no_near_obstacle() {
-        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
-        let mut at = || DVec2::new(rng.random::<f64>() * 40.0 - 20.0, rng.random::<f64>() * 40.0 - 20.0);
-        let obstacles: Vec<Prism> = (0..300)
-            .map(|k| {
-                let c = at();
-                let size = if k % 50 == 0 { 12.0 } else { 0.1 + (k % 7) as f64 * 0.2 };
-                let footprint = match k % 3 {
-                    0 => Shape::Circle { center: c, radius: size / 2.0 },
-                    1 => Shape::Box(OrientedBox::new(c, DVec2::new(size, size / 2.0), k as f64)),
-                    _ => Shape::Polygon(
-                        ConvexPolygon::new(vec![c, c + DVec2::new(size, 0.0), c + DVec2::new(0.0, size)]).unwrap(),
-                    ),
-                };
-                Prism { footprint, height: 1.0 }
-            })
-            .collect();
-        let widen = 0.06;
-        let index = ObstacleIndex::new(&obstacles, widen);
-        assert!(!index.everywhere.is_empty() && !index.cells.is_empty());
-        let mut checked = 0;
-        for _ in 0..20_000 {
-            let p = at();
-            let candidates: Vec<usize> = index.candidates(p).collect();
-            for (k, o) in obstacles.iter().enumerate() {
-                if o.footprint.proximity(p).distance < widen {
-                    checked += 1;
-                    assert!(candidates.contains(&k), "obstacle {k} near {p} missed");
-                }
-            }
-        }
-        assert!(checked > 500, "{checked}");
-    }
 }
