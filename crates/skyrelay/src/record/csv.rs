@@ -1,7 +1,8 @@
 //! `trajectory.csv` (docs/model.md §8): the row format, a recorder that
 //! writes rows as they come ([`CsvRecorder`]), and one that hands them to a
 //! thread of its own to format and write while the simulation goes on
-//! ([`CsvThread`]). Both write the same bytes.
+//! ([`CsvThread`]; when that thread falls behind, the simulation's thread
+//! formats a batch itself instead of waiting). Both write the same bytes.
 //!
 //! Floats are written in the shortest form that reads back to the same
 //! double (ryu's style); each column remembers its last value and text, so
@@ -12,7 +13,7 @@ use super::{Event, TrajectoryLayout};
 use super::{Flow, Frame, RecordError, Recorder, RouterFrame, RunLayout, SensorFrame, TRAJECTORY_FILE};
 use crate::environment::TargetId;
 use std::io::{self, Write};
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError, sync_channel};
 use std::thread::{Scope, ScopedJoinHandle};
 
 /// The columns of one row that `trajectory.csv` holds.
@@ -138,6 +139,27 @@ impl RowFormatter {
 
     fn clear(&mut self) {
         self.at = 0;
+    }
+
+    /// Hands over the rows formatted so far as one text, taking `spare`
+    /// (emptied) as the chunk to go on in.
+    fn take(&mut self, spare: Vec<u8>) -> Vec<u8> {
+        let mut text = std::mem::replace(&mut self.chunk, spare);
+        text.truncate(self.at);
+        self.chunk.clear();
+        self.at = 0;
+        text
+    }
+
+    /// Appends the header line.
+    fn header(&mut self, layout: &TrajectoryLayout) {
+        let line = layout.header();
+        let room = self.at + line.len() + 1;
+        if self.chunk.len() < room {
+            self.chunk.resize(room, 0);
+        }
+        self.put(line.as_bytes());
+        self.put(b"\n");
     }
 
     fn put(&mut self, bytes: &[u8]) {
@@ -353,35 +375,63 @@ impl Batch {
 /// About how many values (rows, sensors, routers) a batch holds before it
 /// goes to the writer: large enough that handing it over costs little per
 /// row (about 400 of the paper's rows), small enough that the writer starts
-/// early and a swarm's rows do not pile up in memory (at most four batches
-/// are alive: one filling, one queued, one being written, one spare).
+/// early and a swarm's rows do not pile up in memory (at most five batches
+/// or their texts are alive: one filling, one queued, one being written,
+/// two spares).
 const BATCH_VALUES: usize = 1 << 11;
+
+/// What the simulation's thread hands the writer: rows to format, or rows
+/// it formatted itself because the writer was behind. The writer hands
+/// each back emptied, for reuse (fresh memory would be paged in anew).
+#[derive(Debug)]
+enum Parcel {
+    Rows(Batch),
+    Text(Vec<u8>),
+}
 
 /// Writes `trajectory.csv` as [`CsvRecorder`] does, byte for byte, but
 /// formats and writes in a thread of its own (spawned in a
 /// [`std::thread::scope`]), so that the simulation does not wait for
-/// either: rows are copied into batches and handed over.
+/// either: rows are copied into batches and handed over. When the writer
+/// still has a batch waiting (formatting the paper run's floats takes about
+/// as long as simulating it, and the kernel's copy of the file comes on
+/// top), the simulation's thread formats the batch itself and hands over
+/// its text, so the two threads share the work; the bytes are the same
+/// whichever formats a row.
 ///
 /// A write error is reported by the next [`Recorder::frame`] that hands a
 /// batch over, or by [`CsvThread::finish`].
 #[derive(Debug)]
 pub struct CsvThread<'scope> {
     batch: Batch,
-    to_writer: Option<SyncSender<Batch>>,
-    /// Batches the writer has emptied, for reuse (fresh memory for each
-    /// batch would be paged in anew).
-    emptied: Receiver<Batch>,
+    to_writer: Option<SyncSender<Parcel>>,
+    emptied: Receiver<Parcel>,
+    /// An emptied text to format the next batch into.
+    spare_text: Vec<u8>,
+    /// Formats the batches the writer was too busy to take.
+    rows: RowFormatter,
+    /// How many batches this thread formatted.
+    #[cfg(test)]
+    formatted_here: usize,
     writer: Option<ScopedJoinHandle<'scope, io::Result<()>>>,
 }
 
 impl<'scope> CsvThread<'scope> {
     /// Starts the writer thread on `out` (buffer it) in `scope`.
     pub fn spawn<'env, W: Write + Send + 'scope>(scope: &'scope Scope<'scope, 'env>, out: W) -> Self {
-        let (to_writer, batches) = sync_channel(1);
-        let (give_back, emptied) = sync_channel(2);
-        let writer = scope.spawn(move || write_batches(out, batches, give_back));
-        let to_writer = Some(to_writer);
-        CsvThread { batch: Batch::default(), to_writer, emptied, writer: Some(writer) }
+        let (to_writer, parcels) = sync_channel(1);
+        let (give_back, emptied) = sync_channel(3);
+        let writer = scope.spawn(move || write_parcels(out, parcels, give_back));
+        CsvThread {
+            batch: Batch::default(),
+            to_writer: Some(to_writer),
+            emptied,
+            spare_text: Vec::new(),
+            rows: RowFormatter::default(),
+            #[cfg(test)]
+            formatted_here: 0,
+            writer: Some(writer),
+        }
     }
 
     /// Hands the last rows over, waits for the writer to write and flush
@@ -391,15 +441,49 @@ impl<'scope> CsvThread<'scope> {
         self.stop()
     }
 
-    /// Sends the batch; a closed channel means the writer stopped on an
-    /// error, which it returns.
-    fn hand_over(&mut self) -> Result<(), RecordError> {
-        let next = self.emptied.try_recv().unwrap_or_default();
-        let batch = std::mem::replace(&mut self.batch, next);
-        match &self.to_writer {
-            Some(to) if to.send(batch).is_ok() => Ok(()),
-            _ => self.stop(),
+    /// Takes what the writer has emptied: the next batch to fill (or a
+    /// fresh one), keeping an emptied text aside.
+    fn next_batch(&mut self) -> Batch {
+        let mut batch = None;
+        while let Ok(parcel) = self.emptied.try_recv() {
+            match parcel {
+                Parcel::Rows(b) => batch = Some(b),
+                Parcel::Text(t) => self.spare_text = t,
+            }
         }
+        batch.unwrap_or_default()
+    }
+
+    /// Sends the batch, or, when the writer has one queued already, formats
+    /// it here and sends its text; a closed channel means the writer
+    /// stopped on an error, which it returns.
+    fn hand_over(&mut self) -> Result<(), RecordError> {
+        let next = self.next_batch();
+        let batch = std::mem::replace(&mut self.batch, next);
+        let Some(to) = &self.to_writer else { return self.stop() };
+        let sent = match to.try_send(Parcel::Rows(batch)) {
+            Ok(()) => Ok(()),
+            Err(TrySendError::Full(Parcel::Rows(mut batch))) => {
+                // The first batch always finds the channel empty, so a
+                // header here is a `begin` that came after rows.
+                if let Some(layout) = &batch.header {
+                    self.rows.header(layout);
+                }
+                for row in batch.rows() {
+                    self.rows.row(&row);
+                }
+                batch.clear();
+                self.batch = batch;
+                #[cfg(test)]
+                {
+                    self.formatted_here += 1;
+                }
+                let text = self.rows.take(std::mem::take(&mut self.spare_text));
+                to.send(Parcel::Text(text)).map_err(drop)
+            }
+            Err(_) => Err(()),
+        };
+        if sent.is_ok() { Ok(()) } else { self.stop() }
     }
 
     /// Closes the channel and joins the writer.
@@ -414,20 +498,72 @@ impl<'scope> CsvThread<'scope> {
     }
 }
 
-/// The writer thread: each batch's rows, the batch handed back empty, then
+/// How the writer waits for the next parcel: awake for a while (yielding
+/// its core), then asleep. A sleeping thread may be woken on the core of
+/// the thread that wakes it: on a 2-core virtual machine, `perf sched`
+/// showed the writer put on the simulation's core while the other stood
+/// idle (an idle virtual core can look busy to the guest's scheduler), the
+/// two taking turns on one core for most of the paper run. The time awake
+/// halves after each wait that outlasts it (a simulation slower than the
+/// writer soon costs no spinning) and is whole again after a wait it
+/// covered.
+#[derive(Debug)]
+struct Waiting {
+    awake: std::time::Duration,
+}
+
+impl Waiting {
+    const AWAKE: std::time::Duration = std::time::Duration::from_millis(1);
+
+    fn next(&mut self, parcels: &Receiver<Parcel>) -> Option<Parcel> {
+        let started = std::time::Instant::now();
+        loop {
+            match parcels.try_recv() {
+                Ok(parcel) => {
+                    self.awake = Self::AWAKE;
+                    return Some(parcel);
+                }
+                Err(TryRecvError::Disconnected) => return None,
+                Err(TryRecvError::Empty) if started.elapsed() < self.awake => std::thread::yield_now(),
+                Err(TryRecvError::Empty) => {
+                    self.awake /= 2;
+                    return parcels.recv().ok();
+                }
+            }
+        }
+    }
+}
+
+/// The writer thread: each batch's rows formatted and written, or each text
+/// written after the rows before it; each parcel handed back emptied; then
 /// a flush.
-fn write_batches<W: Write>(out: W, batches: Receiver<Batch>, give_back: SyncSender<Batch>) -> io::Result<()> {
+fn write_parcels<W: Write>(out: W, parcels: Receiver<Parcel>, give_back: SyncSender<Parcel>) -> io::Result<()> {
     let mut csv = CsvRecorder::new(out);
-    for mut batch in batches {
-        if let Some(layout) = &batch.header {
-            csv.write_header(layout)?;
-        }
-        for row in batch.rows() {
-            csv.write_row(&row)?;
-        }
-        batch.clear();
+    let mut waiting = Waiting { awake: Waiting::AWAKE };
+    while let Some(parcel) = waiting.next(&parcels) {
+        let emptied = match parcel {
+            Parcel::Rows(mut batch) => {
+                if let Some(layout) = &batch.header {
+                    csv.write_header(layout)?;
+                }
+                for row in batch.rows() {
+                    csv.write_row(&row)?;
+                }
+                batch.clear();
+                Parcel::Rows(batch)
+            }
+            Parcel::Text(mut text) => {
+                // Rows this thread formatted came first; the header went
+                // with them.
+                csv.header_written = true;
+                csv.write_pending()?;
+                csv.out.write_all(&text)?;
+                text.clear();
+                Parcel::Text(text)
+            }
+        };
         // Nobody waiting for it, or enough spares: dropped.
-        let _ = give_back.try_send(batch);
+        let _ = give_back.try_send(emptied);
     }
     csv.write_pending()?;
     csv.out.flush()
@@ -580,6 +716,44 @@ mod tests {
             assert!(direct.len() > 10_000, "{name}");
             assert!(direct == threaded, "{name} every {k}: the files differ");
         }
+    }
+
+    /// A sink whose first write takes 0.3 s (a disk spinning up).
+    struct Slow<'a>(&'a mut Vec<u8>);
+
+    impl Write for Slow<'_> {
+        fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+            if self.0.is_empty() {
+                std::thread::sleep(std::time::Duration::from_millis(300));
+            }
+            self.0.extend_from_slice(buf);
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn batches_the_busy_writer_cannot_take_are_formatted_by_the_simulation_in_order() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+        let scenario = crate::Scenario::load(&dir.join("paper.toml")).unwrap();
+        let mut direct = Vec::new();
+        let mut threaded = Vec::new();
+        let formatted_here = std::thread::scope(|scope| {
+            let mut recorders = (CsvRecorder::new(&mut direct), CsvThread::spawn(scope, Slow(&mut threaded)));
+            crate::Simulation::new(&scenario).run(&mut recorders).unwrap();
+            recorders.0.finish().unwrap();
+            let formatted_here = recorders.1.formatted_here;
+            recorders.1.finish().unwrap();
+            formatted_here
+        });
+        // About 15 batches of 400 rows: while the writer waits for its
+        // first write, the simulation (some 20,000 steps/s even in a debug
+        // build) fills the next batch, which waits in the channel, and the
+        // one after, which it formats itself.
+        assert!(formatted_here >= 1, "{formatted_here} batches formatted by the simulation's thread");
+        assert!(direct == threaded, "the files differ");
     }
 
     /// A sink that fails once it has taken `left` bytes.
