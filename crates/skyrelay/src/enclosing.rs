@@ -91,6 +91,37 @@ pub fn min_enclosing_circle_in_place(pts: &mut [DVec2]) -> Option<Circle> {
     Some(c)
 }
 
+/// Whether the smallest circle enclosing `pts` has radius at most `r`
+/// (true for no points): `min_enclosing_circle_in_place(pts).is_none_or(|c|
+/// c.radius <= r)`, which it calls only where two cheaper bounds leave the
+/// answer open. All points within `r (1 - 1e-9)` of their centroid, less
+/// the centroid's rounding: yes. A point farther than `2 r (1 + 1e-9)`
+/// from the first: no. The margin is a thousand times the slack with which
+/// the circle holds its points (`1e-12`), so where a bound decides, the
+/// circle's computed radius would have answered the same; `pts` is left
+/// reordered only when the circle is computed.
+pub fn fits_in_radius(pts: &mut [DVec2], r: f64) -> bool {
+    const MARGIN: f64 = 1e-9;
+    let Some(&first) = pts.first() else { return true };
+    let n = pts.len() as f64;
+    let centroid = pts.iter().fold(DVec2::ZERO, |s, &p| s + p) / n;
+    let (mut from_centroid, mut from_first, mut magnitude) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for &p in pts.iter() {
+        from_centroid = from_centroid.max(p.distance(centroid));
+        from_first = from_first.max(p.distance(first));
+        magnitude = magnitude.max(p.abs().max_element());
+    }
+    // The centroid's sum of n terms is off by at most n ulps of the largest.
+    let rounding = 4.0 * n * f64::EPSILON * magnitude;
+    if from_centroid + rounding <= r * (1.0 - MARGIN) {
+        return true;
+    }
+    if from_first > 2.0 * r * (1.0 + MARGIN) {
+        return false;
+    }
+    min_enclosing_circle_in_place(pts).is_none_or(|c| c.radius <= r)
+}
+
 /// A fixed Fisher-Yates shuffle (a 64-bit LCG): the expected-time
 /// guarantee of Welzl's algorithm without a random generator's state.
 fn shuffle(pts: &mut [DVec2]) {
@@ -168,5 +199,53 @@ mod tests {
                 assert!((c.radius - b).abs() <= 1e-12 * b.max(1.0), "n = {n}: {} vs {b}", c.radius);
             }
         }
+    }
+
+    #[test]
+    fn fits_in_radius_answers_as_the_circle_does() {
+        let mut s: u64 = 7;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        assert!(fits_in_radius(&mut [], 0.5));
+        let (mut by_centroid, mut by_spread, mut by_circle) = (0, 0, 0);
+        for n in 1..=40 {
+            for _ in 0..50 {
+                // Teams far from the origin too, where the centroid rounds.
+                let offset = DVec2::new(next() - 0.5, next() - 0.5) * 1e4 * next().powi(8);
+                let pts: Vec<DVec2> = if n % 2 == 0 {
+                    (0..n).map(|_| offset + DVec2::new(next(), next()) * 2.0 - 1.0).collect()
+                } else {
+                    // A regular polygon: its centroid is its circle's centre
+                    // up to rounding, where a bound without margin errs.
+                    let turn = next() * std::f64::consts::TAU;
+                    let k = n / 2 + 3;
+                    let angle = |i: usize| turn + i as f64 * std::f64::consts::TAU / k as f64;
+                    (0..k).map(|i| offset + DVec2::from_angle(angle(i)) * 0.7).collect()
+                };
+                let n = pts.len();
+                let radius = min_enclosing_circle(&pts).unwrap().radius;
+                // Radii around the circle's own, down to exactly it and its
+                // neighbouring doubles, and far from it.
+                let exact = [radius, radius.next_up(), radius.next_down()];
+                let scaled = [0.3, 0.9, 0.999_999, 1.0 - 1e-10, 1.0 + 1e-10, 1.000_001, 1.1, 2.5].map(|k| radius * k);
+                for r in exact.into_iter().chain(scaled) {
+                    let expected = radius <= r;
+                    let from_centroid = pts.iter().map(|p| p.distance(pts.iter().sum::<DVec2>() / n as f64));
+                    let from_first = pts.iter().map(|p| p.distance(pts[0]));
+                    if from_centroid.fold(0.0, f64::max) < r * (1.0 - 2e-9) {
+                        by_centroid += 1;
+                    } else if from_first.fold(0.0, f64::max) > 2.0 * r * (1.0 + 2e-9) {
+                        by_spread += 1;
+                    } else {
+                        by_circle += 1;
+                    }
+                    assert_eq!(fits_in_radius(&mut pts.clone(), r), expected, "n = {n}, r = {r}, circle {radius}");
+                }
+            }
+        }
+        // Each way of answering was taken many times.
+        assert!(by_centroid > 1000 && by_spread > 1000 && by_circle > 1000, "{by_centroid} {by_spread} {by_circle}");
     }
 }

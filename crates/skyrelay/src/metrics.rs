@@ -390,9 +390,7 @@ impl Recorder for SummaryRecorder {
         if let Some(delta_r) = self.coverage_radius {
             self.points.clear();
             self.points.extend(f.sensors.iter().map(|s| glam::DVec2::new(s.x, s.y)));
-            let fits =
-                crate::enclosing::min_enclosing_circle_in_place(&mut self.points).is_none_or(|c| c.radius <= delta_r);
-            self.bound_rows += usize::from(fits);
+            self.bound_rows += usize::from(crate::enclosing::fits_in_radius(&mut self.points, delta_r));
         }
         self.min_clearance = min_opt(self.min_clearance, f.min_clearance);
         self.min_separation = min_opt(self.min_separation, f.min_separation);
