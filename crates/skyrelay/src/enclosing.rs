@@ -105,10 +105,9 @@ pub fn fits_in_radius(pts: &mut [DVec2], r: f64) -> bool {
     let Some(&first) = pts.first() else { return true };
     let n = pts.len() as f64;
     let centroid = pts.iter().fold(DVec2::ZERO, |s, &p| s + p) / n;
-    let (mut from_centroid, mut from_first, mut magnitude) = (0.0_f64, 0.0_f64, 0.0_f64);
+    let (mut from_centroid, mut magnitude) = (0.0_f64, 0.0_f64);
     for &p in pts.iter() {
         from_centroid = from_centroid.max(p.distance(centroid));
-        from_first = from_first.max(p.distance(first));
         magnitude = magnitude.max(p.abs().max_element());
     }
     // The centroid's sum of n terms is off by at most n ulps of the largest.
@@ -116,7 +115,7 @@ pub fn fits_in_radius(pts: &mut [DVec2], r: f64) -> bool {
     if from_centroid + rounding <= r * (1.0 - MARGIN) {
         return true;
     }
-    if from_first > 2.0 * r * (1.0 + MARGIN) {
+    if pts.iter().any(|p| p.distance(first) > 2.0 * r * (1.0 + MARGIN)) {
         return false;
     }
     min_enclosing_circle_in_place(pts).is_none_or(|c| c.radius <= r)
