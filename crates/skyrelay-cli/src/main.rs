@@ -760,6 +760,11 @@ fn run(args: RunArgs) -> Result<(), Failure> {
         None => default_run_dir(&scenario.name, args.router.as_ref().map(|r| r.label.as_str()))?,
     };
     check_trajectory_size(&scenario, args.record_every)?;
+    if scenario.sensor_starts.len() >= skyrelay::swarm::SWARM_THRESHOLD {
+        // A large team's step is parallel: step it on one of the pool's
+        // threads (the figures drawn after the run use the pool as well).
+        skyrelay::swarm::join_thread_pool();
+    }
     // Ctrl-C (SIGINT) and SIGTERM stop the run at the next step; the run
     // directory is then marked incomplete (see output::write_run_with).
     let cancel = Arc::new(AtomicBool::new(false));

@@ -1,7 +1,7 @@
 //! Team size: 1 s of simulated time (100 steps) with L sensors and L / 2
-//! obstacles, L = 125 ... 1000, into a summary only. The per-step cost is
-//! dominated by the all-pairs sensor terms (L^2 / 2) and sensor-obstacle
-//! distances (L R).
+//! obstacles, L = 125 ... 1000, into a summary only: the large-team stage
+//! (module `swarm`, near-linear in L), stepped on a thread of the pool as
+//! `skyrelay run` steps a large team.
 //!
 //! Run: `cargo bench -p skyrelay --bench scale`. Memory:
 //! `cargo run --release -p skyrelay --example scale -- 1000 500 60`.
@@ -15,6 +15,7 @@ use skyrelay::metrics::SummaryRecorder;
 use std::hint::black_box;
 
 fn scale(c: &mut Criterion) {
+    skyrelay::swarm::join_thread_pool();
     let mut g = c.benchmark_group("scale_1s");
     g.sample_size(10);
     for l in [125, 250, 500, 1000] {

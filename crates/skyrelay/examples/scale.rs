@@ -15,6 +15,8 @@ fn main() {
         [l, r, s] => (l as usize, r as usize, s),
         _ => (1000, 500, 60.0),
     };
+    // As `skyrelay run` does for a large team.
+    skyrelay::swarm::join_thread_pool();
     let s = scale_scenario::scale_scenario(l, r, seconds);
     let started = Instant::now();
     let mut sum = SummaryRecorder::new(&s.name, "exact", 1, s.dt);

@@ -38,6 +38,24 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// (measured: below it the direct loops are as fast).
 pub const SWARM_THRESHOLD: usize = 48;
 
+/// Makes the calling thread one of the threads of rayon's global pool
+/// (rayon's `use_current_thread`; `RAYON_NUM_THREADS` or every core, as
+/// usual), so that a large team's step, run on this thread, does its
+/// parallel parts itself with the pool's other threads instead of handing
+/// each to the pool and sleeping until it is done. Call it once, before
+/// anything uses the pool, from the thread that steps the simulation and
+/// outlives it; `false` when the global pool exists already (nothing
+/// changes then). Results are the same bits either way.
+///
+/// Why (measured on a 2-core virtual machine, `perf sched`): with a calling
+/// thread outside the pool, it and one of the pool's two threads were woken
+/// onto the same core while the other core stood idle for 39 % of the run;
+/// 10,000 sensors stepped 24-46 % faster on two threads with the calling
+/// thread in the pool (`examples/scale.rs` does this).
+pub fn join_thread_pool() -> bool {
+    rayon::ThreadPoolBuilder::new().use_current_thread().build_global().is_ok()
+}
+
 /// A margin (m) under the carried lower bounds of [`Swarm::nearest`], far
 /// above their rounding errors, so that a bound never wrongly rules out.
 const ROUNDING_GUARD: f64 = 1e-9;
