@@ -506,8 +506,10 @@ impl Swarm {
             }
             this.sensor(i, sensors, cx, Radii { body, c, local }, out)
         };
-        // One thread: no hand-over to the pool (the same results).
-        if rayon::current_num_threads() == 1 {
+        // Below PARALLEL_FROM sensors, or on one thread, no hand-over to
+        // the pool (the same results): waking the pool's other threads for
+        // a few hundred sensors costs more than their share of the work.
+        if sensors.len() < crate::integrate::PARALLEL_FROM || rayon::current_num_threads() == 1 {
             outcomes.iter_mut().enumerate().for_each(one);
         } else {
             outcomes.par_iter_mut().enumerate().for_each(one);
