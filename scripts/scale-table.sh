@@ -2,8 +2,9 @@
 # The README's large-team table: steps per second of the `scale` example
 # (L sensors on a 1 m grid, L/2 obstacles; 4,000 at 16,000 sensors) over
 # SECONDS of simulated time, on one and two threads, the best of RUNS runs,
-# with peak memory. With a second binary (an earlier build of the example),
-# each run of this build alternates with one of that one, so both see the
+# with peak memory. Each size is run on one and on two threads in turn, and,
+# with a second binary (an earlier build of the example), each run of this
+# build alternates with one of that one, so that what is compared sees the
 # same machine.
 #
 #   scripts/scale-table.sh [SECONDS [RUNS [OTHER_SCALE_BINARY]]]
@@ -17,8 +18,8 @@ other=${3:-}
 cargo build --release -q -p skyrelay --example scale
 this=target/release/examples/scale
 rate() { sed -E 's/.* ([0-9]+) steps\/s.*VmHWM:\s+([0-9]+) kB/\1 \2/'; }
-for threads in 1 2; do
-  for l in 125 250 500 1000 2000 4000 8000 10000 16000; do
+for l in 125 250 500 1000 2000 4000 8000 10000 16000; do
+  for threads in 1 2; do
     r=$((l / 2))
     if [ "$l" -eq 16000 ]; then r=4000; fi
     best=0 best_other=0 memory=0
@@ -32,4 +33,4 @@ for threads in 1 2; do
     done
     echo "$threads $l $r $best $memory${other:+ $best_other}"
   done
-done
+done | sort -s -n -k1,1

@@ -24,7 +24,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// searches for the row's nearest distances
 /// ([`crate::swarm::Swarm::nearest`]); below it a hand-over to the thread
 /// pool costs more than it saves (on a 2-core virtual machine, 125 sensors
-/// stepped twice as slowly on two threads as on one).
+/// stepped 39 % slower on two threads than on one when the large-team
+/// stage handed them over from 48 sensors).
 pub const PARALLEL_FROM: usize = 1024;
 
 fn parallel(sensors: usize) -> bool {
