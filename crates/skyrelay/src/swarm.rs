@@ -21,8 +21,8 @@
 //! the skipped terms are exact zeros); the attraction differs from the
 //! direct sum by rounding only (a property test bounds it by 1e-9 of the
 //! sum of the terms' magnitudes). Sensors are independent within a step,
-//! so they are computed in parallel, with the same bits for any number of
-//! threads.
+//! so large teams are computed in parallel, with the same bits for any
+//! number of threads.
 
 use crate::agent::MobileSensor;
 use crate::environment::Repeller;
@@ -432,7 +432,8 @@ pub struct Swarm {
 }
 
 impl Swarm {
-    /// The sensor stage of one step for every sensor, in parallel: their
+    /// The sensor stage of one step for every sensor (in parallel from
+    /// [`crate::integrate::PARALLEL_FROM`] sensors): their
     /// commands as [`crate::sensor::sensor_control`] gives them, their
     /// contacts with repellers (`rho_o < body`) and other sensors
     /// (`rho_s < 2 body`), and the nearest ones found.
