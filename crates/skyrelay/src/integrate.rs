@@ -28,7 +28,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// stage handed them over from 48 sensors).
 pub const PARALLEL_FROM: usize = 1024;
 
-fn parallel(sensors: usize) -> bool {
+/// Whether a step of `sensors` sensors hands them to the thread pool.
+pub(crate) fn parallel(sensors: usize) -> bool {
     sensors >= PARALLEL_FROM && rayon::current_num_threads() > 1
 }
 

@@ -507,13 +507,13 @@ impl Swarm {
             }
             this.sensor(i, sensors, cx, Radii { body, c, local }, out)
         };
-        // Below PARALLEL_FROM sensors, or on one thread, no hand-over to
-        // the pool (the same results): waking the pool's other threads for
-        // a few hundred sensors costs more than their share of the work.
-        if sensors.len() < crate::integrate::PARALLEL_FROM || rayon::current_num_threads() == 1 {
-            outcomes.iter_mut().enumerate().for_each(one);
-        } else {
+        // From PARALLEL_FROM sensors on more than one thread (the same
+        // results either way): waking the pool's other threads for a few
+        // hundred sensors costs more than their share of the work.
+        if crate::integrate::parallel(sensors.len()) {
             outcomes.par_iter_mut().enumerate().for_each(one);
+        } else {
+            outcomes.iter_mut().enumerate().for_each(one);
         }
         self.outcomes = outcomes;
         &self.outcomes
@@ -672,7 +672,7 @@ impl Swarm {
         }
         // In parallel for a team of many chunks (a hand-over to the pool
         // costs more than a few chunks' searches).
-        let serial = n < crate::integrate::PARALLEL_FROM || rayon::current_num_threads() == 1;
+        let serial = !crate::integrate::parallel(n);
         // Each sensor's bounds carried past its move, and the smallest
         // visited distances and bound, by fixed chunks of sensors (in
         // parallel: the same bits for any number of threads).
