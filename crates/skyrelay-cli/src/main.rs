@@ -760,9 +760,10 @@ fn run(args: RunArgs) -> Result<(), Failure> {
         None => default_run_dir(&scenario.name, args.router.as_ref().map(|r| r.label.as_str()))?,
     };
     check_trajectory_size(&scenario, args.record_every)?;
-    if scenario.sensor_starts.len() >= skyrelay::swarm::SWARM_THRESHOLD {
+    if scenario.sensor_starts.len() >= skyrelay::integrate::PARALLEL_FROM {
         // A large team's step is parallel: step it on one of the pool's
         // threads (the figures drawn after the run use the pool as well).
+        // A smaller team steps on one thread and needs no pool at start-up.
         skyrelay::swarm::join_thread_pool();
     }
     // Ctrl-C (SIGINT) and SIGTERM stop the run at the next step; the run
