@@ -374,11 +374,15 @@ impl Batch {
 
 /// About how many values (rows, sensors, routers) a batch holds before it
 /// goes to the writer: large enough that handing it over costs little per
-/// row (about 400 of the paper's rows), small enough that the writer starts
+/// row (about 85 of the paper's rows), small enough that the writer starts
 /// early and a swarm's rows do not pile up in memory (at most five batches
 /// or their texts are alive: one filling, one queued, one being written,
-/// two spares).
-const BATCH_VALUES: usize = 1 << 11;
+/// two spares). Smaller is also faster here: every page of a fresh batch or
+/// text is a page fault (about 5 us each on a virtual machine), and with
+/// 2,048 values the paper run's batches and texts (about 130 and 300 KB)
+/// took 250 of its 530 faults; with 512, 280 in all (`perf stat -e
+/// page-faults`).
+const BATCH_VALUES: usize = 1 << 9;
 
 /// What the simulation's thread hands the writer: rows to format, or rows
 /// it formatted itself because the writer was behind. The writer hands
