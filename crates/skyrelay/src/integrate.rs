@@ -20,9 +20,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 /// From this many sensors the closed-form and RK4 steps integrate the
 /// sensors in parallel (each sensor on its own, so the same bits for any
-/// number of threads), as do the large-team stage's sensors and its
-/// searches for the row's nearest distances
-/// ([`crate::swarm::Swarm::nearest`]); below it a hand-over to the thread
+/// number of threads), as do the large-team stage's sensors, its grids'
+/// cells and its searches for the row's nearest distances
+/// ([`crate::swarm::Swarm::nearest`]), and the step's per-sensor work
+/// around it: the router distances, eq. (15)'s terms (summed in order on
+/// one thread), the commands copied out and the row's frames and finite
+/// check; below it a hand-over to the thread
 /// pool costs more than it saves (on a 2-core virtual machine, 125 sensors
 /// stepped 39 % slower on two threads than on one when the large-team
 /// stage handed them over from 48 sensors).

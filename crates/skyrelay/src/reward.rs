@@ -38,7 +38,26 @@ pub fn separation(distance: f64, delta_r: f64) -> f64 {
 /// Eq. (15): `rho_c = sum_i zeta exp(-rho_r(i) / tau)`, over each sensor's xy
 /// distance to the router (m).
 pub fn connectivity_reward(distances: impl IntoIterator<Item = f64>, delta_r: f64, p: &RewardParams) -> f64 {
-    distances.into_iter().map(|d| p.zeta * (-separation(d, delta_r) / p.tau).exp()).sum()
+    distances.into_iter().map(|d| connectivity_term(d, delta_r, p)).sum()
+}
+
+/// One sensor's term of eq. (15), `zeta exp(-rho_r(i) / tau)`.
+fn connectivity_term(distance: f64, delta_r: f64, p: &RewardParams) -> f64 {
+    p.zeta * (-separation(distance, delta_r) / p.tau).exp()
+}
+
+/// Eq. (15) as [`connectivity_reward`] sums it, bit for bit: for a large
+/// team (from [`crate::integrate::PARALLEL_FROM`] sensors, on more than one
+/// thread) the terms, an `exp` each, are computed in parallel into `terms`
+/// and then summed in order, one thread.
+pub fn connectivity_reward_of(distances: &[f64], delta_r: f64, p: &RewardParams, terms: &mut Vec<f64>) -> f64 {
+    use rayon::prelude::*;
+    if !crate::integrate::parallel(distances.len()) {
+        return connectivity_reward(distances.iter().copied(), delta_r, p);
+    }
+    terms.clear();
+    terms.par_extend(distances.par_iter().map(|&d| connectivity_term(d, delta_r, p)));
+    terms.iter().sum()
 }
 
 /// Eq. (17): `u_r^T R u_r` with `R = diag(a, b, c)`.
@@ -62,6 +81,22 @@ mod tests {
     use glam::DVec2;
 
     const PAPER: RewardParams = RewardParams { zeta: 0.5, tau: 0.275, weights: [0.5, 0.5, 0.5] };
+
+    #[test]
+    fn a_large_teams_terms_computed_in_parallel_sum_to_the_same_bits() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(15);
+        for n in [1, 1023, 1024, 5000] {
+            let distances: Vec<f64> = (0..n).map(|_| rng.random_range(0.0..40.0)).collect();
+            let serial = connectivity_reward(distances.iter().copied(), 1.0, &PAPER);
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+            let mut terms = Vec::new();
+            let parallel = pool.install(|| connectivity_reward_of(&distances, 1.0, &PAPER, &mut terms));
+            assert_eq!(parallel.to_bits(), serial.to_bits(), "{n} sensors");
+            // The parallel path was taken from PARALLEL_FROM on.
+            assert_eq!(terms.len(), if n >= crate::integrate::PARALLEL_FROM { n } else { 0 });
+        }
+    }
 
     #[test]
     fn hand_computed_reward() {

@@ -18,12 +18,13 @@ use crate::record::{
     Contact, Event, EventKind, Flow, Frame, MemoryRecorder, NetworkFrame, RecordError, Recorder, RouterFrame,
     RunLayout, SensorFrame,
 };
-use crate::reward::{Reward, connectivity_reward};
+use crate::reward::{Reward, connectivity_reward_of};
 use crate::router::{RouterContext, RouterController, RouterNetwork, StepOutcome};
 use crate::scenario::Scenario;
 use crate::sensor::{Gains, SensorContext, sensor_control, sensor_control_in_teams};
 use crate::world::World;
 use glam::{DVec2, DVec3};
+use rayon::prelude::*;
 use std::any::Any;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -67,14 +68,31 @@ pub enum SimError {
     },
 }
 
+/// A large team's sensor outcome, and where its input, heading's sine and
+/// cosine and gains go.
+type OutcomeCopy<'a> = (((&'a crate::swarm::SensorOutcome, &'a mut SensorInput), &'a mut (f64, f64)), &'a mut Gains);
+
+/// One sensor's row of a step: its frame to write, then its state, input,
+/// gains, coverage and connection.
+type SensorRow<'a> = (((((&'a mut SensorFrame, &'a MobileSensor), &'a SensorInput), &'a Gains), &'a bool), &'a bool);
+
 /// The first non-finite quantity of a row, named for a message.
 fn first_non_finite(sensors: &[SensorFrame], routers: &[RouterFrame], reward: f64) -> Option<(String, f64)> {
     // Fast path: `x * 0` is 0 for every finite `x` and NaN otherwise, so the
     // sum is 0 exactly when the whole row is finite.
     let zero = |v: &[f64]| v.iter().map(|x| x * 0.0).sum::<f64>();
+    let sensor = |f: &SensorFrame| zero(&[f.x, f.y, f.theta, f.v, f.a, f.omega]);
     let mut probe = reward * 0.0;
-    for f in sensors {
-        probe += zero(&[f.x, f.y, f.theta, f.v, f.a, f.omega]);
+    if crate::integrate::parallel(sensors.len()) {
+        // A large team's sensors in parallel (whether all are finite does
+        // not depend on the order).
+        if !sensors.par_iter().all(|f| sensor(f) == 0.0) {
+            probe = f64::NAN;
+        }
+    } else {
+        for f in sensors {
+            probe += sensor(f);
+        }
     }
     for r in routers {
         probe += zero(&r.position.to_array()) + zero(&r.velocity.to_array()) + zero(&r.input.to_array());
@@ -230,6 +248,8 @@ pub struct Simulation {
     served_sensors: Vec<MobileSensor>,
     served_distances: Vec<f64>,
     served_covered: Vec<bool>,
+    /// Scratch: eq. (15)'s terms of a large team.
+    reward_terms: Vec<f64>,
     controllers: Vec<Box<dyn RouterController>>,
     comms: Comms,
     integrator: Integrator,
@@ -339,6 +359,7 @@ impl Simulation {
             team_targets: vec![None; if scenario.group_names().is_empty() { 0 } else { teams.count }],
             served_sensors: Vec::with_capacity(l),
             served_distances: Vec::with_capacity(l),
+            reward_terms: Vec::new(),
             served_covered: Vec::with_capacity(l),
             layout,
             cancel: None,
@@ -527,15 +548,7 @@ impl Simulation {
         let upsilon = self.router_rewards[1..].iter().fold(self.router_rewards[0], |a, b| a + b);
 
         let connected_now = self.network.as_ref().map(|n| &n.state.connected[..]).unwrap_or(&self.covered_now);
-        for (((((frame, s), u), g), c), connected) in self
-            .frames
-            .iter_mut()
-            .zip(&self.world.sensors)
-            .zip(&self.inputs)
-            .zip(&self.gains)
-            .zip(&self.covered_now)
-            .zip(connected_now)
-        {
+        let frame_of = |(((((frame, s), u), g), c), connected): SensorRow<'_>| {
             *frame = SensorFrame {
                 x: s.position.x,
                 y: s.position.y,
@@ -549,6 +562,14 @@ impl Simulation {
                 covered: *c,
                 connected: *connected,
             };
+        };
+        let (sensors, inputs, gains, covered) = (&self.world.sensors, &self.inputs, &self.gains, &self.covered_now);
+        if crate::integrate::parallel(sensors.len()) {
+            let rows = self.frames.par_iter_mut().zip(sensors).zip(inputs).zip(gains).zip(covered);
+            rows.zip(connected_now).for_each(frame_of);
+        } else {
+            let rows = self.frames.iter_mut().zip(sensors).zip(inputs).zip(gains).zip(covered);
+            rows.zip(connected_now).for_each(frame_of);
         }
         for ((frame, r), u) in self.router_frames.iter_mut().zip(&self.world.routers).zip(&self.router_inputs) {
             *frame = RouterFrame { position: r.position, velocity: r.velocity, input: *u };
@@ -658,8 +679,12 @@ impl Simulation {
         let l = self.world.sensors.len();
         for (r, router) in self.world.routers.iter().enumerate() {
             let xy = router.position.truncate();
-            for (d, s) in self.router_distances[r * l..(r + 1) * l].iter_mut().zip(&self.world.sensors) {
-                *d = router_distance(xy, s.position);
+            let distances = &mut self.router_distances[r * l..(r + 1) * l];
+            let sensors = &self.world.sensors;
+            if crate::integrate::parallel(l) {
+                distances.par_iter_mut().zip(sensors).for_each(|(d, s)| *d = router_distance(xy, s.position));
+            } else {
+                distances.iter_mut().zip(sensors).for_each(|(d, s)| *d = router_distance(xy, s.position));
             }
         }
         let obstacles: &[Prism] = &self.scenario.obstacles;
@@ -752,10 +777,19 @@ impl Simulation {
             }
             let sensors = &self.world.sensors;
             let cancel = self.cancel.as_deref();
-            for (i, o) in swarm.step(sensors, &cx, body, cancel).iter().enumerate() {
-                self.inputs[i] = o.command.input;
-                self.heading_trig[i] = o.command.heading_trig;
-                self.gains.push(o.command.gains);
+            let outcomes = swarm.step(sensors, &cx, body, cancel);
+            let zero = Gains { target: 0.0, connectivity: 0.0, obstacle: 0.0 };
+            self.gains.resize(outcomes.len(), zero);
+            let take = |(((o, input), trig), gains): OutcomeCopy<'_>| {
+                (*input, *trig, *gains) = (o.command.input, o.command.heading_trig, o.command.gains);
+            };
+            let (inputs, trig, gains) = (&mut self.inputs, &mut self.heading_trig, &mut self.gains);
+            if crate::integrate::parallel(outcomes.len()) {
+                outcomes.par_iter().zip(inputs).zip(trig).zip(gains).for_each(take);
+            } else {
+                outcomes.iter().zip(inputs).zip(trig).zip(gains).for_each(take);
+            }
+            for (i, o) in outcomes.iter().enumerate().filter(|(_, o)| !o.contacts.is_empty()) {
                 self.repeller_contact_now.extend(o.contacts.iter().map(|&k| (i, k)));
             }
             let (rep, sep) = swarm.nearest(sensors, &self.world.repellers, cancel);
@@ -840,7 +874,7 @@ impl Simulation {
                 }
             };
             let delta_r = self.coverage_radii[r];
-            let rho_c = connectivity_reward(distances.iter().copied(), delta_r, &sc.reward);
+            let rho_c = connectivity_reward_of(distances, delta_r, &sc.reward, &mut self.reward_terms);
             let cx = RouterContext {
                 step: k,
                 t,

@@ -87,9 +87,14 @@ struct Grid {
 }
 
 impl Grid {
-    /// Bins `points` in cells of side at least `cell` (larger when the
-    /// points' extent would need more than about `4 n + 16` cells).
-    fn build(&mut self, points: impl Iterator<Item = DVec2> + Clone, n: usize, cell: f64) {
+    /// Bins the sensors' positions in cells of side at least `cell` (larger
+    /// when their extent would need more than about `4 n + 16` cells). For
+    /// a large team the cells are found in parallel (each point's alone, so
+    /// the same bins for any number of threads), then counted and sorted
+    /// on one thread.
+    fn build(&mut self, sensors: &[MobileSensor], cell: f64) {
+        let n = sensors.len();
+        let points = sensors.iter().map(|s| s.position);
         let (lo, hi) = points.clone().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(a, b), p| (a.min(p), b.max(p)));
         let extent = (hi - lo).max(DVec2::splat(1e-9));
         let budget = (4 * n + 16) as f64;
@@ -109,14 +114,21 @@ impl Grid {
         // start.
         self.start.clear();
         self.start.resize(cells + 1, 0);
-        self.cell_of.clear();
-        for p in points {
-            let c = self.index(p);
-            self.cell_of.push(c as u32);
-            self.start[c + 1] += 1;
+        let mut cell_of = std::mem::take(&mut self.cell_of);
+        cell_of.clear();
+        if crate::integrate::parallel(n) {
+            cell_of.par_extend(sensors.par_iter().map(|s| self.index(s.position) as u32));
+        } else {
+            cell_of.extend(points.map(|p| self.index(p) as u32));
         }
-        for c in 0..cells {
-            self.start[c + 1] += self.start[c];
+        for &c in &cell_of {
+            self.start[c as usize + 1] += 1;
+        }
+        self.cell_of = cell_of;
+        let mut end = 0;
+        for count in &mut self.start[1..] {
+            end += *count;
+            *count = end;
         }
         self.items.clear();
         self.items.resize(n, 0);
@@ -458,7 +470,7 @@ impl Swarm {
             self.obstacles_built = true;
         }
         let points = sensors.iter().map(|s| s.position);
-        self.fine.build(points.clone(), sensors.len(), local);
+        self.fine.build(sensors, local);
         // No sensor has a partner farther than c when the team's diameter
         // (between hull vertices) is within c: then neither the hull nor the
         // coarse grid is needed. The bounding box's diagonal bounds the
@@ -481,7 +493,7 @@ impl Swarm {
         };
         self.spread = diameter * (1.0 + 1e-9) > c;
         if self.spread {
-            self.coarse.build(points.clone(), sensors.len(), c);
+            self.coarse.build(sensors, c);
         }
         self.walls(cx.repellers);
         let n = sensors.len() as f64;
@@ -762,7 +774,7 @@ impl Swarm {
                 let grid = if u <= self.fine.cell {
                     &self.fine
                 } else {
-                    self.pairs.build(sensors.iter().map(|s| s.position), n, u);
+                    self.pairs.build(sensors, u);
                     &self.pairs
                 };
                 // A pair replaces the best when it is closer, or as close
