@@ -70,7 +70,16 @@ impl CommsModel for DiskModel {
     fn evaluate(&self, view: &NetworkView<'_>, covered: &mut [bool]) -> bool {
         let mut connected = true;
         if let [delta_r] = view.coverage_radii {
-            // One router, as in the paper: one comparison per sensor.
+            // One router, as in the paper: one comparison per sensor (a
+            // large team's in parallel).
+            if crate::integrate::parallel(covered.len()) {
+                use rayon::prelude::*;
+                let each = covered.par_iter_mut().zip(view.distances).map(|(c, d)| {
+                    *c = is_covered(*d, *delta_r);
+                    *c
+                });
+                return each.reduce(|| true, |a, b| a & b);
+            }
             for (c, d) in covered.iter_mut().zip(view.distances) {
                 *c = is_covered(*d, *delta_r);
                 connected &= *c;
@@ -108,6 +117,37 @@ mod tests {
         assert!(covered(0.6, 0.79));
         assert!(!covered(0.6, 0.8)); // exactly on the boundary
         assert!(!covered(1.0, 0.1));
+    }
+
+    #[test]
+    fn a_large_teams_coverage_in_parallel_is_the_same() {
+        let n = crate::integrate::PARALLEL_FROM + 7;
+        let sensors: Vec<MobileSensor> = (0..n)
+            .map(|i| MobileSensor { position: DVec2::new(i as f64 * 1e-3, 0.0), heading: 0.0, speed: 0.0 })
+            .collect();
+        let routers = [MobileRouter { position: DVec3::new(0.0, 0.0, 1.0), velocity: DVec3::ZERO }];
+        let distances: Vec<f64> = sensors.iter().map(|s| router_distance(DVec2::ZERO, s.position)).collect();
+        let view = |radius: &'static [f64]| NetworkView {
+            sensors: &sensors,
+            routers: &routers,
+            coverage_radii: radius,
+            distances: &distances,
+            base_station: DVec3::ZERO,
+            obstacles: &[],
+        };
+        for radius in [&[2.0][..], &[0.5][..]] {
+            let evaluate = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                let mut covered = vec![false; n];
+                let connected = pool.install(|| DiskModel.evaluate(&view(radius), &mut covered));
+                (connected, covered)
+            };
+            let (one, three) = (evaluate(1), evaluate(3));
+            assert_eq!(one, three);
+            // 0.5 m covers the sensors up to 0.5 m out, not the rest.
+            assert_eq!(one.0, radius[0] == 2.0);
+            assert_eq!(one.1.iter().filter(|c| **c).count(), if radius[0] == 2.0 { n } else { 500 });
+        }
     }
 
     #[test]

@@ -45,11 +45,24 @@ impl Mission {
     ) {
         while let Some(j) = self.current {
             let points = targets[j.0].points;
-            for (i, s) in sensors.iter().enumerate() {
-                let (rho_t, _) = target_distance(s.position, points);
-                if !self.measured[i] && rho_t < d_sens {
+            let measures = |s: &MobileSensor| target_distance(s.position, points).0 < d_sens;
+            let event = |i: usize| Event { t, kind: EventKind::TargetMeasured { sensor: SensorId(i), target: j } };
+            if crate::integrate::parallel(sensors.len()) {
+                // A large team's distances in parallel, its events in order.
+                use rayon::prelude::*;
+                let measured = &self.measured;
+                let newly: Vec<usize> =
+                    (0..sensors.len()).into_par_iter().filter(|&i| !measured[i] && measures(&sensors[i])).collect();
+                for i in newly {
                     self.measured[i] = true;
-                    events.push(Event { t, kind: EventKind::TargetMeasured { sensor: SensorId(i), target: j } });
+                    events.push(event(i));
+                }
+            } else {
+                for (i, s) in sensors.iter().enumerate() {
+                    if !self.measured[i] && measures(s) {
+                        self.measured[i] = true;
+                        events.push(event(i));
+                    }
                 }
             }
             let advance = match rule {
@@ -218,6 +231,31 @@ mod tests {
 
     fn target(x: f64) -> Target {
         Target::new(Prism { footprint: Shape::Circle { center: DVec2::new(x, 0.0), radius: 0.05 }, height: 0.1 })
+    }
+
+    #[test]
+    fn a_large_team_measures_in_parallel_as_on_one_thread() {
+        // Sensors on a line, every third one within d_sens of the target.
+        let n = crate::integrate::PARALLEL_FROM + 100;
+        let targets = [target(0.0)];
+        let sensors: Vec<MobileSensor> = (0..n)
+            .map(|i| MobileSensor {
+                position: DVec2::new(if i % 3 == 0 { 0.2 } else { 3.0 }, 0.0),
+                heading: 0.0,
+                speed: 0.0,
+            })
+            .collect();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut m = Mission::new(1, n);
+            let mut events = Vec::new();
+            pool.install(|| m.update(0.0, &sensors, &targets, 0.5, AdvanceRule::All, &mut events));
+            (m, events)
+        };
+        let (one, three) = (run(1), run(3));
+        assert_eq!(one, three);
+        assert_eq!(one.1.len(), n.div_ceil(3));
+        assert_eq!(one.1[1].kind, EventKind::TargetMeasured { sensor: SensorId(3), target: TargetId(0) });
     }
 
     #[test]
