@@ -11,7 +11,7 @@
 #   scripts/serial-share.sh [SCALE_BINARY [SENSORS [OBSTACLES [SECONDS]]]]
 #
 # Needs `perf`. Defaults: this checkout's example, 10,000 sensors, 5,000
-# obstacles, 3 s (300 steps).
+# obstacles, 6 s (600 steps).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 binary=${1:-}
@@ -21,7 +21,7 @@ if [ -z "$binary" ]; then
 fi
 sensors=${2:-10000}
 obstacles=${3:-5000}
-seconds=${4:-3}
+seconds=${4:-6}
 data=$(mktemp)
 trap 'rm -f "$data"' EXIT
 # -D: start sampling once the scenario is built (0.2-0.3 s at 10,000 sensors).
