@@ -4,9 +4,9 @@
 # of the stepping thread and of the pool's other thread, less each one's
 # idle loop (rayon's waiting, the kernel). The work the stepping thread does
 # beyond the other's is the serial share; with it, Amdahl's bound on two
-# cores. Unlike steps per second, it does not move with the load on the
-# host (on a 2-core virtual machine the same build's two-thread speed-up
-# varied from 1.1x to 1.6x within an hour).
+# cores. It moves far less with the load on the host than steps per second
+# (on a 2-core virtual machine the same build's two-thread speed-up varied
+# from 1.1x to 1.7x within half an hour); run it a few times all the same.
 #
 #   scripts/serial-share.sh [SCALE_BINARY [SENSORS [OBSTACLES [SECONDS]]]]
 #
