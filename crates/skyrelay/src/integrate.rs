@@ -36,6 +36,18 @@ pub(crate) fn parallel(sensors: usize) -> bool {
     sensors >= PARALLEL_FROM && rayon::current_num_threads() > 1
 }
 
+/// `f(i, &mut items[i])` for every item of a step's per-sensor output, in
+/// parallel when [`parallel`] says so (each item on its own, so the same
+/// result for any number of threads), else in a plain loop on this thread.
+#[inline]
+pub(crate) fn for_each_sensor<T: Send>(items: &mut [T], f: impl Fn(usize, &mut T) + Sync + Send) {
+    if parallel(items.len()) {
+        items.par_iter_mut().enumerate().for_each(|(i, x)| f(i, x));
+    } else {
+        items.iter_mut().enumerate().for_each(|(i, x)| f(i, x));
+    }
+}
+
 /// Integration method (`[integrator].method`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]

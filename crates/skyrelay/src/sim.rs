@@ -72,10 +72,6 @@ pub enum SimError {
 /// cosine and gains go.
 type OutcomeCopy<'a> = (((&'a crate::swarm::SensorOutcome, &'a mut SensorInput), &'a mut (f64, f64)), &'a mut Gains);
 
-/// One sensor's row of a step: its frame to write, then its state, input,
-/// gains, coverage and connection.
-type SensorRow<'a> = (((((&'a mut SensorFrame, &'a MobileSensor), &'a SensorInput), &'a Gains), &'a bool), &'a bool);
-
 /// The first non-finite quantity of a row, named for a message.
 fn first_non_finite(sensors: &[SensorFrame], routers: &[RouterFrame], reward: f64) -> Option<(String, f64)> {
     // Fast path: `x * 0` is 0 for every finite `x` and NaN otherwise, so the
@@ -548,7 +544,9 @@ impl Simulation {
         let upsilon = self.router_rewards[1..].iter().fold(self.router_rewards[0], |a, b| a + b);
 
         let connected_now = self.network.as_ref().map(|n| &n.state.connected[..]).unwrap_or(&self.covered_now);
-        let frame_of = |(((((frame, s), u), g), c), connected): SensorRow<'_>| {
+        let (sensors, inputs, gains, covered) = (&self.world.sensors, &self.inputs, &self.gains, &self.covered_now);
+        crate::integrate::for_each_sensor(&mut self.frames, |i, frame| {
+            let (s, u, g) = (&sensors[i], &inputs[i], &gains[i]);
             *frame = SensorFrame {
                 x: s.position.x,
                 y: s.position.y,
@@ -559,18 +557,10 @@ impl Simulation {
                 eta_t: g.target,
                 eta_c: g.connectivity,
                 eta_o: g.obstacle,
-                covered: *c,
-                connected: *connected,
+                covered: covered[i],
+                connected: connected_now[i],
             };
-        };
-        let (sensors, inputs, gains, covered) = (&self.world.sensors, &self.inputs, &self.gains, &self.covered_now);
-        if crate::integrate::parallel(sensors.len()) {
-            let rows = self.frames.par_iter_mut().zip(sensors).zip(inputs).zip(gains).zip(covered);
-            rows.zip(connected_now).for_each(frame_of);
-        } else {
-            let rows = self.frames.iter_mut().zip(sensors).zip(inputs).zip(gains).zip(covered);
-            rows.zip(connected_now).for_each(frame_of);
-        }
+        });
         for ((frame, r), u) in self.router_frames.iter_mut().zip(&self.world.routers).zip(&self.router_inputs) {
             *frame = RouterFrame { position: r.position, velocity: r.velocity, input: *u };
         }
@@ -679,13 +669,10 @@ impl Simulation {
         let l = self.world.sensors.len();
         for (r, router) in self.world.routers.iter().enumerate() {
             let xy = router.position.truncate();
-            let distances = &mut self.router_distances[r * l..(r + 1) * l];
             let sensors = &self.world.sensors;
-            if crate::integrate::parallel(l) {
-                distances.par_iter_mut().zip(sensors).for_each(|(d, s)| *d = router_distance(xy, s.position));
-            } else {
-                distances.iter_mut().zip(sensors).for_each(|(d, s)| *d = router_distance(xy, s.position));
-            }
+            crate::integrate::for_each_sensor(&mut self.router_distances[r * l..(r + 1) * l], |i, d| {
+                *d = router_distance(xy, sensors[i].position);
+            });
         }
         let obstacles: &[Prism] = &self.scenario.obstacles;
         let view = NetworkView {
