@@ -94,15 +94,20 @@ pub fn min_enclosing_circle_in_place(pts: &mut [DVec2]) -> Option<Circle> {
 /// Whether the smallest circle enclosing `pts` has radius at most `r`
 /// (true for no points): `min_enclosing_circle_in_place(pts).is_none_or(|c|
 /// c.radius <= r)`, which it calls only where two cheaper bounds leave the
-/// answer open. All points within `r (1 - 1e-9)` of their centroid, less
-/// the centroid's rounding: yes. A point farther than `2 r (1 + 1e-9)`
-/// from the first: no. The margin is a thousand times the slack with which
+/// answer open. A point farther than `2 r (1 + 1e-9)` from the first: no
+/// (tried first: a wide team is decided at its first far point). All
+/// points within `r (1 - 1e-9)` of their centroid, less the centroid's
+/// rounding: yes. The two never disagree (points within `r` of one point
+/// are within `2 r` of each other). The margin is a thousand times the slack with which
 /// the circle holds its points (`1e-12`), so where a bound decides, the
 /// circle's computed radius would have answered the same; `pts` is left
 /// reordered only when the circle is computed.
 pub fn fits_in_radius(pts: &mut [DVec2], r: f64) -> bool {
     const MARGIN: f64 = 1e-9;
     let Some(&first) = pts.first() else { return true };
+    if pts.iter().any(|p| p.distance(first) > 2.0 * r * (1.0 + MARGIN)) {
+        return false;
+    }
     let n = pts.len() as f64;
     let centroid = pts.iter().fold(DVec2::ZERO, |s, &p| s + p) / n;
     let (mut from_centroid, mut magnitude) = (0.0_f64, 0.0_f64);
@@ -114,9 +119,6 @@ pub fn fits_in_radius(pts: &mut [DVec2], r: f64) -> bool {
     let rounding = 4.0 * n * f64::EPSILON * magnitude;
     if from_centroid + rounding <= r * (1.0 - MARGIN) {
         return true;
-    }
-    if pts.iter().any(|p| p.distance(first) > 2.0 * r * (1.0 + MARGIN)) {
-        return false;
     }
     min_enclosing_circle_in_place(pts).is_none_or(|c| c.radius <= r)
 }

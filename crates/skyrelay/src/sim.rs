@@ -264,6 +264,9 @@ pub struct Simulation {
     guided: Vec<[DVec2; 2]>,
     /// The row's smallest sensor separation, from the swarm stage.
     swarm_separation: f64,
+    /// Whether a sensor of the large team's stage touches a repeller or
+    /// another sensor this row.
+    swarm_touching: bool,
     /// Times of the steps, `t_k = k dt` without decimal noise.
     clock: Clock,
     begun: bool,
@@ -363,6 +366,7 @@ impl Simulation {
             // Teams of several groups go the direct way (docs/network.md).
             swarm: (l >= crate::swarm::SWARM_THRESHOLD && teams.count == 1).then(crate::swarm::Swarm::default),
             swarm_separation: f64::INFINITY,
+            swarm_touching: false,
             guides: if scenario.sensors.guidance == crate::guidance::GuidanceMode::Roadmap {
                 (0..teams.count)
                     .map(|g| {
@@ -703,13 +707,16 @@ impl Simulation {
                 connected = network.state.all_connected;
             }
         }
-        for (i, (&now, before)) in self.covered_now.iter().zip(self.covered.iter_mut()).enumerate() {
-            if now != *before {
-                let sensor = SensorId(i);
-                let kind =
-                    if now { EventKind::CoverageRegained { sensor } } else { EventKind::CoverageLost { sensor } };
-                self.events.push(Event { t, kind });
-                *before = now;
+        // Compared whole first (a memcmp): most rows change nothing.
+        if self.covered_now != self.covered {
+            for (i, (&now, before)) in self.covered_now.iter().zip(self.covered.iter_mut()).enumerate() {
+                if now != *before {
+                    let sensor = SensorId(i);
+                    let kind =
+                        if now { EventKind::CoverageRegained { sensor } } else { EventKind::CoverageLost { sensor } };
+                    self.events.push(Event { t, kind });
+                    *before = now;
+                }
             }
         }
         if !link_events.is_empty() {
@@ -767,17 +774,29 @@ impl Simulation {
             let outcomes = swarm.step(sensors, &cx, body, cancel);
             let zero = Gains { target: 0.0, connectivity: 0.0, obstacle: 0.0 };
             self.gains.resize(outcomes.len(), zero);
+            // The commands copied out, and whether any sensor touches a
+            // repeller or another sensor (rarely: only then are the
+            // contacts walked, in order, here and in stage 3).
             let take = |(((o, input), trig), gains): OutcomeCopy<'_>| {
                 (*input, *trig, *gains) = (o.command.input, o.command.heading_trig, o.command.gains);
+                !o.contacts.is_empty() || !o.touching.is_empty()
             };
             let (inputs, trig, gains) = (&mut self.inputs, &mut self.heading_trig, &mut self.gains);
-            if crate::integrate::parallel(outcomes.len()) {
-                outcomes.par_iter().zip(inputs).zip(trig).zip(gains).for_each(take);
+            let touching = if crate::integrate::parallel(outcomes.len()) {
+                outcomes.par_iter().zip(inputs).zip(trig).zip(gains).map(take).reduce(|| false, |a, b| a || b)
             } else {
-                outcomes.iter().zip(inputs).zip(trig).zip(gains).for_each(take);
-            }
-            for (i, o) in outcomes.iter().enumerate().filter(|(_, o)| !o.contacts.is_empty()) {
-                self.repeller_contact_now.extend(o.contacts.iter().map(|&k| (i, k)));
+                // Every command copied: no short-circuiting `any`.
+                let mut touching = false;
+                for copy in outcomes.iter().zip(inputs).zip(trig).zip(gains) {
+                    touching |= take(copy);
+                }
+                touching
+            };
+            self.swarm_touching = touching;
+            if touching {
+                for (i, o) in outcomes.iter().enumerate().filter(|(_, o)| !o.contacts.is_empty()) {
+                    self.repeller_contact_now.extend(o.contacts.iter().map(|&k| (i, k)));
+                }
             }
             let (rep, sep) = swarm.nearest(sensors, &self.world.repellers, cancel);
             self.min_repeller_distance = rep;
@@ -916,7 +935,9 @@ impl Simulation {
         if swarm.is_some() {
             min_separation = self.swarm_separation;
         }
-        for i in 0..l {
+        // A large team touching nothing this row has no contact to walk.
+        let walk = if swarm.is_some() && !self.swarm_touching { 0 } else { l };
+        for i in 0..walk {
             if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancelled() {
                 break;
             }

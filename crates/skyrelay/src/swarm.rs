@@ -65,6 +65,9 @@ const ROUNDING_GUARD: f64 = 1e-9;
 /// same for any number of threads).
 const POLL: usize = 256;
 
+/// Counts zeroed per task when a large team's grid is built in parallel.
+const ZERO_CHUNK: usize = 4096;
+
 /// Points binned in a uniform grid; each cell's items in index order.
 #[derive(Debug, Clone, Default)]
 struct Grid {
@@ -94,8 +97,16 @@ impl Grid {
     /// on one thread.
     fn build(&mut self, sensors: &[MobileSensor], cell: f64) {
         let n = sensors.len();
+        let parallel = crate::integrate::parallel(n);
         let points = sensors.iter().map(|s| s.position);
-        let (lo, hi) = points.clone().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(a, b), p| (a.min(p), b.max(p)));
+        // The bounds: a minimum and a maximum, exact in any order.
+        let none = (DVec2::INFINITY, DVec2::NEG_INFINITY);
+        let (lo, hi) = if parallel {
+            let bounds = sensors.par_iter().map(|s| (s.position, s.position));
+            bounds.reduce(|| none, |(a, b), (c, d)| (a.min(c), b.max(d)))
+        } else {
+            points.clone().fold(none, |(a, b), p| (a.min(p), b.max(p)))
+        };
         let extent = (hi - lo).max(DVec2::splat(1e-9));
         let budget = (4 * n + 16) as f64;
         let mut side = cell.max(1e-9);
@@ -112,11 +123,17 @@ impl Grid {
         // then the points placed from the back, last point first, so that
         // each cell's items come out ascending and its end moves to its
         // start.
-        self.start.clear();
-        self.start.resize(cells + 1, 0);
+        if parallel {
+            // Zeroed in parallel (what the last build left in it too).
+            self.start.resize(cells + 1, 0);
+            self.start.par_chunks_mut(ZERO_CHUNK).for_each(|c| c.fill(0));
+        } else {
+            self.start.clear();
+            self.start.resize(cells + 1, 0);
+        }
         let mut cell_of = std::mem::take(&mut self.cell_of);
         cell_of.clear();
-        if crate::integrate::parallel(n) {
+        if parallel {
             cell_of.par_extend(sensors.par_iter().map(|s| self.index(s.position) as u32));
         } else {
             cell_of.extend(points.map(|p| self.index(p) as u32));
@@ -130,7 +147,8 @@ impl Grid {
             end += *count;
             *count = end;
         }
-        self.items.clear();
+        // Every slot is written below (the counts sum to n): no need to
+        // zero it again.
         self.items.resize(n, 0);
         for (i, &c) in self.cell_of.iter().enumerate().rev() {
             let slot = &mut self.start[c as usize + 1];

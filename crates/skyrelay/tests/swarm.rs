@@ -303,3 +303,35 @@ fn a_team_integrated_in_parallel_gives_the_same_bits() {
         assert_eq!(one.rows, three.rows, "{method:?}");
     }
 }
+
+/// A large team driven into its obstacles (each sensor starts at 0.3 m/s
+/// toward one 0.09 m away, and needs 0.09 m to stop at 0.5 m/s^2): the
+/// contacts the parallel stage finds are the same events, in the same
+/// order, on one thread and on three.
+#[test]
+fn a_large_team_touching_obstacles_gives_the_same_events_on_any_number_of_threads() {
+    use skyrelay::record::{Contact, EventKind};
+    let l = skyrelay::integrate::PARALLEL_FROM + 100;
+    let mut s = scale_scenario::scale_scenario(l, 300, 0.5);
+    for o in &mut s.obstacles {
+        if let skyrelay::geometry::Shape::Circle { radius, .. } = &mut o.footprint {
+            // 0.707 - 0.62 = 0.087 m from the four nearest grid points.
+            *radius = 0.62;
+        }
+    }
+    for start in &mut s.sensor_starts {
+        (start.heading, start.speed) = (std::f64::consts::FRAC_PI_4, 0.3);
+    }
+    let s = s.validate().unwrap();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| skyrelay::Simulation::run_to_memory(&s).unwrap())
+    };
+    let (one, three) = (run(1), run(3));
+    let touches =
+        |e: &skyrelay::record::Event| matches!(e.kind, EventKind::Collision { with: Contact::Obstacle(_), .. });
+    assert!(one.events.iter().filter(|e| touches(e)).count() > 10, "{:?}", &one.events[..5]);
+    assert_eq!(one.events, three.events);
+    assert_eq!(one.sensors, three.sensors);
+    assert_eq!(one.rows, three.rows);
+}
