@@ -98,10 +98,10 @@ pub fn min_enclosing_circle_in_place(pts: &mut [DVec2]) -> Option<Circle> {
 /// (tried first: a wide team is decided at its first far point). All
 /// points within `r (1 - 1e-9)` of their centroid, less the centroid's
 /// rounding: yes. The two never disagree (points within `r` of one point
-/// are within `2 r` of each other). The margin is a thousand times the slack with which
-/// the circle holds its points (`1e-12`), so where a bound decides, the
-/// circle's computed radius would have answered the same; `pts` is left
-/// reordered only when the circle is computed.
+/// are within `2 r` of each other). The margin is a thousand times the
+/// slack with which the circle holds its points (`1e-12`), so where a
+/// bound decides, the circle's computed radius would have answered the
+/// same; `pts` is left reordered only when the circle is computed.
 pub fn fits_in_radius(pts: &mut [DVec2], r: f64) -> bool {
     const MARGIN: f64 = 1e-9;
     let Some(&first) = pts.first() else { return true };

@@ -305,7 +305,8 @@ fn a_team_integrated_in_parallel_gives_the_same_bits() {
 }
 
 /// A large team driven into its obstacles (each sensor starts at 0.3 m/s
-/// toward one 0.09 m away, and needs 0.09 m to stop at 0.5 m/s^2): the
+/// toward one 0.087 m away, and needs 0.09 m to stop at 0.5 m/s^2; its
+/// body, 0.06 m, touches after 0.027 m): the
 /// contacts the parallel stage finds are the same events, in the same
 /// order, on one thread and on three.
 #[test]
