@@ -92,9 +92,10 @@ struct Grid {
 impl Grid {
     /// Bins the sensors' positions in cells of side at least `cell` (larger
     /// when their extent would need more than about `4 n + 16` cells). For
-    /// a large team the cells are found in parallel (each point's alone, so
-    /// the same bins for any number of threads), then counted and sorted
-    /// on one thread.
+    /// a large team the bounds (a min/max reduction), the zeroed counts and
+    /// the cells are found in parallel (each point's alone, so the same
+    /// bins for any number of threads), then counted and sorted on one
+    /// thread.
     fn build(&mut self, sensors: &[MobileSensor], cell: f64) {
         let n = sensors.len();
         let parallel = crate::integrate::parallel(n);
