@@ -178,8 +178,8 @@ fn a_guided_run_directory_records_carrots_and_paths_and_an_unguided_rerun_drops_
     skyrelay::output::write_run(&s, &dir, false).unwrap();
     let run = skyrelay::rundir::RunData::read(&dir).unwrap();
     let log = run.guidance.expect("guidance.csv and paths.csv");
-    // Every 0.1 s until the mission completes (14.64 s).
-    assert_eq!(log.updates.len(), 147);
+    // Every 0.1 s until the mission completes (12.69 s).
+    assert_eq!(log.updates.len(), 127);
     assert!(log.updates.windows(2).all(|w| ((w[1].t - w[0].t) - 0.1).abs() < 1e-9));
     assert!(log.updates[0].carrot.is_some() && log.updates.last().unwrap().carrot.is_none());
     assert!(!log.paths.is_empty());

@@ -16,6 +16,11 @@ use glam::DVec2;
 /// inflation, between sensors on both sides).
 const REFERENCE_SEARCH: f64 = 2.0;
 
+/// The length (m) over which the path's direction gives a carrot its
+/// direction when the aim is nearer than this to where it is seen from
+/// (docs/guidance.md, "The carrot").
+pub const TANGENT: f64 = 0.25;
+
 /// How far a stalled team's carrot is pushed out (as a multiple of the
 /// lookahead) before the guide replans.
 pub const MAX_BOOST: f64 = 4.0;
@@ -406,8 +411,16 @@ impl Guide {
         }
         let aim = self.map.centre(cells[seen.max(1)]);
         let reach = self.sensing + self.params.lookahead * self.boost;
-        let to_aim = aim - start;
+        let mut to_aim = aim - start;
         let length = to_aim.length();
+        if length < TANGENT {
+            // So near, the line to the aim turns with every centimetre the
+            // team moves (the aim is often the path's next cell): the path's
+            // own direction over its next TANGENT instead.
+            let first = self.map.centre(cells[0]);
+            let ahead = cells.iter().map(|&c| self.map.centre(c)).find(|q| q.distance(first) >= TANGENT);
+            to_aim = (ahead.unwrap_or(aim) - first).normalize_or_zero() * length;
+        }
         let point = if length >= reach || length == 0.0 { aim } else { start + to_aim * (reach / length) };
         Some(Carrot { aim, point })
     }
@@ -481,5 +494,33 @@ mod tests {
         // No barrier within the clearance: nothing to push through.
         assert_eq!(max_pull([0.295, 0.125, 0.105], 0.3, 0.3), 0.0);
         assert_eq!(max_pull([0.295, 0.125, 0.105], 0.4, 0.3), 0.0);
+    }
+
+    #[test]
+    fn a_team_near_a_wall_gets_a_carrot_that_does_not_turn_as_it_moves() {
+        // The paper scenario, target 1, seen from within d_obj of the lower
+        // wall: nothing beyond the path's first cells is in view at the
+        // clearance the start keeps, so the aim is a cell or two away, and
+        // the line to it would swing about as the team moves by a few
+        // centimetres. The path's own direction does not.
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper.toml");
+        let scenario = Scenario::load(std::path::Path::new(path)).unwrap();
+        let mut guide = Guide::new(&scenario);
+        guide.plan(&scenario.targets, TargetId(0));
+        let field = guide.field.as_ref().unwrap();
+        let centre = DVec2::new(1.0, -1.8);
+        let directions: Vec<DVec2> = (0..12)
+            .map(|k| {
+                let angle = k as f64 * std::f64::consts::TAU / 12.0;
+                let start = centre + 0.02 * DVec2::from_angle(angle);
+                let cell = guide.reference(start).unwrap();
+                let carrot = guide.carrot(field, start, cell, guide.clearance).unwrap();
+                assert!(carrot.aim.distance(start) < TANGENT, "the aim is near: {}", carrot.aim);
+                (carrot.point - start).normalize()
+            })
+            .collect();
+        let widest =
+            directions.iter().flat_map(|a| directions.iter().map(|b| a.angle_to(*b).abs())).fold(0.0, f64::max);
+        assert!(widest < 0.35, "carrot directions {widest} rad apart over 4 cm: {directions:?}");
     }
 }
