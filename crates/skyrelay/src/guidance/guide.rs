@@ -371,9 +371,10 @@ impl Guide {
     /// The carrot seen from `start` on the path from `cell`: `None` when the
     /// path's end is in view, else the farthest path point in view and the
     /// point on the line to it at least `d_sens + lookahead` away (eq. 8
-    /// pulls nothing within `d_sens` of its point). In view: the segment
-    /// from `start` keeps `least` (m), and no less than the path itself
-    /// keeps (up to `d_obj`).
+    /// pulls nothing within `d_sens` of its point), that line taking the
+    /// path's own direction when the point in view is nearer than
+    /// [`TANGENT`]. In view: the segment from `start` keeps `least` (m),
+    /// and no less than the path itself keeps (up to `d_obj`).
     fn carrot(&self, field: &NavField, start: DVec2, cell: Cell, least: f64) -> Option<Carrot> {
         let cells = field.path(cell);
         // The clearance asked of the segment to each path point.
