@@ -81,6 +81,13 @@ fn refuses_to_overwrite_without_force() {
     let csv = std::fs::read_to_string(tmp.path().join("out/trajectory.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 21);
     assert_eq!(std::fs::read_to_string(tmp.path().join("out/notes.txt")).unwrap(), "mine");
+    // The earlier trajectory, moved aside to be removed, is gone.
+    let mut names: Vec<_> = std::fs::read_dir(tmp.path().join("out"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["events.jsonl", "notes.txt", "scene.json", "summary.json", "trajectory.csv"]);
     // A scenario name that is not a plain directory name needs --out.
     let odd = tmp.path().join("odd.toml");
     std::fs::write(&odd, std::fs::read_to_string(&scenario).unwrap().replace("name = \"paper\"", "name = \"../up\""))

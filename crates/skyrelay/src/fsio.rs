@@ -11,7 +11,9 @@
 //!   file is created exclusively (`O_EXCL`: an existing file or symlink of
 //!   that name is never opened, so nothing is written through a planted
 //!   link), and the rename refuses to replace anything but a regular file
-//!   or a symlink (a device, FIFO or directory of that name).
+//!   or a symlink (a device, FIFO or directory of that name). A large
+//!   earlier file can be moved aside first and removed later, off the
+//!   writer's path ([`AtomicFile::commit_aside`]).
 //! - A run directory is locked while a run writes it ([`DirLock`]), so two
 //!   runs never write one directory.
 
@@ -184,16 +186,101 @@ impl AtomicFile {
 
     /// Flushes and renames the file into place (see [`commit_partial`]).
     pub fn commit(mut self) -> Result<(), FileError> {
+        self.close()?;
+        commit_partial(&self.partial, &self.target)
+    }
+
+    /// Flushes and renames the file into place as [`AtomicFile::commit`]
+    /// does, but an earlier regular file at the target is first renamed
+    /// aside, to a temporary name of this process's own, and handed back
+    /// whole ([`Replaced`]) for the caller to remove when it suits it (on
+    /// another thread, say).
+    ///
+    /// Why: a rename over a file whose blocks are on disk frees them inside
+    /// the rename. On ext4 mounted with `discard` that waits for the
+    /// device's discard, queued behind the write-back that ext4 starts for
+    /// the new file when it replaces another by rename: 3.5 to 6.4 ms for
+    /// the paper run's 3.4 MB `trajectory.csv` on the machine this was
+    /// measured on (README, "Performance"). Renamed into a free name the
+    /// new file is only a rename, and the old one's blocks are freed by an
+    /// unlink that overlaps the rest of the caller's work.
+    ///
+    /// The target is missing only between the two renames; if the second
+    /// fails, the earlier file is renamed back. A target that is a symlink
+    /// is replaced as [`AtomicFile::commit`] replaces it (nothing is moved
+    /// aside), and so is a file that cannot be moved aside.
+    pub fn commit_aside(mut self) -> Result<Option<Replaced>, FileError> {
+        self.close()?;
+        let earlier_file = check_output(&self.target).inspect_err(|_| {
+            let _ = fs::remove_file(&self.partial);
+        })? && fs::symlink_metadata(&self.target).is_ok_and(|m| m.is_file());
+        let aside = if earlier_file { self.move_aside() } else { None };
+        match fs::rename(&self.partial, &self.target) {
+            Ok(()) => Ok(aside.map(|path| Replaced { path })),
+            Err(e) => {
+                if let Some(aside) = &aside {
+                    let _ = fs::rename(aside, &self.target);
+                }
+                let _ = fs::remove_file(&self.partial);
+                Err(FileError::new(&self.target, e))
+            }
+        }
+    }
+
+    /// Flushes the writer and closes the temporary file, which is removed
+    /// if that fails.
+    fn close(&mut self) -> Result<(), FileError> {
         let writer = self.writer.take().expect("committed once");
-        let file = match writer.into_inner() {
-            Ok(file) => file,
+        match writer.into_inner() {
+            Ok(file) => {
+                drop(file);
+                Ok(())
+            }
             Err(e) => {
                 let _ = fs::remove_file(&self.partial);
-                return Err(FileError::new(&self.partial, e.into_error()));
+                Err(FileError::new(&self.partial, e.into_error()))
             }
-        };
-        drop(file);
-        commit_partial(&self.partial, &self.target)
+        }
+    }
+
+    /// Renames the file at the target to a new temporary name beside it
+    /// (`.name.PID-N.partial`, so that one a killed process left is cleared
+    /// by [`remove_stale_partials`]) and returns that name; `None`, with
+    /// the file left where it was, when that name is taken or the rename
+    /// fails.
+    fn move_aside(&self) -> Option<PathBuf> {
+        let dir = self.target.parent()?;
+        let name = self.target.file_name()?.to_str()?;
+        let n = PARTIALS.fetch_add(1, Ordering::Relaxed);
+        let aside = dir.join(format!(".{name}.{}-{n}{PARTIAL_SUFFIX}", std::process::id()));
+        // Only to a free name, so that moving replaces nothing.
+        let free = fs::symlink_metadata(&aside).is_err();
+        (free && fs::rename(&self.target, &aside).is_ok()).then_some(aside)
+    }
+}
+
+/// An earlier file that [`AtomicFile::commit_aside`] moved aside, whole,
+/// under a hidden temporary name: removed by [`Replaced::remove`] or when
+/// dropped (a process killed first leaves it to the next writer's
+/// [`remove_stale_partials`]).
+#[derive(Debug)]
+pub struct Replaced {
+    path: PathBuf,
+}
+
+impl Replaced {
+    /// Where the earlier file is now.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Removes the earlier file (best effort, as when dropped).
+    pub fn remove(self) {}
+}
+
+impl Drop for Replaced {
+    fn drop(&mut self) {
+        let _ = fs::remove_file(&self.path);
     }
 }
 
@@ -302,6 +389,79 @@ mod tests {
             .filter(|n| n.contains(PARTIAL_SUFFIX))
             .collect();
         assert!(left.is_empty(), "{left:?}");
+    }
+
+    /// The names in `dir`, sorted.
+    fn names(dir: &Path) -> Vec<String> {
+        let mut names: Vec<_> =
+            fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        names.sort();
+        names
+    }
+
+    #[test]
+    fn a_commit_aside_hands_back_the_earlier_file_whole_until_removed() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("t.csv");
+        // Nothing there: a plain commit, nothing handed back.
+        let mut f = AtomicFile::create(dir.path(), "t.csv").unwrap();
+        f.writer().write_all(b"first").unwrap();
+        assert!(f.commit_aside().unwrap().is_none());
+        assert_eq!(fs::read(&target).unwrap(), b"first");
+        // An earlier file: moved aside whole under a temporary name.
+        let mut f = AtomicFile::create(dir.path(), "t.csv").unwrap();
+        f.writer().write_all(b"second").unwrap();
+        let earlier = f.commit_aside().unwrap().expect("the earlier file");
+        assert_eq!(fs::read(&target).unwrap(), b"second");
+        assert_eq!(fs::read(earlier.path()).unwrap(), b"first");
+        let hidden = earlier.path().file_name().unwrap().to_string_lossy().into_owned();
+        assert!(hidden.starts_with(".t.csv.") && hidden.ends_with(PARTIAL_SUFFIX), "{hidden}");
+        assert_eq!(names(dir.path()), [hidden.as_str(), "t.csv"]);
+        earlier.remove();
+        assert_eq!(names(dir.path()), ["t.csv"]);
+        // Dropped, it is removed too; a killed process's is a stale partial.
+        let f = AtomicFile::create(dir.path(), "t.csv").unwrap();
+        let earlier = f.commit_aside().unwrap().expect("the earlier file");
+        let path = earlier.path().to_path_buf();
+        std::mem::forget(earlier);
+        remove_stale_partials(dir.path(), "t.csv").unwrap();
+        assert!(!path.exists());
+        let f = AtomicFile::create(dir.path(), "t.csv").unwrap();
+        drop(f.commit_aside().unwrap());
+        assert_eq!(names(dir.path()), ["t.csv"]);
+        assert_eq!(fs::read(&target).unwrap(), b"");
+    }
+
+    #[test]
+    fn a_commit_aside_that_fails_puts_the_earlier_file_back() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("t.csv");
+        write_atomic(&target, b"earlier").unwrap();
+        let mut f = AtomicFile::create(dir.path(), "t.csv").unwrap();
+        f.writer().write_all(b"new").unwrap();
+        // The new file's rename fails: its temporary file is gone.
+        fs::remove_file(&f.partial).unwrap();
+        assert!(f.commit_aside().is_err());
+        assert_eq!(fs::read(&target).unwrap(), b"earlier");
+        assert_eq!(names(dir.path()), ["t.csv"]);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_commit_aside_replaces_a_symlink_itself_and_refuses_a_directory() {
+        let dir = tempfile::tempdir().unwrap();
+        let victim = dir.path().join("victim.txt");
+        fs::write(&victim, b"keep me").unwrap();
+        std::os::unix::fs::symlink(&victim, dir.path().join("t.csv")).unwrap();
+        let mut f = AtomicFile::create(dir.path(), "t.csv").unwrap();
+        f.writer().write_all(b"new").unwrap();
+        assert!(f.commit_aside().unwrap().is_none(), "a link is replaced, not moved aside");
+        assert!(fs::symlink_metadata(dir.path().join("t.csv")).unwrap().is_file());
+        assert_eq!(fs::read(&victim).unwrap(), b"keep me");
+        fs::create_dir(dir.path().join("d.csv")).unwrap();
+        let e = AtomicFile::create(dir.path(), "d.csv").unwrap().commit_aside().unwrap_err();
+        assert!(e.to_string().contains("exists and is a directory"), "{e}");
+        assert_eq!(names(dir.path()), ["d.csv", "t.csv", "victim.txt"]);
     }
 
     #[cfg(unix)]

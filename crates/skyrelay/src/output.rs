@@ -263,18 +263,29 @@ fn write_files(
     let file = json_file(dir, SUMMARY_FILE, &summary)?;
     // Everything is written: now replace the files, the summary last.
     *renamed = true;
-    trajectory.commit()?;
-    events.commit()?;
-    scene.commit()?;
-    if guidance.is_empty() {
-        // An earlier guided run's files would describe another run.
-        for name in [GUIDANCE_FILE, PATHS_FILE] {
-            remove_if_present(&dir.join(name))?;
+    // An earlier run's trajectory (megabytes) is moved aside and removed
+    // on a thread of its own while the other files go into place: freed
+    // inside the rename, its blocks would hold up the run's end (see
+    // `AtomicFile::commit_aside`).
+    let replaced = trajectory.commit_aside()?;
+    std::thread::scope(|scope| {
+        if let Some(earlier) = replaced {
+            // A thread that cannot be started drops the closure, and with
+            // it the file, here.
+            let _ = std::thread::Builder::new().spawn_scoped(scope, move || earlier.remove());
         }
-    }
-    for g in guidance {
-        g.commit()?;
-    }
-    file.commit()?;
-    Ok(summary)
+        events.commit()?;
+        scene.commit()?;
+        if guidance.is_empty() {
+            // An earlier guided run's files would describe another run.
+            for name in [GUIDANCE_FILE, PATHS_FILE] {
+                remove_if_present(&dir.join(name))?;
+            }
+        }
+        for g in guidance {
+            g.commit()?;
+        }
+        file.commit()?;
+        Ok(summary)
+    })
 }
