@@ -7,7 +7,8 @@ each mode), so that all of them see the same machine.
 
 Two modes: `fresh` writes a new run directory each time; `force` replaces
 the previous run's files in one directory (`--force`), which adds the
-kernel's work of dropping the old files (about 3.4 MB for the paper run).
+kernel's work of dropping the old files (about 3.4 MB for the paper run;
+since `AtomicFile::commit_aside`, on a thread beside the last renames).
 Prints, per mode and build, the median and the fastest run in ms and the
 median's speed-up over the first build. The files of every build are
 compared with the first build's: they must be identical (the summary's
