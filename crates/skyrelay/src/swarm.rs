@@ -65,9 +65,6 @@ const ROUNDING_GUARD: f64 = 1e-9;
 /// same for any number of threads).
 const POLL: usize = 256;
 
-/// Counts zeroed per task when a large team's grid is built in parallel.
-const ZERO_CHUNK: usize = 4096;
-
 /// Points binned in a uniform grid; each cell's items in index order.
 #[derive(Debug, Clone, Default)]
 struct Grid {
@@ -92,10 +89,10 @@ struct Grid {
 impl Grid {
     /// Bins the sensors' positions in cells of side at least `cell` (larger
     /// when their extent would need more than about `4 n + 16` cells). For
-    /// a large team the bounds (a min/max reduction), the zeroed counts and
-    /// the cells are found in parallel (each point's alone, so the same
-    /// bins for any number of threads), then counted and sorted on one
-    /// thread.
+    /// a large team the bounds (a min/max reduction) and the cells are
+    /// found in parallel (each point's alone), and the points counted and
+    /// sorted by cell in parallel too ([`Grid::sort_in_parallel`]): the
+    /// same bins for any number of threads.
     fn build(&mut self, sensors: &[MobileSensor], cell: f64) {
         let n = sensors.len();
         let parallel = crate::integrate::parallel(n);
@@ -120,18 +117,6 @@ impl Grid {
         self.ny = ((extent.y / side) as usize + 1).max(1);
         self.last_cell = DVec2::new((self.nx - 1) as f64, (self.ny - 1) as f64);
         let cells = self.nx * self.ny;
-        // A counting sort: counts, their running sums (each cell's end),
-        // then the points placed from the back, last point first, so that
-        // each cell's items come out ascending and its end moves to its
-        // start.
-        if parallel {
-            // Zeroed in parallel (what the last build left in it too).
-            self.start.resize(cells + 1, 0);
-            self.start.par_chunks_mut(ZERO_CHUNK).for_each(|c| c.fill(0));
-        } else {
-            self.start.clear();
-            self.start.resize(cells + 1, 0);
-        }
         let mut cell_of = std::mem::take(&mut self.cell_of);
         cell_of.clear();
         if parallel {
@@ -139,10 +124,25 @@ impl Grid {
         } else {
             cell_of.extend(points.map(|p| self.index(p) as u32));
         }
-        for &c in &cell_of {
+        self.cell_of = cell_of;
+        if parallel {
+            self.sort_in_parallel(cells);
+        } else {
+            self.sort(cells);
+        }
+    }
+
+    /// The counting sort of the points' cells (`cell_of`) into `start`
+    /// and `items`: counts, their running sums (each cell's end), then the
+    /// points placed from the back, last point first, so that each cell's
+    /// items come out ascending and its end moves to its start.
+    fn sort(&mut self, cells: usize) {
+        let n = self.cell_of.len();
+        self.start.clear();
+        self.start.resize(cells + 1, 0);
+        for &c in &self.cell_of {
             self.start[c as usize + 1] += 1;
         }
-        self.cell_of = cell_of;
         let mut end = 0;
         for count in &mut self.start[1..] {
             end += *count;
@@ -159,6 +159,59 @@ impl Grid {
         // Now start[c + 1] is cell c's start: shift down, the end last.
         self.start.copy_within(1.., 0);
         self.start[cells] = n as u32;
+    }
+
+    /// [`Grid::sort`] on the thread pool, with the same result (a stable
+    /// sort has only one): the cells are split into one run of cells per
+    /// thread, and one task per run scans every point twice, first
+    /// counting the points in its cells, then (its items being one
+    /// contiguous slice of `items`, after the runs before it) placing
+    /// them, in index order, so the tasks write disjoint slices.
+    fn sort_in_parallel(&mut self, cells: usize) {
+        let n = self.cell_of.len();
+        let span = cells.div_ceil(rayon::current_num_threads().max(1)).max(1);
+        let cell_of = &self.cell_of;
+        // In the run starting at cell `first`, cell c's slot is c - first
+        // (wrapping, so that a cell before the run is out of it too).
+        let slot = |c: u32, first: usize| (c as usize).wrapping_sub(first);
+        self.start.resize(cells + 1, 0);
+        self.start[0] = 0;
+        // start[c + 1]: cell c's count.
+        let totals: Vec<u32> = self.start[1..]
+            .par_chunks_mut(span)
+            .enumerate()
+            .map(|(k, counts)| {
+                counts.fill(0);
+                for &c in cell_of {
+                    if let Some(count) = counts.get_mut(slot(c, k * span)) {
+                        *count += 1;
+                    }
+                }
+                counts.iter().sum()
+            })
+            .collect();
+        self.items.resize(n, 0);
+        let mut runs = Vec::with_capacity(totals.len());
+        let (mut rest, mut first_item) = (&mut self.items[..], 0);
+        for &total in &totals {
+            let (run, after) = rest.split_at_mut(total as usize);
+            runs.push((first_item, run));
+            (rest, first_item) = (after, first_item + total);
+        }
+        // start[c + 1]: cell c's start, then, as its points are placed,
+        // its end, which is cell c + 1's start.
+        self.start[1..].par_chunks_mut(span).zip(runs).enumerate().for_each(|(k, (ends, (first_item, run)))| {
+            let mut at = first_item;
+            for count in ends.iter_mut() {
+                (*count, at) = (at, at + *count);
+            }
+            for (i, &c) in cell_of.iter().enumerate() {
+                if let Some(next) = ends.get_mut(slot(c, k * span)) {
+                    run[(*next - first_item) as usize] = i as u32;
+                    *next += 1;
+                }
+            }
+        });
     }
 
     /// `p` in cell units from the origin.
@@ -1038,6 +1091,54 @@ mod tests {
             }
         }
         assert!(checked > 500, "{checked}");
+    }
+
+    /// The parallel counting sort gives the serial one's bins, on pools of
+    /// 2, 3 and 4 threads: teams spread out, in one cell, in a few cells
+    /// (most cells empty) and in shuffled index order.
+    #[test]
+    fn grids_sorted_in_parallel_are_the_serial_grids() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
+        let n = crate::integrate::PARALLEL_FROM + 333;
+        for case in 0..8 {
+            let sensors: Vec<MobileSensor> = (0..n)
+                .map(|i| {
+                    let (x, y) = (rng.random::<f64>() * 40.0, rng.random::<f64>() * 25.0);
+                    let position = match case % 4 {
+                        0 => DVec2::new(x, y),
+                        1 => DVec2::new(3.0, -2.0),
+                        2 => DVec2::new((x / 10.0).floor() * 10.0, 0.5 * (i % 2) as f64),
+                        _ => DVec2::new(((i * 7919) % n) as f64 * 0.1, ((i * 104_729) % 97) as f64 * 0.3),
+                    };
+                    MobileSensor { position, heading: 0.0, speed: 0.0 }
+                })
+                .collect();
+            let cell = [0.2, 1.0][case / 4];
+            let mut serial = Grid::default();
+            rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| serial.build(&sensors, cell));
+            assert!(serial.nx * serial.ny > 1 || case % 4 == 1, "case {case}");
+            for threads in [2, 3, 4] {
+                let mut grid = Grid::default();
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                // Built twice: what the first build left is no matter.
+                pool.install(|| {
+                    grid.build(&sensors[..n - 200], 0.5 * cell);
+                    grid.build(&sensors, cell);
+                });
+                assert_eq!((grid.nx, grid.ny), (serial.nx, serial.ny), "case {case}");
+                assert_eq!(grid.start, serial.start, "case {case}, {threads} threads");
+                assert_eq!(grid.items, serial.items, "case {case}, {threads} threads");
+            }
+            // And the serial grid is a sort: each cell's items ascending,
+            // in the cell their position falls in.
+            for c in 0..serial.nx * serial.ny {
+                let items = &serial.items[serial.start[c] as usize..serial.start[c + 1] as usize];
+                assert!(items.windows(2).all(|w| w[0] < w[1]), "case {case}");
+                assert!(items.iter().all(|&i| serial.index(sensors[i as usize].position) == c), "case {case}");
+            }
+            assert_eq!(serial.start[serial.nx * serial.ny], n as u32);
+        }
     }
 
     /// Brute force: a point is a hull vertex when some line through it has
