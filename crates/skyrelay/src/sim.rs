@@ -24,6 +24,7 @@ use crate::scenario::Scenario;
 use crate::sensor::{Gains, SensorContext, sensor_control, sensor_control_in_teams};
 use crate::world::World;
 use glam::{DVec2, DVec3};
+use rayon::iter::Either;
 use rayon::prelude::*;
 use std::any::Any;
 use std::sync::Arc;
@@ -264,9 +265,9 @@ pub struct Simulation {
     guided: Vec<[DVec2; 2]>,
     /// The row's smallest sensor separation, from the swarm stage.
     swarm_separation: f64,
-    /// Whether a sensor of the large team's stage touches a repeller or
-    /// another sensor this row.
-    swarm_touching: bool,
+    /// The sensors of the large team's stage that touch a repeller or
+    /// another sensor this row, in index order (rarely any).
+    swarm_touching: Vec<u32>,
     /// Times of the steps, `t_k = k dt` without decimal noise.
     clock: Clock,
     begun: bool,
@@ -366,7 +367,7 @@ impl Simulation {
             // Teams of several groups go the direct way (docs/network.md).
             swarm: (l >= crate::swarm::SWARM_THRESHOLD && teams.count == 1).then(crate::swarm::Swarm::default),
             swarm_separation: f64::INFINITY,
-            swarm_touching: false,
+            swarm_touching: Vec::new(),
             guides: if scenario.sensors.guidance == crate::guidance::GuidanceMode::Roadmap {
                 (0..teams.count)
                     .map(|g| {
@@ -774,29 +775,25 @@ impl Simulation {
             let outcomes = swarm.step(sensors, &cx, body, cancel);
             let zero = Gains { target: 0.0, connectivity: 0.0, obstacle: 0.0 };
             self.gains.resize(outcomes.len(), zero);
-            // The commands copied out, and whether any sensor touches a
-            // repeller or another sensor (rarely: only then are the
-            // contacts walked, in order, here and in stage 3).
-            let take = |(((o, input), trig), gains): OutcomeCopy<'_>| {
+            // The commands copied out, and which sensors touch a repeller
+            // or another sensor (rarely any: only theirs are the contacts
+            // walked, in order, here and in stage 3).
+            let take = |(i, (((o, input), trig), gains)): (usize, OutcomeCopy<'_>)| {
                 (*input, *trig, *gains) = (o.command.input, o.command.heading_trig, o.command.gains);
-                !o.contacts.is_empty() || !o.touching.is_empty()
+                (!o.contacts.is_empty() || !o.touching.is_empty()).then_some(i as u32)
             };
             let (inputs, trig, gains) = (&mut self.inputs, &mut self.heading_trig, &mut self.gains);
-            let touching = if crate::integrate::parallel(outcomes.len()) {
-                outcomes.par_iter().zip(inputs).zip(trig).zip(gains).map(take).reduce(|| false, |a, b| a || b)
+            let touching = &mut self.swarm_touching;
+            touching.clear();
+            if crate::integrate::parallel(outcomes.len()) {
+                // (In index order, as rayon collects.)
+                touching.par_extend(outcomes.par_iter().zip(inputs).zip(trig).zip(gains).enumerate().filter_map(take));
             } else {
-                // Every command copied: no short-circuiting `any`.
-                let mut touching = false;
-                for copy in outcomes.iter().zip(inputs).zip(trig).zip(gains) {
-                    touching |= take(copy);
-                }
-                touching
-            };
-            self.swarm_touching = touching;
-            if touching {
-                for (i, o) in outcomes.iter().enumerate().filter(|(_, o)| !o.contacts.is_empty()) {
-                    self.repeller_contact_now.extend(o.contacts.iter().map(|&k| (i, k)));
-                }
+                touching.extend(outcomes.iter().zip(inputs).zip(trig).zip(gains).enumerate().filter_map(take));
+            }
+            for &i in touching.iter() {
+                let i = i as usize;
+                self.repeller_contact_now.extend(outcomes[i].contacts.iter().map(|&k| (i, k)));
             }
             let (rep, sep) = swarm.nearest(sensors, &self.world.repellers, cancel);
             self.min_repeller_distance = rep;
@@ -935,9 +932,13 @@ impl Simulation {
         if swarm.is_some() {
             min_separation = self.swarm_separation;
         }
-        // A large team touching nothing this row has no contact to walk.
-        let walk = if swarm.is_some() && !self.swarm_touching { 0 } else { l };
-        for i in 0..walk {
+        // A large team's contacts are those of the sensors that touch
+        // something; anyone else's pairs are walked in full.
+        let walked = match swarm {
+            Some(_) => Either::Left(self.swarm_touching.iter().map(|&i| i as usize)),
+            None => Either::Right(0..l),
+        };
+        for i in walked {
             if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancelled() {
                 break;
             }
