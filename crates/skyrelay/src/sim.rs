@@ -266,7 +266,7 @@ pub struct Simulation {
     /// The row's smallest sensor separation, from the swarm stage.
     swarm_separation: f64,
     /// The sensors of the large team's stage that touch a repeller or
-    /// another sensor this row, in index order (rarely any).
+    /// another sensor this row, in index order (usually few or none).
     swarm_touching: Vec<u32>,
     /// Times of the steps, `t_k = k dt` without decimal noise.
     clock: Clock,
@@ -776,7 +776,7 @@ impl Simulation {
             let zero = Gains { target: 0.0, connectivity: 0.0, obstacle: 0.0 };
             self.gains.resize(outcomes.len(), zero);
             // The commands copied out, and which sensors touch a repeller
-            // or another sensor (rarely any: only theirs are the contacts
+            // or another sensor (usually few: only theirs are the contacts
             // walked, in order, here and in stage 3).
             let take = |(i, (((o, input), trig), gains)): (usize, OutcomeCopy<'_>)| {
                 (*input, *trig, *gains) = (o.command.input, o.command.heading_trig, o.command.gains);
