@@ -24,7 +24,6 @@ use crate::scenario::Scenario;
 use crate::sensor::{Gains, SensorContext, sensor_control, sensor_control_in_teams};
 use crate::world::World;
 use glam::{DVec2, DVec3};
-use rayon::iter::Either;
 use rayon::prelude::*;
 use std::any::Any;
 use std::sync::Arc;
@@ -932,55 +931,66 @@ impl Simulation {
         if swarm.is_some() {
             min_separation = self.swarm_separation;
         }
-        // A large team's contacts are those of the sensors that touch
-        // something; anyone else's pairs are walked in full.
-        let walked = match swarm {
-            Some(_) => Either::Left(self.swarm_touching.iter().map(|&i| i as usize)),
-            None => Either::Right(0..l),
-        };
-        for i in walked {
-            if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancelled() {
-                break;
-            }
-            let sensor = SensorId(i);
-            while let Some((_, k)) = now_rep.next_if(|c| c.0 == i) {
-                while previous_rep.next_if(|c| *c < (i, k)).is_some() {}
-                if previous_rep.next_if_eq(&(i, k)).is_none() {
-                    let with = match self.world.repellers[k].id {
-                        RepellerId::Obstacle(o) => Contact::Obstacle(o),
-                        RepellerId::Wall(w) => Contact::Wall(w),
-                    };
-                    self.events.push(Event { t, kind: EventKind::Collision { sensor, with } });
+        // Sensor i's new contacts with repellers (this row's, in order,
+        // against the previous rows').
+        macro_rules! repeller_events {
+            ($i:expr) => {{
+                let i = $i;
+                while let Some((_, k)) = now_rep.next_if(|c| c.0 == i) {
+                    while previous_rep.next_if(|c| *c < (i, k)).is_some() {}
+                    if previous_rep.next_if_eq(&(i, k)).is_none() {
+                        let with = match self.world.repellers[k].id {
+                            RepellerId::Obstacle(o) => Contact::Obstacle(o),
+                            RepellerId::Wall(w) => Contact::Wall(w),
+                        };
+                        self.events.push(Event { t, kind: EventKind::Collision { sensor: SensorId(i), with } });
+                    }
                 }
-            }
-            if let Some(outcomes) = swarm {
+            }};
+        }
+        // The pair (i, m) in contact this row: an event if it was not in
+        // the previous row.
+        macro_rules! pair_contact {
+            ($i:expr, $m:expr) => {{
+                let (i, m) = ($i, $m);
+                while previous.next_if(|p| *p < (i, m)).is_some() {}
+                if previous.next_if_eq(&(i, m)).is_none() {
+                    self.events.push(Event {
+                        t,
+                        kind: EventKind::Collision { sensor: SensorId(i), with: Contact::Sensor(SensorId(m)) },
+                    });
+                }
+                self.pair_contact_now.push((i, m));
+            }};
+        }
+        if let Some(outcomes) = swarm {
+            // A large team's contacts are those of the sensors that touch
+            // something, in index order.
+            for (n, &i) in self.swarm_touching.iter().enumerate() {
+                if n % CANCEL_POLL == CANCEL_POLL - 1 && self.cancelled() {
+                    break;
+                }
+                let i = i as usize;
+                repeller_events!(i);
                 for &m in &outcomes[i].touching {
-                    while previous.next_if(|p| *p < (i, m)).is_some() {}
-                    if previous.next_if_eq(&(i, m)).is_none() {
-                        self.events.push(Event {
-                            t,
-                            kind: EventKind::Collision { sensor, with: Contact::Sensor(SensorId(m)) },
-                        });
-                    }
-                    self.pair_contact_now.push((i, m));
+                    pair_contact!(i, m);
                 }
-                continue;
             }
-            let p = sensors[i].position;
-            for (m, other) in sensors.iter().enumerate().skip(i + 1) {
-                let rho_s = p.distance(other.position);
-                if rho_s < min_separation {
-                    min_separation = rho_s;
+        } else {
+            for i in 0..l {
+                if i % CANCEL_POLL == CANCEL_POLL - 1 && self.cancelled() {
+                    break;
                 }
-                if rho_s < 2.0 * body {
-                    while previous.next_if(|p| *p < (i, m)).is_some() {}
-                    if previous.next_if_eq(&(i, m)).is_none() {
-                        self.events.push(Event {
-                            t,
-                            kind: EventKind::Collision { sensor, with: Contact::Sensor(SensorId(m)) },
-                        });
+                repeller_events!(i);
+                let p = sensors[i].position;
+                for (m, other) in sensors.iter().enumerate().skip(i + 1) {
+                    let rho_s = p.distance(other.position);
+                    if rho_s < min_separation {
+                        min_separation = rho_s;
                     }
-                    self.pair_contact_now.push((i, m));
+                    if rho_s < 2.0 * body {
+                        pair_contact!(i, m);
+                    }
                 }
             }
         }
