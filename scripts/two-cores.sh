@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# The README's two-core figures: ROUNDS alternating rounds in which each
+# given build of the `scale` example runs 10,000 sensors and 5,000
+# obstacles for 2 s of simulated time on one thread and then on two
+# (`RAYON_NUM_THREADS`), so that every build and thread count sees the
+# same machine. Prints, per build, the median steps per second on one and
+# on two threads and their ratio. On a shared 2-core virtual machine the
+# ratio moves with the host's load (1.1x to 1.7x for one build within an
+# hour): compare builds only within one run of this script.
+#
+#   scripts/two-cores.sh ROUNDS SCALE_BINARY...
+#
+# e.g. scripts/two-cores.sh 20 OLD/examples/scale target/release/examples/scale
+set -euo pipefail
+rounds=$1
+shift
+for _ in $(seq "$rounds"); do
+  for binary in "$@"; do
+    for threads in 1 2; do
+      rate=$(RAYON_NUM_THREADS=$threads "$binary" 10000 5000 2 | grep -o '[0-9]* steps/s' | cut -d' ' -f1)
+      echo "$binary $threads $rate"
+    done
+  done
+done | python3 -c '
+import statistics, sys
+from collections import defaultdict
+rates = defaultdict(list)
+for line in sys.stdin:
+    binary, threads, rate = line.split()
+    rates[(binary, threads)].append(int(rate))
+for binary in dict.fromkeys(b for b, _ in rates):
+    ones, twos = rates[(binary, "1")], rates[(binary, "2")]
+    one, two = statistics.median(ones), statistics.median(twos)
+    print(f"{binary}: 1 thread {one} steps/s, 2 threads {two} steps/s, {two / one:.2f}x, {len(ones)} rounds")
+'
