@@ -51,6 +51,14 @@ static PARTIALS: AtomicU64 = AtomicU64::new(0);
 /// The suffix of every temporary file.
 pub const PARTIAL_SUFFIX: &str = ".partial";
 
+/// A new temporary name for `name`, unique to the process:
+/// `.name.PID-N.partial`, which [`remove_stale_partials`] clears once the
+/// process is gone.
+fn partial_name(name: &str) -> String {
+    let n = PARTIALS.fetch_add(1, Ordering::Relaxed);
+    format!(".{name}.{}-{n}{PARTIAL_SUFFIX}", std::process::id())
+}
+
 /// Creates a new, empty temporary file for `dir/name`, exclusively:
 /// `dir/.name.PID-N.partial` (`.name.PID-N.partial.EXT` when `extension` is
 /// given, for writers that pick the format from it). Returns it open and
@@ -58,8 +66,7 @@ pub const PARTIAL_SUFFIX: &str = ".partial";
 pub fn create_partial(dir: &Path, name: &str, extension: Option<&str>) -> Result<(File, PathBuf), FileError> {
     let mut tries = 0;
     loop {
-        let n = PARTIALS.fetch_add(1, Ordering::Relaxed);
-        let mut file_name = format!(".{name}.{}-{n}{PARTIAL_SUFFIX}", std::process::id());
+        let mut file_name = partial_name(name);
         if let Some(ext) = extension {
             file_name.push('.');
             file_name.push_str(ext);
@@ -211,18 +218,17 @@ impl AtomicFile {
     /// aside), and so is a file that cannot be moved aside.
     pub fn commit_aside(mut self) -> Result<Option<Replaced>, FileError> {
         self.close()?;
-        let earlier_file = check_output(&self.target).inspect_err(|_| {
-            let _ = fs::remove_file(&self.partial);
-        })? && fs::symlink_metadata(&self.target).is_ok_and(|m| m.is_file());
+        // Anything else at the target (a symlink, or a directory that
+        // commit_partial refuses) is left to commit_partial.
+        let earlier_file = fs::symlink_metadata(&self.target).is_ok_and(|m| m.is_file());
         let aside = if earlier_file { self.move_aside() } else { None };
-        match fs::rename(&self.partial, &self.target) {
+        match commit_partial(&self.partial, &self.target) {
             Ok(()) => Ok(aside.map(|path| Replaced { path })),
             Err(e) => {
                 if let Some(aside) = &aside {
                     let _ = fs::rename(aside, &self.target);
                 }
-                let _ = fs::remove_file(&self.partial);
-                Err(FileError::new(&self.target, e))
+                Err(e)
             }
         }
     }
@@ -250,9 +256,7 @@ impl AtomicFile {
     /// fails.
     fn move_aside(&self) -> Option<PathBuf> {
         let dir = self.target.parent()?;
-        let name = self.target.file_name()?.to_str()?;
-        let n = PARTIALS.fetch_add(1, Ordering::Relaxed);
-        let aside = dir.join(format!(".{name}.{}-{n}{PARTIAL_SUFFIX}", std::process::id()));
+        let aside = dir.join(partial_name(self.target.file_name()?.to_str()?));
         // Only to a free name, so that moving replaces nothing.
         let free = fs::symlink_metadata(&aside).is_err();
         (free && fs::rename(&self.target, &aside).is_ok()).then_some(aside)
