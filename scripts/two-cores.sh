@@ -11,14 +11,31 @@
 #   scripts/two-cores.sh ROUNDS SCALE_BINARY...
 #
 # e.g. scripts/two-cores.sh 20 OLD/examples/scale target/release/examples/scale
+#
+# Before and after the rounds it prints what the host gave each virtual
+# core: the first build on one thread pinned to core 0 and, at the same
+# time, to core 1 (`taskset`). When the two differ (a core time-sliced
+# with another tenant's), two threads wait at every join for the slower
+# one, and two over one is bounded near twice the slower core's speed
+# over the faster's: measure in an hour when both cores run alike.
 set -euo pipefail
 rounds=$1
 shift
+rate() { grep -o '[0-9]* steps/s' | cut -d' ' -f1; }
+cores() {
+  RAYON_NUM_THREADS=1 taskset -c 0 "$1" 10000 5000 2 | rate > "$2.0" &
+  RAYON_NUM_THREADS=1 taskset -c 1 "$1" 10000 5000 2 | rate > "$2.1"
+  wait
+  echo "$3: one thread on core 0 $(cat "$2.0") steps/s, on core 1 $(cat "$2.1") steps/s (both at once)"
+}
+scratch=$(mktemp -d)
+trap 'rm -rf "$scratch"' EXIT
+cores "$1" "$scratch/before" "cores before"
 for _ in $(seq "$rounds"); do
   for binary in "$@"; do
     for threads in 1 2; do
-      rate=$(RAYON_NUM_THREADS=$threads "$binary" 10000 5000 2 | grep -o '[0-9]* steps/s' | cut -d' ' -f1)
-      echo "$binary $threads $rate"
+      speed=$(RAYON_NUM_THREADS=$threads "$binary" 10000 5000 2 | rate)
+      echo "$binary $threads $speed"
     done
   done
 done | python3 -c '
@@ -33,3 +50,4 @@ for binary in dict.fromkeys(b for b, _ in rates):
     one, two = statistics.median(ones), statistics.median(twos)
     print(f"{binary}: 1 thread {one} steps/s, 2 threads {two} steps/s, {two / one:.2f}x, {len(ones)} rounds")
 '
+cores "$1" "$scratch/after" "cores after"
