@@ -13,38 +13,24 @@
 # e.g. scripts/two-cores.sh 20 OLD/examples/scale target/release/examples/scale
 #
 # Before and after the rounds it prints what the host gave each virtual
-# core: a 2 s loop pinned to each core, both at once (`taskset`), that
-# reads the clock and adds up the gaps over 0.3 ms in which its core was
-# away. A core the host time-slices with another tenant's (on 2026-12-18
-# one was away 50 % of the time, in gaps of 4 ms) holds its share of a
-# step while it is away, and two threads wait at every join for it: two
-# over one then says which core the one-thread run landed on, not how the
-# build scales. Measure in an hour in which neither core is away.
+# core: the first build on one thread pinned to core 0 and, at the same
+# time, to core 1 (`taskset`). When the two differ, two threads wait at
+# every join for the slower one while an unpinned one-thread run lands on
+# either, so two over one says partly which core that was: compare sets
+# in which both cores ran alike, and fast.
 set -euo pipefail
 rounds=$1
 shift
 rate() { grep -o '[0-9]* steps/s' | cut -d' ' -f1; }
-away() {
-  local probe='
-import sys, time
-start = last = time.perf_counter()
-gaps = []
-while last - start < 2.0:
-    now = time.perf_counter()
-    if now - last > 3e-4:
-        gaps.append(now - last)
-    last = now
-gaps.sort()
-median = 1e3 * gaps[len(gaps) // 2] if gaps else 0.0
-print(f"core {sys.argv[1]} away {100 * sum(gaps) / (last - start):.0f} % (median gap {median:.1f} ms)")'
-  taskset -c 0 python3 -c "$probe" 0 > "$1.0" &
-  taskset -c 1 python3 -c "$probe" 1 > "$1.1"
+cores() {
+  RAYON_NUM_THREADS=1 taskset -c 0 "$1" 10000 5000 2 | rate > "$2.0" &
+  RAYON_NUM_THREADS=1 taskset -c 1 "$1" 10000 5000 2 | rate > "$2.1"
   wait
-  echo "$2: $(cat "$1.0"), $(cat "$1.1")"
+  echo "$3: one thread on core 0 $(cat "$2.0") steps/s, on core 1 $(cat "$2.1") steps/s (both at once)"
 }
 scratch=$(mktemp -d)
 trap 'rm -rf "$scratch"' EXIT
-away "$scratch/before" "cores before"
+cores "$1" "$scratch/before" "cores before"
 for _ in $(seq "$rounds"); do
   for binary in "$@"; do
     for threads in 1 2; do
@@ -64,4 +50,4 @@ for binary in dict.fromkeys(b for b, _ in rates):
     one, two = statistics.median(ones), statistics.median(twos)
     print(f"{binary}: 1 thread {one} steps/s, 2 threads {two} steps/s, {two / one:.2f}x, {len(ones)} rounds")
 '
-away "$scratch/after" "cores after"
+cores "$1" "$scratch/after" "cores after"
