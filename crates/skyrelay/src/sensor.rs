@@ -645,6 +645,76 @@ mod tests {
         assert_eq!(control_law(DVec2::new(1e-13, 0.0), 1.0, f64::sin_cos(1.0), 0.0, 1.0, 1.0).omega, 0.0);
     }
 
+    /// `n` steps of eqs. (13)-(14) under the exact (held-control) step,
+    /// gradient `g(p)`, the paper's `k0 = 0.75`, within `limits`.
+    fn sampled_loop(
+        mut s: MobileSensor,
+        k1: f64,
+        dt: f64,
+        n: usize,
+        limits: &ActuatorLimits,
+        g: impl Fn(DVec2) -> DVec2,
+    ) -> MobileSensor {
+        for _ in 0..n {
+            let u = control_law(g(s.position), s.heading, s.heading.sin_cos(), s.speed, 0.75, k1);
+            s = crate::integrate::unicycle_exact(s, apply_limits(u, s.speed, limits, dt), dt);
+        }
+        s
+    }
+
+    #[test]
+    fn the_sampled_loop_holds_a_spring_only_below_two_k0_over_dt() {
+        // Along a fixed heading (k1 = 0) the step maps (x, v) by a matrix
+        // of determinant 1 - k0 dt + K dt^2 / 2 (docs/model.md, "How stiff
+        // a barrier the 100 Hz loop holds"): |lambda| < 1 iff K < 2 k0 / dt,
+        // 150 s^-2 at dt = 0.01 s, 300 at 0.005. Over 60 s, 7 % off the
+        // bound, the amplitude falls or grows by e^{+-1.5} (0.22x, 4.5x).
+        for (stiffness, dt, settles) in
+            [(140.0, 0.01, true), (160.0, 0.01, false), (280.0, 0.005, true), (320.0, 0.005, false)]
+        {
+            let start = MobileSensor { position: DVec2::new(0.01, 0.0), heading: 0.0, speed: 0.0 };
+            let n = (60.0 / dt) as usize;
+            let end = sampled_loop(start, 0.0, dt, n, &ActuatorLimits::default(), |p| p * stiffness);
+            let ratio = end.position.x.abs().max(end.speed.abs() * dt) / 0.01;
+            assert!(if settles { ratio < 0.5 } else { ratio > 2.0 }, "K {stiffness} dt {dt}: {ratio}");
+        }
+    }
+
+    #[test]
+    fn a_sensor_pressed_into_the_barrier_of_eq12_is_flung_when_the_step_is_too_coarse() {
+        // A box face at x = 1, eta_o = beta_1 of the paper (0.295), a
+        // constant pull `f` toward it, steering on (k1 = 0.75). The pull
+        // balances eq. (12) at rho = 0.217 m for f = 8 (stiffness there
+        // 0.295 (3 / rho^4 - 2 / (d_obj rho^3)) = 207 s^-2) and at 0.201 m
+        // for f = 12 (300 s^-2).
+        let face = &unit_box();
+        let start = MobileSensor { position: DVec2::new(1.28, 0.0), heading: std::f64::consts::PI, speed: 0.0 };
+        let press = |f: f64| {
+            move |p: DVec2| {
+                let prox = face.shape.proximity(p);
+                DVec2::new(f, 0.0) + 0.295 * obstacle_gradient(p, face, prox.distance, prox.closest, 0.3)
+            }
+        };
+        let free = ActuatorLimits::default();
+        let at_rest = |s: MobileSensor, rho: f64| s.speed.abs() < 1e-3 && (s.position.x - 1.0 - rho).abs() < 1e-3;
+        let end = sampled_loop(start, 0.75, 0.01, 3000, &free, press(8.0));
+        assert!(at_rest(end, 0.2169), "{end:?}");
+        // At 300 s^-2 the 100 Hz loop rocks it with growing amplitude until
+        // a step lands it inside the box, through which the pull drives it
+        // (hundreds of metres away within 30 s)...
+        let end = sampled_loop(start, 0.75, 0.01, 3000, &free, press(12.0));
+        let away = end.position.distance(start.position);
+        assert!(away > 10.0 || away.is_nan(), "{end:?}");
+        // ...which half the step holds.
+        let end = sampled_loop(start, 0.75, 0.005, 6000, &free, press(12.0));
+        assert!(at_rest(end, 0.2010), "{end:?}");
+        // Actuator limits (the generator's for large teams) bound its speed
+        // but do not hold it: it still ends on the box's far side.
+        let limited = ActuatorLimits { v_max: Some(0.3), a_max: Some(0.5), omega_max: Some(2.0) };
+        let end = sampled_loop(start, 0.75, 0.01, 3000, &limited, press(12.0));
+        assert!(end.speed.abs() <= 0.3 + 1e-12 && end.position.x < -1.0, "{end:?}");
+    }
+
     #[test]
     fn limits_clip_then_keep_speed_bounded() {
         let limits = ActuatorLimits { v_max: Some(0.1), a_max: Some(1.0), omega_max: Some(0.5) };
