@@ -370,6 +370,36 @@ fn limits_of_size_and_magnitude() {
     );
 }
 
+/// The bound on sensor-obstacle pairs (docs/model.md §11) admits the scale
+/// benchmark's largest case, 16,000 sensors and 8,000 obstacles, and refuses
+/// more than 2e8 pairs at the `[sensors]` table, before anything else.
+#[test]
+fn sensor_obstacle_pairs_are_bounded() {
+    let text = common::paper_text();
+    let start = text.find("[[sensor]]").unwrap();
+    let end = text.find("[router]").unwrap();
+    // L sensors all at the origin, and R obstacles with the paper's four.
+    let scenario = |l: usize, r: usize| {
+        let sensors = "[[sensor]]\npose = [0.0, 0.0, 0.0]\n".repeat(l);
+        let obstacles =
+            "[[obstacle]]\nshape = \"circle\"\ncenter = [1.0, 1.0]\nradius = 0.1\nheight = 0.5\n".repeat(r - 4);
+        format!("{}{sensors}{obstacles}\n{}", &text[..start], &text[end..])
+    };
+    // 16,000 x 8,000 passes the bound: the next check refuses the starts.
+    let e = Scenario::from_toml(&scenario(16_000, 8_000), Path::new("s.toml")).unwrap_err().to_string();
+    assert!(e.contains("sensor 2 starts within 2 body radii (0.12 m) of sensor 1"), "{e}");
+    let big = scenario(20_001, 10_000);
+    let e = Scenario::from_toml(&big, Path::new("big.toml")).unwrap_err().to_string();
+    let line = line_of(&big, "[sensors]");
+    assert!(
+        e.starts_with(&format!("big.toml:{line}:1: "))
+            && e.contains(
+                "20001 sensors and 10000 obstacles make 200010000 sensor-obstacle pairs, expected at most 2e8"
+            ),
+        "{e}"
+    );
+}
+
 /// The check that no two sensors start within two body radii is linear in
 /// the team (a grid); it names the same pair a plain scan would: the first
 /// offending sensor, and the first earlier one it is too close to.

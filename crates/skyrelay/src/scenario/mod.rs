@@ -130,10 +130,13 @@ pub const MAX_VERTICES: usize = 1_000;
 /// The most polygon vertices over all obstacles and targets.
 pub const MAX_TOTAL_VERTICES: usize = 100_000;
 
-/// The most sensor-obstacle pairs `L x R`: each step of the sensor
-/// controller costs that many distance evaluations (a second or more per
-/// step beyond it), and so does checking the sensors' starts.
-pub const MAX_SENSOR_OBSTACLE_PAIRS: usize = 100_000_000;
+/// The most sensor-obstacle pairs `L x R`. A team of 48 sensors or more
+/// finds its obstacles through grids (docs/model.md §6, "Large teams"), so a
+/// step usually costs `O(L + R)`; but where the obstacles crowd where the
+/// sensors are, the grids prune nothing and a step costs up to `L x R`
+/// distance evaluations: about a second per step at this bound. It admits
+/// the scale benchmark's largest case, 16,000 sensors and 8,000 obstacles.
+pub const MAX_SENSOR_OBSTACLE_PAIRS: usize = 200_000_000;
 
 /// The paper's control step (Sec. 5), 0.01 s.
 pub const PAPER_DT: f64 = 0.01;
