@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The README's large-team table: steps per second of the `scale` example
-# (L sensors on a 1 m grid, L/2 obstacles; 4,000 at 16,000 sensors) over
+# (L sensors on a 1 m grid, L/2 obstacles) over
 # SECONDS of simulated time, on one and two threads, the best of RUNS runs,
 # with peak memory. Each size is run on one and on two threads in turn, and,
 # with a second binary (an earlier build of the example), each run of this
@@ -21,7 +21,6 @@ rate() { sed -E 's/.* ([0-9]+) steps\/s.*VmHWM:\s+([0-9]+) kB/\1 \2/'; }
 for l in 125 250 500 1000 2000 4000 8000 10000 16000; do
   for threads in 1 2; do
     r=$((l / 2))
-    if [ "$l" -eq 16000 ]; then r=4000; fi
     best=0 best_other=0 memory=0
     for _ in $(seq "$runs"); do
       read -r steps memory < <(RAYON_NUM_THREADS=$threads "$this" "$l" "$r" "$seconds" | rate)
