@@ -135,8 +135,8 @@ pub const MAX_TOTAL_VERTICES: usize = 100_000;
 /// step usually costs `O(L + R)`; but where the obstacles crowd where the
 /// sensors are, the grids prune nothing and a step costs up to `L x R`
 /// distance evaluations (a few nanoseconds each: of the order of a second
-/// per step at this bound). It admits
-/// the scale benchmark's largest case, 16,000 sensors and 8,000 obstacles.
+/// per step at this bound). It admits the scale benchmark's largest case,
+/// 16,000 sensors and 8,000 obstacles.
 pub const MAX_SENSOR_OBSTACLE_PAIRS: usize = 200_000_000;
 
 /// The paper's control step (Sec. 5), 0.01 s.
