@@ -1,8 +1,9 @@
 //! Large synthetic scenarios for the scale benchmark and example: `l`
 //! sensors on a 1 m grid with actuator limits (0.3 m/s, 0.5 m/s^2, 2 rad/s),
 //! `r` circular obstacles between them, one target
-//! beyond the team, a router that covers everyone, 1 s or more of
-//! simulated time. Built from typed values and validated like a file.
+//! beyond the team, a router that covers everyone (its `eta_r` scaled down
+//! for large teams), 1 s or more of simulated time. Built from typed values
+//! and validated like a file.
 
 use glam::{DVec2, DVec3};
 use skyrelay::Scenario;
@@ -26,11 +27,20 @@ pub fn scale_scenario(l: usize, r: usize, duration: f64) -> Scenario {
     // The sensors' cohesion (eq. 10) is held at that reach, while the
     // router's disk stops at 20 m: its reward, zeta exp(delta_r / tau)
     // per sensor, would overflow for a 100 m team.
+    // The router's gains are the paper's but for eta_r, held at half of
+    // what the 100 Hz loop holds with every sensor pulling, k3 eta_r L <
+    // 2 k4 / dt (docs/model.md, "How stiff a barrier the 100 Hz loop
+    // holds"): with the paper's 0.425 a router over more than 421 sensors
+    // swings out without bound (10,000 sensors left double precision at
+    // 39 s).
+    let paper = PotentialGains::PAPER;
+    let dt = skyrelay::scenario::PAPER_DT;
+    let gains = PotentialGains { eta: paper.eta.min(paper.k4 / (dt * paper.k3 * l as f64)), ..paper };
     let router = RouterParams {
         position: DVec3::new(0.0, 0.0, 1.0),
         velocity: DVec3::ZERO,
         coverage_radius: (3.0 * side as f64).min(20.0),
-        controller: RouterSpec::Potential(PotentialGains::PAPER),
+        controller: RouterSpec::Potential(gains),
         group: None,
     };
     let mut s = Scenario::new(&format!("scale-{l}-{r}"), workspace, starts, router);

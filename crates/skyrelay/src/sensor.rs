@@ -675,7 +675,8 @@ mod tests {
             let start = MobileSensor { position: DVec2::new(0.01, 0.0), heading: 0.0, speed: 0.0 };
             let n = (60.0 / dt) as usize;
             let end = sampled_loop(start, 0.0, dt, n, &ActuatorLimits::default(), |p| p * stiffness);
-            let ratio = end.position.x.abs().max(end.speed.abs() * dt) / 0.01;
+            // The oscillation's amplitude, sqrt(x^2 + v^2 / K), against the start's.
+            let ratio = end.position.x.hypot(end.speed / f64::sqrt(stiffness)) / 0.01;
             assert!(if settles { ratio < 0.5 } else { ratio > 2.0 }, "K {stiffness} dt {dt}: {ratio}");
         }
     }

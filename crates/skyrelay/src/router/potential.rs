@@ -83,6 +83,7 @@ pub fn potential_router_control(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::agent::MobileRouter;
 
     #[test]
     fn only_far_sensors_attract() {
@@ -93,5 +94,32 @@ mod tests {
         assert_eq!(g, DVec2::new(-0.5, 0.25));
         let u = potential_router_control(DVec3::new(0.0, 0.0, 1.0), DVec3::new(0.2, 0.0, 0.0), sensors, &gains, 1.0);
         assert!((u - DVec3::new(1.0 - 0.02, -0.5, 0.0)).length() < 1e-15);
+    }
+
+    #[test]
+    fn the_paper_gains_hold_the_router_only_while_few_sensors_pull() {
+        // Eqs. (24)-(26) with every sensor beyond delta_r / 2 are a spring
+        // of stiffness k3 eta N on a double integrator damped by k4; held
+        // over each step (eq. 6's exact step), it settles only while
+        // k3 eta N < 2 k4 / dt (docs/model.md, "How stiff a barrier the
+        // 100 Hz loop holds"): N < 2 (0.85) / (0.01 (0.95) (0.425)) = 421.05
+        // sensors at the paper's gains and step. Half the sensors 100 m to
+        // either side, so their pull stays linear in the router's position;
+        // over 60 s the router's offset falls to 0.28x at N = 400 and grows
+        // 5.8x at N = 450, as the step's determinant says.
+        let gains = PotentialGains::PAPER;
+        for (n, settles) in [(400, true), (450, false)] {
+            let sensors: Vec<(DVec2, f64)> =
+                (0..n).map(|i| DVec2::new(if i % 2 == 0 { 100.0 } else { -100.0 }, 0.0)).map(|s| (s, 100.0)).collect();
+            let mut r = MobileRouter { position: DVec3::new(1.0, 0.0, 1.0), velocity: DVec3::ZERO };
+            for _ in 0..6000 {
+                let u = potential_router_control(r.position, r.velocity, sensors.iter().copied(), &gains, 1.0);
+                r = crate::integrate::router_exact(r, u, 0.01);
+            }
+            // The oscillation's amplitude: sqrt(x^2 + v^2 / K).
+            let stiffness = gains.k3 * gains.eta * n as f64;
+            let amplitude = r.position.x.hypot(r.velocity.x / stiffness.sqrt());
+            assert!(if settles { amplitude < 0.5 } else { amplitude > 2.0 }, "N = {n}: {amplitude}");
+        }
     }
 }
