@@ -423,6 +423,25 @@ pub enum StartWarning {
         /// Team size.
         sensors: usize,
     },
+    /// A potential router (eqs. 24-26) over more sensors than its loop can
+    /// hold: with all of them beyond `delta_r / 2` it settles only while
+    /// `k3 eta_r N < 2 k4 / dt` (docs/model.md, "How stiff a barrier the
+    /// 100 Hz loop holds"), and past that it swings out without bound.
+    #[error(
+        "router {router}'s potential controller holds it at dt = {dt} s only while fewer than {bound:.2} sensors pull it (k3 eta_r N < 2 k4 / dt, with them beyond delta_r / 2), and it serves up to {sensors}: spread out, they fling it (1,000 sensors in a 32 m grid sent it to 1e15 m in 60 s); lower eta_r below {eta:.6}, or dt"
+    )]
+    RouterLoopUnstable {
+        /// The router, 1-based in file order.
+        router: usize,
+        /// The sensors it may serve: its group's, or the whole team.
+        sensors: usize,
+        /// `2 k4 / (dt k3 eta_r)`: the most pulling sensors it holds.
+        bound: f64,
+        /// `dt` (s).
+        dt: f64,
+        /// The `eta_r` at which the bound would be `sensors`: `2 k4 / (dt k3 N)`.
+        eta: f64,
+    },
     /// No router position can cover the whole team at `t = 0`: the
     /// sensors' minimum enclosing circle is wider than the coverage disk.
     #[error(
@@ -438,7 +457,9 @@ pub enum StartWarning {
 
 impl Scenario {
     /// What is odd about the start: a router that covers no sensor, a team
-    /// no single router can cover (Def. 3.1-3.3 at `t = 0`).
+    /// no single router can cover (Def. 3.1-3.3 at `t = 0`), a large team
+    /// without actuator limits, a potential router over more sensors than
+    /// its control loop holds.
     pub fn start_warnings(&self) -> Vec<StartWarning> {
         let radius = self.router().coverage_radius;
         let router = self.router().position.truncate();
@@ -457,6 +478,24 @@ impl Scenario {
             && c.radius > radius
         {
             out.push(StartWarning::TeamWiderThanCoverage { team: c.radius, radius });
+        }
+        let teams = self.teams();
+        for (i, r) in self.routers.iter().enumerate() {
+            let RouterSpec::Potential(g) = &r.controller else { continue };
+            let served = match teams.routers[i] {
+                Some(team) => teams.sensors.iter().filter(|&&t| t == team).count(),
+                None => points.len(),
+            };
+            let spring = g.k3 * g.eta * self.dt;
+            if spring > 0.0 && served as f64 * spring >= 2.0 * g.k4 {
+                out.push(StartWarning::RouterLoopUnstable {
+                    router: i + 1,
+                    sensors: served,
+                    bound: 2.0 * g.k4 / spring,
+                    dt: self.dt,
+                    eta: 2.0 * g.k4 / (g.k3 * self.dt * served as f64),
+                });
+            }
         }
         out
     }
@@ -486,5 +525,30 @@ mod start_tests {
         assert!(big.start_warnings().contains(&StartWarning::LargeTeamWithoutLimits { sensors: 13 }));
         big.sensors.limits.v_max = Some(0.3);
         assert!(!big.start_warnings().contains(&StartWarning::LargeTeamWithoutLimits { sensors: 13 }));
+    }
+
+    #[test]
+    fn a_potential_router_over_more_sensors_than_its_loop_holds_is_named() {
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper.toml")).unwrap();
+        let mut s = Scenario::from_toml(&text, Path::new("paper.toml")).unwrap();
+        let unstable = |s: &Scenario| {
+            s.start_warnings().into_iter().find(|w| matches!(w, StartWarning::RouterLoopUnstable { .. }))
+        };
+        let first = s.sensor_starts[0].clone();
+        // 2 k4 / (dt k3 eta_r) = 2 (0.85) / (0.01 (0.95) (0.425)) = 421.05.
+        for (n, warned) in [(421, false), (422, true)] {
+            s.sensor_starts = vec![first.clone(); n];
+            let w = unstable(&s);
+            assert_eq!(w.is_some(), warned, "{n}: {w:?}");
+        }
+        let Some(StartWarning::RouterLoopUnstable { router: 1, sensors: 422, bound, eta, .. }) = unstable(&s) else {
+            panic!()
+        };
+        assert!((bound - 421.0526).abs() < 1e-3 && (eta - 0.42405).abs() < 1e-5, "{bound} {eta}");
+        // The eta_r it names holds them.
+        if let RouterSpec::Potential(g) = &mut s.router_mut().controller {
+            g.eta = 0.424;
+        }
+        assert_eq!(unstable(&s), None);
     }
 }
