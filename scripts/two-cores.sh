@@ -52,9 +52,9 @@ for line in sys.stdin:
 for binary in dict.fromkeys(b for b, _ in rates):
     ones, twos = rates[(binary, "1")], rates[(binary, "2")]
     one, two = statistics.median(ones), statistics.median(twos)
-    paired = statistics.median(b / a for a, b in zip(ones, twos))
+    paired = [b / a for a, b in zip(ones, twos)]
     print(f"{binary}: 1 thread {one} steps/s, 2 threads {two} steps/s, {two / one:.2f}x "
-          f"(round by round: median {paired:.2f}x, {min(b / a for a, b in zip(ones, twos)):.2f}-"
-          f"{max(b / a for a, b in zip(ones, twos)):.2f}), {len(ones)} rounds")
+          f"(round by round: median {statistics.median(paired):.2f}x, {min(paired):.2f}-{max(paired):.2f}), "
+          f"{len(ones)} rounds")
 '
 cores "$1" "$scratch/after" "cores after"

@@ -27,23 +27,22 @@ pub fn scale_scenario(l: usize, r: usize, duration: f64) -> Scenario {
     // The sensors' cohesion (eq. 10) is held at that reach, while the
     // router's disk stops at 20 m: its reward, zeta exp(delta_r / tau)
     // per sensor, would overflow for a 100 m team.
-    // The router's gains are the paper's but for eta_r, held at half of
-    // what the 100 Hz loop holds with every sensor pulling, k3 eta_r L <
-    // 2 k4 / dt (docs/model.md, "How stiff a barrier the 100 Hz loop
-    // holds"): with the paper's 0.425 a router over more than 421 sensors
-    // swings out without bound (10,000 sensors left double precision at
-    // 39 s).
-    let paper = PotentialGains::PAPER;
-    let dt = skyrelay::scenario::PAPER_DT;
-    let gains = PotentialGains { eta: paper.eta.min(paper.k4 / (dt * paper.k3 * l as f64)), ..paper };
     let router = RouterParams {
         position: DVec3::new(0.0, 0.0, 1.0),
         velocity: DVec3::ZERO,
         coverage_radius: (3.0 * side as f64).min(20.0),
-        controller: RouterSpec::Potential(gains),
+        controller: RouterSpec::Potential(PotentialGains::PAPER),
         group: None,
     };
     let mut s = Scenario::new(&format!("scale-{l}-{r}"), workspace, starts, router);
+    // The router's gains are the paper's but for eta_r, held at half of
+    // what the control loop holds with every sensor pulling
+    // (`PotentialGains::loop_bound`): with the paper's 0.425 a router over
+    // more than 421 sensors swings out without bound (10,000 sensors left
+    // double precision at 39 s).
+    let paper = PotentialGains::PAPER;
+    let eta = paper.eta.min(0.5 * paper.eta_holding(l, s.dt));
+    s.router_mut().controller = RouterSpec::Potential(PotentialGains { eta, ..paper });
     s.duration = duration;
     s.base_station = DVec3::ZERO;
     // Obstacles sit between grid points, spread over the whole grid.

@@ -32,6 +32,23 @@ impl PotentialGains {
     pub fn values(&self) -> [f64; 3] {
         [self.eta, self.k3, self.k4]
     }
+
+    /// The most sensors beyond `delta_r / 2` whose pull the control loop
+    /// holds at step `dt` (s): eqs. (24)-(26) are then a spring of
+    /// stiffness `k3 eta_r N` on the double integrator, damped by `k4` and
+    /// held over each step, which settles only while `N < 2 k4 / (dt k3
+    /// eta_r)` (docs/model.md, "How stiff a barrier the 100 Hz loop
+    /// holds"): 421.05 at the paper's gains and step. Infinite when `k3
+    /// eta_r <= 0` (no spring).
+    pub fn loop_bound(&self, dt: f64) -> f64 {
+        let spring = self.k3 * self.eta * dt;
+        if spring > 0.0 { 2.0 * self.k4 / spring } else { f64::INFINITY }
+    }
+
+    /// The `eta_r` at which [`Self::loop_bound`] is `sensors`.
+    pub fn eta_holding(&self, sensors: usize, dt: f64) -> f64 {
+        2.0 * self.k4 / (dt * self.k3 * sensors as f64)
+    }
 }
 
 /// The potential router as a [`RouterController`].
@@ -108,6 +125,8 @@ mod tests {
         // over 60 s the router's offset falls to 0.28x at N = 400 and grows
         // 5.8x at N = 450, as the step's determinant says.
         let gains = PotentialGains::PAPER;
+        assert!((gains.loop_bound(0.01) - 421.0526).abs() < 1e-3, "{}", gains.loop_bound(0.01));
+        assert_eq!(PotentialGains { eta: 0.0, ..gains }.loop_bound(0.01), f64::INFINITY);
         for (n, settles) in [(400, true), (450, false)] {
             let sensors: Vec<(DVec2, f64)> =
                 (0..n).map(|i| DVec2::new(if i % 2 == 0 { 100.0 } else { -100.0 }, 0.0)).map(|s| (s, 100.0)).collect();

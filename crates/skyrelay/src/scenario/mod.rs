@@ -486,14 +486,14 @@ impl Scenario {
                 Some(team) => teams.sensors.iter().filter(|&&t| t == team).count(),
                 None => points.len(),
             };
-            let spring = g.k3 * g.eta * self.dt;
-            if spring > 0.0 && served as f64 * spring >= 2.0 * g.k4 {
+            let bound = g.loop_bound(self.dt);
+            if served as f64 >= bound {
                 out.push(StartWarning::RouterLoopUnstable {
                     router: i + 1,
                     sensors: served,
-                    bound: 2.0 * g.k4 / spring,
+                    bound,
                     dt: self.dt,
-                    eta: 2.0 * g.k4 / (g.k3 * self.dt * served as f64),
+                    eta: g.eta_holding(served, self.dt),
                 });
             }
         }
