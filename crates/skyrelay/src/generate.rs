@@ -7,13 +7,16 @@
 //!   [1.5, 2.5] m, walls on, the base station in a random corner;
 //! - a team of sensors (the paper's gains and sizes) started at rest with
 //!   random headings in a cluster around a random point, at least 0.25 m
-//!   apart;
+//!   apart (a square `0.25 + 0.1 n` m either side for `n` up to 12, then
+//!   growing as `sqrt(n)`: [`cluster_spread`]);
 //! - obstacles: boxes (random size and yaw), circles and convex polygons,
 //!   none within 0.3 m of a sensor's start;
 //! - targets (boxes, circles, triangles) at least 0.8 m from the team's
 //!   start and 0.3 m clear of every obstacle;
 //! - the router near the team (within 1 m of its centroid per axis) at an
-//!   altitude in [0.8, 1.4] m, with a speed of up to 0.4 m/s per axis;
+//!   altitude in [0.8, 1.4] m, with a speed of up to 0.4 m/s per axis (a
+//!   team of 422 or more, more than its loop holds at the paper's gains,
+//!   gets a smaller `eta_r`);
 //! - 60 s at `dt = 0.01` s, the potential router.
 //!
 //! A draw that the validator rejects (rare: e.g. a target's reference
@@ -169,22 +172,35 @@ pub enum GenerateError {
     BadCounts(String),
     /// Too many draws failed validation (the counts ask for a crowded
     /// workspace).
-    #[error("could not place {what} after {tries} tries; ask for fewer sensors, obstacles or targets")]
+    #[error(
+        "could not place {what} after {tries} tries (the last draw failed at {last}); ask for fewer sensors, \
+         obstacles or targets, or a larger --workspace"
+    )]
     Crowded {
         /// What could not be placed.
         what: &'static str,
         /// Draws made.
         tries: usize,
+        /// Where the last draw failed: placing its sensors, obstacles or
+        /// targets, validation, or reachability.
+        last: &'static str,
     },
 }
 
 const TRIES: usize = 1000;
+/// Candidates [`place`] may draw per thing it places: [`TRIES`] cannot
+/// place a thousand sensors even if every candidate fitted, and a team's
+/// cluster may reach beyond the workspace (a candidate outside it is drawn
+/// again).
+const CANDIDATES_PER_ITEM: usize = 50;
 
 /// The most scenarios one call makes (each is written as it is drawn, so
 /// this bounds time, not memory).
 pub const MAX_COUNT: usize = 1_000_000;
-/// The most sensors a generated scenario may ask for: a 5 x 5 m workspace
-/// holds no more at the generator's spacing.
+/// The most sensors a generated scenario may ask for. The team is drawn
+/// 0.25 m apart in a square cluster (see [`cluster_spread`]) within the
+/// workspace: the default one (3-5 m) holds about 150, a thousand need
+/// `--workspace 12` or more.
 pub const MAX_SENSORS: usize = 1_000;
 /// The most obstacles.
 pub const MAX_OBSTACLES: usize = 1_000;
@@ -270,6 +286,7 @@ pub fn each(
     let (counts, prefix) = (counts.clone(), prefix.to_string());
     Ok((1..=count).map(move |i| {
         let name = format!("{prefix}-{i:0width$}");
+        let mut last = "nothing";
         for _ in 0..TRIES {
             let seed_i = rng.random::<u32>();
             let drawn = match counts.layout {
@@ -283,12 +300,16 @@ pub fn each(
                 None => drawn,
             };
             // Never a target some sensor may be unable to reach.
-            let valid = drawn.and_then(|s| s.validate().ok());
-            if let Some(valid) = valid.filter(|s| crate::guidance::reachability(s).is_empty()) {
-                return Ok(valid);
+            let valid = drawn.and_then(|s| s.validate().map_err(|_| "validation")).and_then(|s| {
+                let reachable = crate::guidance::reachability(&s).is_empty();
+                if reachable { Ok(s) } else { Err("reachability (a target some sensor cannot reach)") }
+            });
+            match valid {
+                Ok(valid) => return Ok(valid),
+                Err(why) => last = why,
             }
         }
-        Err(GenerateError::Crowded { what: "a valid scenario", tries: TRIES })
+        Err(GenerateError::Crowded { what: "a valid scenario", tries: TRIES, last })
     }))
 }
 
@@ -431,15 +452,17 @@ fn target(rng: &mut Xoshiro256PlusPlus, c: DVec2) -> Footprint {
 }
 
 /// `n` things from `draw` (given the generator and those placed so far;
-/// `None` rejects a candidate), within [`TRIES`] candidates; `None` if they
-/// did not all fit.
+/// `None` rejects a candidate), within [`TRIES`] candidates or
+/// [`CANDIDATES_PER_ITEM`] per thing, whichever is more; `None` if they did
+/// not all fit. Candidates beyond the `n`-th success are never drawn, so
+/// more tries change only draws that would otherwise have failed.
 fn place<T>(
     rng: &mut Xoshiro256PlusPlus,
     n: usize,
     mut draw: impl FnMut(&mut Xoshiro256PlusPlus, &[T]) -> Option<T>,
 ) -> Option<Vec<T>> {
     let mut placed = Vec::with_capacity(n);
-    for _ in 0..TRIES {
+    for _ in 0..TRIES.max(CANDIDATES_PER_ITEM * n) {
         if placed.len() == n {
             break;
         }
@@ -450,8 +473,19 @@ fn place<T>(
     (placed.len() == n).then_some(placed)
 }
 
-/// One draw; `None` when something could not be placed.
-fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) -> Option<Scenario> {
+/// Half the side (m) of the square a team of `n` is drawn in, about its
+/// centre: `0.25 + 0.1 n` up to [`LARGE_TEAM`] sensors (as it has always
+/// been, so those files are unchanged), then growing as `sqrt(n)` from
+/// there, so that a large team keeps the density of a team of
+/// [`LARGE_TEAM`] (about 0.7 m^2 a sensor) instead of spreading over the
+/// whole workspace: 1.45 m at 12 sensors, 4.2 m at 100, 13.2 m at 1,000.
+fn cluster_spread(n: usize) -> f64 {
+    let linear = |n: usize| 0.25 + 0.1 * n as f64;
+    if n <= LARGE_TEAM { linear(n) } else { linear(LARGE_TEAM) * (n as f64 / LARGE_TEAM as f64).sqrt() }
+}
+
+/// One draw; the error names what could not be placed.
+fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) -> Result<Scenario, &'static str> {
     let (lo, hi) = counts.knobs.workspace.as_ref().map_or((1.5, 2.5), |r| (r.start() / 2.0, r.end() / 2.0));
     let (hx, hy) = (r4(uniform(rng, lo, hi)), r4(uniform(rng, lo, hi)));
     let n_sensors = count(rng, &counts.sensors);
@@ -459,26 +493,29 @@ fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) ->
     let n_targets = count(rng, &counts.targets);
 
     let start = point(rng, hx, hy, 0.5);
-    let spread = 0.25 + 0.1 * n_sensors as f64;
+    let spread = cluster_spread(n_sensors);
     let sensors = place(rng, n_sensors, |rng, placed: &[(DVec2, f64)]| {
         let p = start + DVec2::new(uniform(rng, -spread, spread), uniform(rng, -spread, spread));
         let p = DVec2::new(r4(p.x), r4(p.y));
         let inside = p.x.abs() < hx - 0.2 && p.y.abs() < hy - 0.2;
         (inside && placed.iter().all(|(q, _)| q.distance(p) >= 0.25)).then(|| (p, r4(uniform(rng, -PI, PI))))
-    })?;
+    })
+    .ok_or("its sensors (0.25 m apart, inside the workspace)")?;
     let obstacles = place(rng, n_obstacles, |rng, placed: &[Footprint]| {
         let at = point(rng, hx, hy, 0.3);
         let o = obstacle(rng, at);
         let clear = sensors.iter().all(|(p, _)| o.shape.proximity(*p).distance >= 0.3);
         (clear && placed.iter().all(|q| !q.shape.overlaps(&o.shape))).then_some(o)
-    })?;
+    })
+    .ok_or("its obstacles (0.3 m clear of the sensors, not overlapping)")?;
     let targets = place(rng, n_targets, |rng, _: &[Footprint]| {
         let c = point(rng, hx, hy, 0.4);
         let t = target(rng, c);
         let far = c.distance(start) >= 0.8;
         let clear = obstacles.iter().all(|o| o.shape.proximity(c).distance >= 0.45);
         (far && clear).then_some(t)
-    })?;
+    })
+    .ok_or("its targets (0.8 m from the team, clear of the obstacles)")?;
 
     let centroid = sensors.iter().map(|(p, _)| *p).sum::<DVec2>() / n_sensors as f64;
     let router = centroid + DVec2::new(uniform(rng, -1.0, 1.0), uniform(rng, -1.0, 1.0));
@@ -506,18 +543,22 @@ fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) ->
     s.seed = u64::from(seed);
     s.base_station = DVec3::new(r4(bx), r4(by), 0.0);
     for (o, height) in obstacles.iter().zip(heights) {
-        s.obstacles.push(Prism { footprint: o.file.clone()?, height });
+        s.obstacles.push(Prism { footprint: o.file.clone().ok_or("a shape the scenario file cannot hold")?, height });
     }
     for t in &targets {
-        s.targets.push(Target::new(Prism { footprint: t.file.clone()?, height: 0.3 }));
+        s.targets.push(Target::new(Prism {
+            footprint: t.file.clone().ok_or("a shape the scenario file cannot hold")?,
+            height: 0.3,
+        }));
     }
-    Some(s)
+    Ok(s)
 }
 
 /// Draws the knobs other than `workspace` (in the order of [`Knobs`]'s
 /// fields, after everything else, as the files have always had it) and
 /// sets them on `s`; a team larger than [`LARGE_TEAM`] gets
-/// [`LARGE_TEAM_LIMITS`] (with the `v_max` knob's limit when drawn).
+/// [`LARGE_TEAM_LIMITS`] (with the `v_max` knob's limit when drawn), and
+/// one of 422 or more a potential router with a smaller `eta_r`.
 fn apply_knobs(rng: &mut Xoshiro256PlusPlus, k: &Knobs, s: &mut Scenario) {
     let mut knob = |r: &Option<RangeInclusive<f64>>| r.as_ref().map(|r| r4(uniform(rng, *r.start(), *r.end())));
     let (coverage_radius, duration, sensing_distance, v_max) =
@@ -536,6 +577,15 @@ fn apply_knobs(rng: &mut Xoshiro256PlusPlus, k: &Knobs, s: &mut Scenario) {
         let l = LARGE_TEAM_LIMITS;
         s.sensors.limits =
             crate::sensor::ActuatorLimits { v_max: v_max.or(l.v_max), a_max: l.a_max, omega_max: l.omega_max };
+    }
+    // A team the potential router's loop cannot hold at the paper's gains
+    // (docs/model.md, "The router too") gets half the eta_r that would
+    // hold it, as `skyrelay check` advises; smaller teams keep the paper's.
+    let (n, dt) = (s.sensor_starts.len(), s.dt);
+    if let RouterSpec::Potential(gains) = &mut s.router_mut().controller
+        && n as f64 >= gains.loop_bound(dt)
+    {
+        gains.eta = r4(0.5 * gains.eta_holding(n, dt));
     }
 }
 
@@ -557,7 +607,12 @@ fn trap_box(c: DVec2, size: DVec2, turn: u32) -> Shape {
 /// random obstacles placed clear of the trap, the team and the targets;
 /// 120 s, and the knobs but `workspace` as in [`each`].
 /// The caller keeps only draws whose targets are proven reachable.
-pub fn draw_trap(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) -> Option<Scenario> {
+pub fn draw_trap(
+    rng: &mut Xoshiro256PlusPlus,
+    counts: &Counts,
+    name: &str,
+    seed: u32,
+) -> Result<Scenario, &'static str> {
     let h = r4(uniform(rng, 2.0, 2.5));
     let turn = rng.random_range(0..4u32);
     let rotate = |p: DVec2| (0..turn).fold(p, |q, _| q.perp());
@@ -598,7 +653,7 @@ pub fn draw_trap(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed
         }
     }
     let trap: Vec<Shape> = walls.iter().map(|(c, size)| trap_box(*c, *size, turn)).collect();
-    let spread = 0.25 + 0.1 * n_sensors as f64;
+    let spread = cluster_spread(n_sensors);
     let sensors = place(rng, n_sensors, |rng, placed: &[(DVec2, f64)]| {
         let local = team + DVec2::new(uniform(rng, -0.3, 0.3), uniform(rng, -spread, spread));
         let p = rotate(local);
@@ -606,14 +661,16 @@ pub fn draw_trap(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed
         let inside = p.x.abs() < h - 0.2 && p.y.abs() < h - 0.2;
         let clear = trap.iter().all(|o| o.proximity(p).distance >= 0.3);
         (inside && clear && placed.iter().all(|(q, _)| q.distance(p) >= 0.25)).then(|| (p, r4(uniform(rng, -PI, PI))))
-    })?;
+    })
+    .ok_or("its sensors (0.25 m apart, clear of the trap)")?;
     let targets = place(rng, n_targets, |rng, placed: &[Footprint]| {
         let local = DVec2::new(h - uniform(rng, 0.4, 0.7), uniform(rng, -h + 0.4, h - 0.4));
         let c = rotate(local);
         let t = target(rng, DVec2::new(r4(c.x), r4(c.y)));
         let clear = trap.iter().all(|o| o.proximity(c).distance >= 0.45);
         (clear && placed.iter().all(|q| !q.shape.overlaps(&t.shape))).then_some(t)
-    })?;
+    })
+    .ok_or("its targets")?;
     let extra = place(rng, n_obstacles, |rng, placed: &[Footprint]| {
         let at = point(rng, h, h, 0.3);
         let o = obstacle(rng, at);
@@ -621,7 +678,8 @@ pub fn draw_trap(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed
             && targets.iter().all(|t| o.shape.proximity(t.shape_centre()).distance >= 0.45)
             && trap.iter().all(|w| w.proximity(at).distance >= 0.9);
         (clear && placed.iter().all(|q| !q.shape.overlaps(&o.shape))).then_some(o)
-    })?;
+    })
+    .ok_or("its obstacles (clear of the team, the targets and the trap)")?;
     let centroid = sensors.iter().map(|(p, _)| *p).sum::<DVec2>() / n_sensors as f64;
     let workspace = Workspace { min: DVec3::new(-h, -h, 0.0), max: DVec3::new(h, h, 1.5), walls: true };
     let starts =
@@ -644,12 +702,15 @@ pub fn draw_trap(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed
         s.obstacles.push(Prism { footprint: w, height: 0.6 });
     }
     for (o, height) in extra.iter().zip(heights) {
-        s.obstacles.push(Prism { footprint: o.file.clone()?, height });
+        s.obstacles.push(Prism { footprint: o.file.clone().ok_or("a shape the scenario file cannot hold")?, height });
     }
     for t in &targets {
-        s.targets.push(Target::new(Prism { footprint: t.file.clone()?, height: 0.3 }));
+        s.targets.push(Target::new(Prism {
+            footprint: t.file.clone().ok_or("a shape the scenario file cannot hold")?,
+            height: 0.3,
+        }));
     }
-    Some(s)
+    Ok(s)
 }
 
 impl Footprint {
@@ -741,6 +802,43 @@ mod tests {
         }
         let wide = Counts { knobs: Knobs { workspace: Some(6.0..=6.0), ..Knobs::default() }, ..counts };
         assert!(scenarios(1, 0, &wide, "x").unwrap_err().to_string().contains("--workspace does not apply"));
+    }
+
+    #[test]
+    fn a_team_is_drawn_in_a_square_that_grows_linearly_then_as_its_square_root() {
+        // 0.25 + 0.1 n up to LARGE_TEAM = 12 (the files of earlier versions).
+        assert_eq!(cluster_spread(1), 0.35);
+        assert_eq!(cluster_spread(12), 0.25 + 0.1 * 12.0);
+        // 1.45 sqrt(n / 12) beyond: the density of a team of 12.
+        assert!((cluster_spread(48) - 2.9).abs() < 1e-12);
+        assert!((cluster_spread(1000) - 13.237).abs() < 1e-3, "{}", cluster_spread(1000));
+    }
+
+    #[test]
+    fn a_thousand_sensors_fit_a_large_workspace_with_a_router_that_holds_them() {
+        // Found after the swarm issue: `--sensors 300 --workspace 20` failed
+        // (a cluster 0.25 + 0.1 n m either side left nine draws in ten
+        // outside the workspace, and 1,000 candidates could never place
+        // 300), though MAX_SENSORS is 1,000.
+        let knobs = Knobs { workspace: Some(20.0..=20.0), ..Knobs::default() };
+        let big = Counts { sensors: MAX_SENSORS..=MAX_SENSORS, obstacles: 0..=4, knobs, ..Counts::default() };
+        let s = scenarios(1, 0, &big, "g").unwrap().remove(0);
+        assert_eq!(s.sensor_starts.len(), MAX_SENSORS);
+        let RouterSpec::Potential(gains) = s.router().controller else { panic!("the potential router") };
+        // Half the eta_r that holds 1,000 sensors at dt = 0.01 (0.1789...),
+        // to four decimals, so `check` has no loop warning to give.
+        assert_eq!(gains.eta, 0.0895);
+        assert!(MAX_SENSORS as f64 <= 0.5 * gains.loop_bound(s.dt) + 1.0);
+        assert!(
+            !s.start_warnings().iter().any(|w| matches!(w, crate::scenario::StartWarning::RouterLoopUnstable { .. }))
+        );
+        // Teams the loop holds keep the paper's gains.
+        let small = scenarios(1, 0, &Counts { sensors: 421..=421, ..big }, "g").unwrap().remove(0);
+        assert_eq!(small.router().controller, RouterSpec::Potential(PotentialGains::PAPER));
+        // A team the default workspace cannot hold is refused with what
+        // failed and what to ask for.
+        let e = scenarios(1, 0, &Counts { sensors: 300..=300, ..Counts::default() }, "g").unwrap_err().to_string();
+        assert!(e.contains("failed at its sensors") && e.contains("a larger --workspace"), "{e}");
     }
 
     #[test]
