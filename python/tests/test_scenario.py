@@ -55,6 +55,17 @@ def test_generate_is_seeded():
         skyrelay.generate(1, seed=1, sensors=(0, 0))
 
 
+def test_large_teams_are_generated_in_a_workspace_with_room():
+    big = skyrelay.generate(1, seed=0, sensors=(300, 300), workspace=(20, 20))
+    assert big[0].sensors == 300 and "max = [10.0, 10.0, 1.5]" in big[0].to_toml()
+    # The default 3-5 m workspace cannot hold them: the error says what
+    # failed and what to ask for.
+    with pytest.raises(ValueError, match="failed at its sensors.*larger --workspace"):
+        skyrelay.generate(1, seed=0, sensors=(300, 300))
+    with pytest.raises(ValueError, match="workspace"):
+        skyrelay.generate(1, workspace=(1, 2))
+
+
 def test_trap_layouts_complete_with_roadmap_guidance():
     traps = skyrelay.generate(2, seed=4, layout="traps", obstacles=(0, 1))
     assert all("[[obstacle]]" in s.to_toml() for s in traps)

@@ -5,7 +5,7 @@
 use crate::value_error;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
-use skyrelay::generate::{Counts, scenarios as generate_scenarios};
+use skyrelay::generate::{Counts, Knobs, scenarios as generate_scenarios};
 use skyrelay::{Override, Scenario};
 use std::path::PathBuf;
 
@@ -171,9 +171,14 @@ impl PyScenario {
 
 /// `count` random valid scenarios from `seed`, as `skyrelay generate`
 /// writes them (the same seed gives the same scenarios); `layout` is
-/// `"random"` or `"traps"` (docs/guidance.md).
+/// `"random"` or `"traps"` (docs/guidance.md); `workspace`, the range
+/// `(A, B)` its side lengths (m) are drawn from (`--workspace A..B`;
+/// default 3 to 5 m, random layout only): a team of more than 12 is drawn
+/// at the density of a team of 12, so a large one needs room (1,000
+/// sensors: 12 m or more).
 #[pyfunction]
-#[pyo3(signature = (count, seed = 0, sensors = (2, 5), obstacles = (0, 6), targets = (1, 3), prefix = None, layout = "random"))]
+#[pyo3(signature = (count, seed = 0, sensors = (2, 5), obstacles = (0, 6), targets = (1, 3), prefix = None, layout = "random", workspace = None))]
+#[allow(clippy::too_many_arguments)]
 pub fn generate(
     count: usize,
     seed: u64,
@@ -182,12 +187,15 @@ pub fn generate(
     targets: (usize, usize),
     prefix: Option<String>,
     layout: &str,
+    workspace: Option<(f64, f64)>,
 ) -> PyResult<Vec<PyScenario>> {
+    let knobs = Knobs { workspace: workspace.map(|(a, b)| a..=b), ..Knobs::default() };
     let counts = Counts {
         sensors: sensors.0..=sensors.1,
         obstacles: obstacles.0..=obstacles.1,
         targets: targets.0..=targets.1,
         layout: layout.parse().map_err(value_error)?,
+        knobs,
         ..Counts::default()
     };
     let prefix = prefix.unwrap_or_else(|| format!("gen-s{seed}"));
