@@ -8,7 +8,7 @@
 //! - a team of sensors (the paper's gains and sizes) started at rest with
 //!   random headings in a cluster around a random point, at least 0.25 m
 //!   apart (a square `0.25 + 0.1 n` m either side for `n` up to 12, then
-//!   growing as `sqrt(n)`: [`cluster_spread`]);
+//!   growing as `sqrt(n)`, at the density of a team of 12);
 //! - obstacles: boxes (random size and yaw), circles and convex polygons,
 //!   none within 0.3 m of a sensor's start;
 //! - targets (boxes, circles, triangles) at least 0.8 m from the team's
@@ -198,8 +198,9 @@ const CANDIDATES_PER_ITEM: usize = 50;
 /// this bounds time, not memory).
 pub const MAX_COUNT: usize = 1_000_000;
 /// The most sensors a generated scenario may ask for. The team is drawn
-/// 0.25 m apart in a square cluster (see [`cluster_spread`]) within the
-/// workspace: the default one (3-5 m) holds about 150, a thousand need
+/// 0.25 m apart in a square cluster within the workspace, a team larger
+/// than 12 at the density of a team of 12 (about 0.7 m^2 a sensor): the
+/// default workspace (3-5 m) holds about 150, a thousand need
 /// `--workspace 12` or more.
 pub const MAX_SENSORS: usize = 1_000;
 /// The most obstacles.
