@@ -544,13 +544,10 @@ fn draw(rng: &mut Xoshiro256PlusPlus, counts: &Counts, name: &str, seed: u32) ->
     s.seed = u64::from(seed);
     s.base_station = DVec3::new(r4(bx), r4(by), 0.0);
     for (o, height) in obstacles.iter().zip(heights) {
-        s.obstacles.push(Prism { footprint: o.file.clone().ok_or("a shape the scenario file cannot hold")?, height });
+        s.obstacles.push(Prism { footprint: o.file_shape()?, height });
     }
     for t in &targets {
-        s.targets.push(Target::new(Prism {
-            footprint: t.file.clone().ok_or("a shape the scenario file cannot hold")?,
-            height: 0.3,
-        }));
+        s.targets.push(Target::new(Prism { footprint: t.file_shape()?, height: 0.3 }));
     }
     Ok(s)
 }
@@ -703,18 +700,21 @@ pub fn draw_trap(
         s.obstacles.push(Prism { footprint: w, height: 0.6 });
     }
     for (o, height) in extra.iter().zip(heights) {
-        s.obstacles.push(Prism { footprint: o.file.clone().ok_or("a shape the scenario file cannot hold")?, height });
+        s.obstacles.push(Prism { footprint: o.file_shape()?, height });
     }
     for t in &targets {
-        s.targets.push(Target::new(Prism {
-            footprint: t.file.clone().ok_or("a shape the scenario file cannot hold")?,
-            height: 0.3,
-        }));
+        s.targets.push(Target::new(Prism { footprint: t.file_shape()?, height: 0.3 }));
     }
     Ok(s)
 }
 
 impl Footprint {
+    /// The shape as the scenario file writes it; the error names why a
+    /// draw fails without one.
+    fn file_shape(&self) -> Result<Shape, &'static str> {
+        self.file.clone().ok_or("a shape the scenario file cannot hold")
+    }
+
     /// A point inside the footprint (its reference points' midpoint).
     fn shape_centre(&self) -> DVec2 {
         let [a, b] = Target::default_points(&self.shape);
